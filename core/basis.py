@@ -1,0 +1,145 @@
+"""B-spline basis functions, knot vectors and knot refinement.
+
+Conventions (kept everywhere in ``core``):
+- ``knots``: 1-D float array of length ``n + order``; ``n`` coefficients.
+- ``degree = order - 1``; the domain is ``[knots[degree], knots[n]]``.
+- Parameters are evaluated by the Cox-de Boor triangle, vectorised over samples (a loop
+  over the degree only), which is stable at any degree (no power basis).
+"""
+import numpy as np
+
+
+def as_knots(knots):
+    knots = np.asarray(knots, dtype=float).ravel()
+    if knots.size and np.any(np.diff(knots) < 0):
+        raise ValueError("knot vector must be non-decreasing")
+    if not np.all(np.isfinite(knots)):
+        raise ValueError("knot vector has non-finite values")
+    return knots
+
+
+def find_spans(knots, order, t):
+    """Span index ``mu`` per parameter with ``knots[mu] <= t < knots[mu+1]``,
+    restricted to ``degree <= mu <= n-1`` so the domain end maps into the last span."""
+    n = len(knots) - order
+    mu = np.searchsorted(knots, t, side="right") - 1
+    return np.clip(mu, order - 1, n - 1)
+
+
+def local_basis(knots, order, t, spans=None):
+    """Non-zero basis values at ``t`` (shape (N,)): array (N, order), column ``i`` is
+    ``B_{mu-degree+i}``; returns ``(spans, values)``."""
+    t = np.asarray(t, dtype=float).ravel()
+    if spans is None:
+        spans = find_spans(knots, order, t)
+    values = np.ones((t.size, 1))
+    for r in range(1, order):
+        # knots left/right of the span, one row per sample
+        left = t[:, None] - knots[spans[:, None] + 1 - np.arange(r, 0, -1)]
+        right = knots[spans[:, None] + np.arange(1, r + 1)] - t[:, None]
+        denom = left + right
+        with np.errstate(divide="ignore", invalid="ignore"):
+            term = np.where(denom != 0, values / np.where(denom != 0, denom, 1.0), 0.0)
+        new = np.zeros((t.size, r + 1))
+        new[:, :r] += right * term
+        new[:, 1:] += left * term
+        values = new
+    return spans, values
+
+
+def basis_matrix(knots, order, t):
+    """Dense basis matrix (N, n) with ``B_j(t_i)`` at row i."""
+    n = len(knots) - order
+    spans, values = local_basis(knots, order, t)
+    mat = np.zeros((values.shape[0], n))
+    cols = spans[:, None] - (order - 1) + np.arange(order)
+    np.put_along_axis(mat, cols, values, axis=1)
+    return mat
+
+
+def multiplicity(knots, value, tol=0.0):
+    return int(np.count_nonzero(np.abs(knots - value) <= tol))
+
+
+def distinct_interior(knots, order):
+    """Distinct knot values strictly inside the domain and their multiplicities."""
+    n = len(knots) - order
+    lo, hi = knots[order - 1], knots[n]
+    values, counts = np.unique(knots, return_counts=True)
+    inside = (values > lo) & (values < hi)
+    return values[inside], counts[inside]
+
+
+def breakpoints(knots, order):
+    """Distinct knot values in the closed domain (piece boundaries)."""
+    n = len(knots) - order
+    lo, hi = knots[order - 1], knots[n]
+    values = np.unique(knots)
+    return values[(values >= lo) & (values <= hi)]
+
+
+def is_clamped(knots, order):
+    n = len(knots) - order
+    return bool(np.all(knots[:order] == knots[order - 1]) and np.all(knots[n:] == knots[n]))
+
+
+def refinement_matrix(old_knots, order, new_knots):
+    """Oslo algorithm: matrix A (n_new, n_old) with new_coefs = A @ old_coefs when
+    ``new_knots`` refines ``old_knots`` (every old knot kept with at least its
+    multiplicity). Vectorised over the new coefficients; loops over the degree only.
+
+    Row j is the discrete B-spline alpha_j = R_1(t_{j+1}) ... R_p(t_{j+p}) (Lyche-Moerken)."""
+    tau, t = old_knots, new_knots
+    n_old = len(tau) - order
+    n_new = len(t) - order
+    p = order - 1
+    j = np.arange(n_new)
+    mu = find_spans(tau, order, t[j])
+    # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
+    alpha = np.ones((n_new, 1))
+    for r in range(1, p + 1):
+        x = t[j + r][:, None]
+        i = np.arange(1, r + 1)[None, :]
+        hi = tau[mu[:, None] + i]
+        lo = tau[mu[:, None] + i - r]
+        d = hi - lo
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(d > 0, (x - lo) / np.where(d > 0, d, 1.0), 0.0)
+        new = np.zeros((n_new, r + 1))
+        new[:, :r] += alpha * (1.0 - w)
+        new[:, 1:] += alpha * w
+        alpha = new
+    mat = np.zeros((n_new, n_old))
+    cols = mu[:, None] - p + np.arange(p + 1)
+    np.put_along_axis(mat, cols, alpha, axis=1)
+    return mat
+
+
+def merge_knots(knots, values):
+    """Knot vector with ``values`` inserted (sorted)."""
+    return np.sort(np.concatenate([knots, np.asarray(values, dtype=float).ravel()]))
+
+
+def greville(knots, order):
+    """Node values (Greville abscissae), the parameter each coefficient 'belongs' to."""
+    n = len(knots) - order
+    p = order - 1
+    if p == 0:
+        return 0.5 * (knots[:n] + knots[1:n + 1])
+    idx = np.arange(n)[:, None] + np.arange(1, p + 1)[None, :]
+    return knots[idx].mean(axis=1)
+
+
+def clamped_knots(lo, hi, order, interior=()):
+    """Clamped knot vector on [lo, hi] with the given interior knots."""
+    interior = np.asarray(interior, dtype=float).ravel()
+    return np.concatenate([np.full(order, lo), np.sort(interior), np.full(order, hi)])
+
+
+def uniform_knots(lo, hi, order, n):
+    """Clamped knot vector with uniformly spaced simple interior knots for n coefs."""
+    count = n - order
+    if count < 0:
+        raise ValueError(f"{n} coefficients cannot carry order {order}")
+    interior = np.linspace(lo, hi, count + 2)[1:-1]
+    return clamped_knots(lo, hi, order, interior)
