@@ -354,6 +354,20 @@ class Spline:
         knots[axis] = lo + (self.knots[axis] - old_lo) * ((hi - lo) / (old_hi - old_lo))
         return Spline(knots, self.coefs, self.rational)
 
+    def numerator(self):
+        """Polynomial spline of the homogeneous coordinates (the numerator; for a
+        polynomial spline, the spline itself). Contouring a rational scalar uses only this
+        (eq. 2.15)."""
+        if not self.rational:
+            return self
+        return Spline(self.knots, self.coefs[..., :-1], False)
+
+    def denominator(self):
+        """Polynomial scalar spline of the weights (ones for a polynomial spline)."""
+        if not self.rational:
+            return Spline.constant(1.0, self.domain)
+        return Spline(self.knots, self.coefs[..., -1:], False)
+
     def coef_bounds(self):
         """Convex-hull enclosure per Cartesian component: arrays (lo, hi) of shape (dim,).
 
