@@ -291,8 +291,9 @@ class Spline:
 
     @classmethod
     def from_bezier_pieces(cls, pieces, breaks, rational=False):
-        """Inverse of ``bezier_pieces`` for pieces that join continuously (C0): the knot
-        vector has every interior break at multiplicity = degree."""
+        """Inverse of ``bezier_pieces``: pieces that share their boundary coefficients
+        join with multiplicity = degree at the break; where they do not (a jump), the
+        break gets multiplicity = order."""
         pieces = np.asarray(pieces, dtype=float)
         nvar = len(breaks)
         perm = []
@@ -305,15 +306,19 @@ class Spline:
             count, o = arr.shape[axis], arr.shape[axis + 1]
             if len(brk) != count + 1:
                 raise ValueError(f"axis {axis}: {count} pieces need {count + 1} breaks")
-            step = max(o - 1, 1)
-            knots.append(np.concatenate([np.full(o, brk[0]), np.repeat(brk[1:-1], step),
-                                         np.full(o, brk[-1])]))
-            arr = np.moveaxis(arr, [axis, axis + 1], [0, 1])
+            arr = np.moveaxis(arr, [axis, axis + 1], [0, 1])  # (S, k, ...)
             if o == 1:
-                merged = arr[:, 0]
+                jumps = np.ones(count - 1, dtype=bool)
             else:
-                head = arr[:, :step].reshape((count * step,) + arr.shape[2:])
-                merged = np.concatenate([head, arr[-1:, -1]], axis=0)
+                jumps = np.any(arr[:-1, -1] != arr[1:, 0],
+                               axis=tuple(range(1, arr.ndim - 1)))
+            # coefficients kept per piece: all but the last, unless a jump follows
+            keep = np.ones((count, o), dtype=bool)
+            keep[:-1, -1] = jumps
+            merged = arr[keep]  # row-major over (piece, local): in order
+            mult = np.where(jumps, o, o - 1)
+            knots.append(np.concatenate([np.full(o, brk[0]), np.repeat(brk[1:-1], mult),
+                                         np.full(o, brk[-1])]))
             arr = np.moveaxis(merged, 0, axis)
         return cls(knots, arr, rational)
 
