@@ -1,0 +1,52 @@
+"""Blender test set-up: the whole extension imported as package ``freeform``.
+
+The repository root is the extension package, whatever the clone's folder is called, so
+it is loaded from ``ROOT/__init__.py`` under the name ``freeform`` (inside Blender it
+would be ``bl_ext.<repo>.freeform``; relative imports make both work).
+"""
+import importlib.util
+import sys
+from pathlib import Path
+
+import bpy
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _import_extension(name="freeform"):
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(
+        name, ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+@pytest.fixture(scope="session")
+def freeform_package():
+    """The extension package ``freeform`` (imported once per session, not registered)."""
+    return _import_extension()
+
+
+@pytest.fixture
+def empty_blender():
+    """Blender reset to empty factory settings."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy
+
+
+@pytest.fixture
+def freeform(freeform_package, empty_blender):
+    """Empty factory Blender with the add-on registered; unregistered afterwards."""
+    freeform_package.register()
+    try:
+        yield freeform_package
+    finally:
+        freeform_package.unregister()

@@ -1,0 +1,85 @@
+"""The demo end to end: samples written to Blender, read back, rendered and saved."""
+import json
+
+import bpy
+import numpy as np
+import pytest
+
+
+def _png_pixels(path):
+    image = bpy.data.images.load(str(path))
+    try:
+        width, height = image.size
+        pixels = np.empty(width * height * image.channels, dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+        return pixels.reshape(height, width, image.channels)
+    finally:
+        bpy.data.images.remove(image)
+
+
+@pytest.fixture(scope="module")
+def demo_output(tmp_path_factory, freeform_package):
+    """One demo run for the module (it renders, which takes a few seconds)."""
+    out = tmp_path_factory.mktemp("demo")
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    freeform_package.register()
+    try:
+        code = freeform_package.operators.cli.main(["demo", "--out", str(out)])
+    finally:
+        freeform_package.unregister()
+    assert code == 0
+    return out
+
+
+def test_demo_writes_blend_and_renders(demo_output):
+    blend = demo_output / "freeform_demo.blend"
+    assert blend.is_file() and blend.stat().st_size > 50_000
+    pngs = sorted(demo_output.glob("*.png"))
+    assert [p.name for p in pngs] == ["teapot.png", "wavy_surface.png"]
+
+
+@pytest.mark.parametrize("name", ["teapot.png", "wavy_surface.png"])
+def test_renders_are_not_blank(demo_output, name):
+    rgb = _png_pixels(demo_output / name)[..., :3]
+    assert rgb.shape[:2] == (720, 960)
+    assert rgb.std(axis=(0, 1)).max() > 0.05, "more than a flat background"
+    background = rgb[0, 0]
+    covered = np.abs(rgb - background).max(axis=-1) > 0.02
+    assert 0.15 < covered.mean() < 0.9, "the subject fills a good part of the frame"
+    # coloured by attribute: many distinct hues, not one grey material
+    assert len(np.unique((rgb[covered] * 8).astype(int), axis=0)) > 20
+
+
+def test_saved_blend_holds_sources_and_results(demo_output, empty_blender):
+    bpy.ops.wm.open_mainfile(filepath=str(demo_output / "freeform_demo.blend"))
+    samples = bpy.data.collections["Samples"]
+    sources = {obj.name: obj for obj in samples.objects}
+    assert set(sources) == {"Teapot", "Wavy Surface"}
+    assert all(obj.type == 'SURFACE' for obj in sources.values())
+    assert len(sources["Teapot"].data.splines) == 32
+    results = bpy.data.collections["Freeform"].objects
+    teapot_meshes = [obj for obj in results if obj.get("freeform_source") == "Teapot"]
+    assert len(teapot_meshes) == 32
+    wavy = [obj for obj in results if obj.get("freeform_source") == "Wavy Surface"]
+    assert len(wavy) == 1 and wavy[0].type == 'MESH'
+    assert wavy[0].data.color_attributes.active_color.name == "Color"
+
+
+def test_summary_reports_exact_roundtrip(demo_output):
+    summary = json.loads((demo_output / "freeform_demo.json").read_text())
+    deviations = summary["roundtrip_max_deviation"]
+    assert set(deviations) == {"Teapot", "Wavy Surface"}
+    assert max(deviations.values()) < 1e-5  # float32 storage in Blender, shape exact
+
+
+def test_demo_rerun_replaces_previous_objects(freeform, tmp_path):
+    for _ in range(2):
+        assert freeform.operators.cli.main(["demo", "--out", str(tmp_path), "--no-render"]) == 0
+    assert len(bpy.data.collections["Samples"].objects) == 2
+    assert len(bpy.data.collections["Freeform"].objects) == 33
+    assert sorted(o.name for o in bpy.data.collections["Samples"].objects) == ["Teapot", "Wavy Surface"]
+
+
+def test_demo_operator_builds_the_scene(freeform):
+    assert bpy.ops.freeform.demo() == {'FINISHED'}
+    assert {o.name for o in bpy.data.collections["Samples"].objects} == {"Teapot", "Wavy Surface"}

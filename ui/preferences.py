@@ -1,0 +1,53 @@
+"""Add-on preferences (Edit > Preferences > Add-ons > Freeform)."""
+import bpy
+
+from .. import operators
+
+# The root package: "freeform" in tests, "bl_ext.<repo>.freeform" when installed.
+ADDON_ID = __package__.rpartition(".")[0]
+
+
+class FREEFORM_preferences(bpy.types.AddonPreferences):
+    bl_idname = ADDON_ID
+
+    samples_per_span: bpy.props.IntProperty(
+        name="Samples per Knot Span",
+        description="Density of analysis meshes: samples along each parameter in every knot span",
+        default=12, min=2, max=128,
+    )
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(self, "samples_per_span")
+        if operators.missing_wheels:
+            draw_missing_wheels(layout)
+
+
+def draw_missing_wheels(layout):
+    """Say which bundled packages failed to import, and what to do about it."""
+    box = layout.box()
+    box.label(text="Freeform could not load its bundled packages:", icon='ERROR')
+    for line in operators.missing_wheels:
+        box.label(text=line)
+    box.label(text="Install the Freeform build for this platform and restart Blender.")
+
+
+class _Defaults:
+    """Preference values when the add-on was registered without Blender's add-on manager
+    (tests, ``tools/headless.py``): the defaults declared above."""
+
+    def __getattr__(self, name):
+        prop = FREEFORM_preferences.__annotations__.get(name)
+        if prop is None:
+            raise AttributeError(name)
+        return prop.keywords.get("default")
+
+
+def get(context=None):
+    """The Freeform preferences, or their defaults when not enabled as an add-on."""
+    context = context or bpy.context
+    addon = context.preferences.addons.get(ADDON_ID)
+    return addon.preferences if addon is not None else _Defaults()
+
+
+classes = (FREEFORM_preferences,)
