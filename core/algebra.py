@@ -72,34 +72,9 @@ _NO_KNOT = 1 << 30  # continuity where a factor has no knot
 
 
 # ------------------------------------------------------------------ results
-def _probe_plain_attributes():
-    try:
-        probe = Spline([np.array([0.0, 1.0])], np.zeros((1, 1)))
-        return set(vars(probe)) == {"knots", "coefs", "orders", "rational"}
-    except TypeError:  # __slots__ or another layout: use the constructor
-        return False
-
-
-_PLAIN = _probe_plain_attributes()
-
-
 def _make(knots, coefs, rational=False):
-    """A Spline from knots and coefficients this module computed (valid by construction:
-    non-decreasing float knot vectors, orders >= 1): skips the argument checks of
-    ``Spline.__init__``, ~20 us per result, when Spline still is a plain record of
-    (knots, coefs, orders, rational); otherwise goes through the constructor."""
-    if not _PLAIN:
-        return Spline(knots, coefs, rational)
-    coefs = np.asarray(coefs, dtype=float)
-    knots = tuple(np.asarray(k, dtype=float) for k in knots)
-    if coefs.ndim == len(knots):
-        coefs = coefs[..., None]
-    s = Spline.__new__(Spline)
-    s.knots = knots
-    s.coefs = coefs
-    s.orders = tuple(len(k) - n for k, n in zip(knots, coefs.shape[:-1]))
-    s.rational = bool(rational)
-    return s
+    """A Spline from knots and coefficients this module computed (valid by construction)."""
+    return Spline.trusted(knots, coefs, rational)
 
 
 # ------------------------------------------------------------------ validation

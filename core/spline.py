@@ -51,6 +51,22 @@ class Spline:
         self.orders = orders
         self.rational = bool(rational)
 
+    @classmethod
+    def trusted(cls, knots, coefs, rational=False):
+        """A Spline from knots and coefficients that core code computed and knows to be
+        valid (non-decreasing knots, orders >= 1, finite values): skips the argument
+        checks of ``__init__`` (~20 us), which matters in chains of algebra."""
+        coefs = np.asarray(coefs, dtype=float)
+        knots = tuple(np.asarray(k, dtype=float) for k in knots)
+        if coefs.ndim == len(knots):
+            coefs = coefs[..., None]
+        s = cls.__new__(cls)
+        s.knots = knots
+        s.coefs = coefs
+        s.orders = tuple(len(k) - n for k, n in zip(knots, coefs.shape[:-1]))
+        s.rational = bool(rational)
+        return s
+
     # ------------------------------------------------------------------ basics
     @property
     def nvar(self):
@@ -445,3 +461,9 @@ class Spline:
     def __truediv__(self, other):
         from . import algebra
         return algebra.divide(self, other)
+
+    def __rtruediv__(self, other):
+        from . import algebra
+        if not isinstance(other, Spline):
+            other = Spline.constant(other, self.domain)
+        return algebra.divide(other, self)

@@ -308,3 +308,11 @@ def test_split_outside_domain_is_rejected():
         s.split(0, 1.0)
     with pytest.raises(ValueError, match="outside the domain"):
         s.insert_knots(0, [2.0])
+
+
+def test_constant_divided_by_spline():
+    s = Spline([np.array([0, 0, 1, 1.0])], np.array([[1.0], [3.0]]))
+    r = 2.0 / s
+    t = np.linspace(0, 1, 11)
+    np.testing.assert_allclose(r(t)[:, 0], 2.0 / (1.0 + 2.0 * t), rtol=1e-14)
+    assert r.rational
