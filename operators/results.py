@@ -80,3 +80,11 @@ def replace_result(scene, source_name, kind, new_object):
         if new_object.data is not None and new_object.data.users == 1:
             new_object.data.name = base
     return new_object
+
+
+def remove_results(scene, source_name, kind):
+    """Remove the results of ``kind`` for ``source_name`` (e.g. a fold report that no
+    longer applies after a rerun). The source object is never removed."""
+    for ob in find_results(scene, source_name, kind):
+        if ob.name != source_name:
+            _remove_object(ob)

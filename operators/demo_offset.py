@@ -1,0 +1,69 @@
+"""Demo steps for offsets (thesis ch. 3): the teapot offset for ball-end milling and a
+trimmed curve offset, each with its guaranteed bound recorded in the demo summary."""
+import numpy as np
+
+import bpy
+from mathutils import Vector
+
+from .. import core
+from . import convert
+from .offset import offset_objects
+
+# Newell's patches are oriented with S_u x S_v pointing into the pot (the signed volume
+# of their tessellation is -25.9), so an outward offset has a negative distance.
+TEAPOT_DISTANCE = -0.15
+TEAPOT_TOLERANCE = 1e-3
+CURVE_DISTANCE = 1.3  # above the wave's smallest radius of curvature (~1.0): loops form
+CURVE_TOLERANCE = 1e-4
+
+
+def wave_curve():
+    """A planar cubic with tight bends (smallest radius ~1.0): its offset at
+    CURVE_DISTANCE forms loops on the inner side of the bends (local loops, Fig. 3.10)
+    that trimming cuts away."""
+    t = np.linspace(0.0, 1.0, 10)
+    ctrl = np.stack([8.0 * t, 0.9 * np.sin(9.0 * t), np.zeros_like(t)], axis=-1)
+    knots = core.basis.uniform_knots(0.0, 1.0, 4, len(t))
+    return core.Spline([knots], ctrl)
+
+
+def _thicken(obj, depth=0.03):
+    obj.data.bevel_depth = depth  # curves render only with a bevel
+
+
+def teapot_offset(run):
+    """Offset the teapot outwards (every patch, S_u x S_v) and render it over the source."""
+    source = run.sources["Teapot"][0]
+    summaries, warnings = offset_objects(run.context, [source], TEAPOT_DISTANCE,
+                                         TEAPOT_TOLERANCE)
+    summary = summaries[0]
+    run.summary["teapot_offset"] = {k: summary[k] for k in ("bound", "control_points")}
+    run.summary["teapot_offset"].update(distance=TEAPOT_DISTANCE, tolerance=TEAPOT_TOLERANCE,
+                                        warnings=warnings)
+    run.add_view("teapot_offset", [bpy.data.objects[summary["result"]]])
+
+
+def trimmed_curve_offset(run):
+    """A wavy planar curve with its raw offset (loops) and, beside it, its trimmed offset."""
+    collection = bpy.data.collections["Samples"]
+    curve = convert.curve_object_from_splines("Wave Curve", [wave_curve()], collection=collection)
+    curve.location = (0.0, -9.0, 0.0)
+    _thicken(curve)
+    raw, _ = offset_objects(run.context, [curve], CURVE_DISTANCE, CURVE_TOLERANCE, trim=False)
+    raw_obj = bpy.data.objects[raw[0]["result"]]
+    raw_obj["freeform_kind"] = "offset_raw"  # keep it: the trimmed run writes "offset"
+    raw_obj.name = "Wave Curve raw offset"
+    trimmed, _ = offset_objects(run.context, [curve], CURVE_DISTANCE, CURVE_TOLERANCE, trim=True)
+    trimmed_obj = bpy.data.objects[trimmed[0]["result"]]
+    for obj in (raw_obj, trimmed_obj):  # already in world space, like every offset result
+        _thicken(obj)
+    run.summary["trimmed_curve_offset"] = {
+        "bound": trimmed[0]["bound"], "pieces": trimmed[0]["pieces"],
+        "control_points": trimmed[0]["control_points"], "distance": CURVE_DISTANCE,
+        "tolerance": CURVE_TOLERANCE}
+    top = Vector((0.0, -0.25, 1.0)).normalized()
+    run.add_view("curve_offset_raw", [curve, raw_obj], direction=top)
+    run.add_view("curve_offset_trimmed", [curve, trimmed_obj], direction=top)
+
+
+DEMO_STEPS = [teapot_offset, trimmed_curve_offset]

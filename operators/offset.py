@@ -1,0 +1,247 @@
+"""``freeform.offset``: offset surfaces and planar curves with a guaranteed error (ch. 3).
+
+Reads the selected NURBS surfaces and curves in world space (the distance is in scene
+units, so the object's scale must be applied first), offsets every spline with
+``core.offset`` (Alg. 3.1 refinement or Alg. 3.2 perturbation; a linear distance ramp
+along u or v is the variable distance of sec. 3.3, Fig. 3.9), and writes
+"<source> offset" into the "Freeform" collection as a NURBS object exact in shape. Surface
+offsets are checked for self-intersection (eq. 3.9): the fold boundaries go into
+"<source> offset folds" and the user is warned. Curve offsets can be trimmed of their
+loops (sec. 3.4). The source objects are never modified.
+"""
+import numpy as np
+
+import bpy
+
+from .. import core
+from ..core.offset import OffsetError, offset as core_offset
+from ..core.offset_trim import offset_self_intersection, trimmed_offset
+from . import cli, convert, results
+from .progress import Progress
+
+RAMPS = (
+    ('NONE', "Constant", "The same distance everywhere"),
+    ('U', "Ramp along U", "Distance changes linearly from Distance to Distance End along u"),
+    ('V', "Ramp along V", "Distance changes linearly from Distance to Distance End along v"),
+)
+METHODS = (
+    ('REFINE', "Refine", "Alg. 3.1: insert knots where the error bound exceeds the tolerance"),
+    ('PERTURB', "Perturb", "Alg. 3.2: move control points by their node error first, then refine"),
+)
+
+
+class OffsetFailure(ValueError):
+    """One spline could not be offset; the message names the object and spline."""
+
+
+def distance_function(spline, distance, distance_end=None, ramp='NONE'):
+    """The offset distance for ``spline``: a number, or a scalar spline on the same domain
+    that is linear along the ramp axis (order 2 there, order 1 elsewhere)."""
+    if ramp == 'NONE' or distance_end is None or distance_end == distance:
+        return float(distance)
+    axis = {'U': 0, 'V': 1}[ramp]
+    if axis >= spline.nvar:
+        raise OffsetFailure(f"a ramp along {ramp} needs a surface; curves ramp along U")
+    knots, shape = [], []
+    for k, (lo, hi) in enumerate(spline.domain):
+        order = 2 if k == axis else 1
+        knots.append(np.r_[np.full(order, lo), np.full(order, hi)])
+        shape.append(order)
+    coefs = np.full(tuple(shape) + (1,), float(distance))
+    index = [0] * spline.nvar
+    index[axis] = 1
+    coefs[tuple(index)] = float(distance_end)
+    return core.Spline(knots, coefs)
+
+
+def offset_spline(spline, label, distance, tolerance, method='REFINE', trim=False):
+    """``(pieces, bound, folds)`` for one spline: the offset (several pieces when a curve is
+    trimmed), its guaranteed bound, and the self-intersection report for surfaces."""
+    how = method.lower()
+    try:
+        if spline.nvar == 1 and trim:
+            pieces, bound = trimmed_offset(spline, distance, tolerance, method=how)
+            return pieces, bound, None
+        off, bound = core_offset(spline, distance, tolerance, method=how)
+    except (ValueError, OffsetError) as error:
+        raise OffsetFailure(f"{label}: {error}") from None
+    folds = offset_self_intersection(spline, off) if spline.nvar == 2 else None
+    return [off], bound, folds
+
+
+def _polylines(contours):
+    """uv polylines of a ``core.contours`` result (or of a plain list)."""
+    if contours is None:
+        return []
+    lines = getattr(contours, "polylines", contours)
+    return [np.asarray(p, dtype=float) for p in lines if len(p) >= 2]
+
+
+def write_offset(context, source, kind, pieces, resolution):
+    name = f"{source.name} offset"
+    if pieces[0].nvar == 2:
+        return convert.surface_object_from_spline(name, pieces, source=source, kind=kind,
+                                                  resolution=resolution)
+    return convert.curve_object_from_splines(name, pieces, source=source, kind=kind)
+
+
+def write_folds(source, surfaces_and_folds):
+    """Fold boundaries lifted onto the offset surfaces, or remove an old fold result."""
+    lines, closed = [], []
+    for off, folds in surfaces_and_folds:
+        if folds is None or not folds.self_intersects:
+            continue
+        for uv in _polylines(folds.contours):
+            lines.append(off(uv[:, 0], uv[:, 1]))
+            closed.append(bool(np.allclose(uv[0], uv[-1])))
+    scene = bpy.context.scene
+    if not lines:
+        results.remove_results(scene, source.name, "offset_folds")
+        return None
+    return convert.polyline_curve_object(f"{source.name} offset folds", lines, closed,
+                                         source=source, kind="offset_folds")
+
+
+def offset_objects(context, objects, distance, tolerance, method='REFINE', distance_end=None,
+                   ramp='NONE', trim=False):
+    """Offset every spline of ``objects``; returns (summaries, warnings). Raises
+    ``OffsetFailure`` before touching the scene when a spline cannot be offset."""
+    found, warnings = convert.collect_splines(objects, world=True)
+    for obj in objects:
+        if obj.type not in {'SURFACE', 'CURVE'}:
+            warnings.append(f"{obj.name}: not a NURBS surface or curve, skipped")
+    planned = []
+    total = sum(len(splines) for _, splines in found)
+    with Progress("offset", total, context=context) as progress:
+        for obj, splines in found:
+            outputs = []
+            for index, spline in enumerate(splines):
+                label = f"{obj.name}, spline {index}"
+                dist = distance_function(spline, distance, distance_end, ramp)
+                pieces, bound, folds = offset_spline(spline, label, dist, tolerance, method, trim)
+                if not pieces:
+                    raise OffsetFailure(f"{label}: the trimmed offset is empty (all loops)")
+                outputs.append((pieces, bound, folds))
+                progress.step(label)
+            planned.append((obj, outputs))
+    summaries = []
+    for obj, outputs in planned:  # only now write: a failure above leaves the scene as it was
+        pieces = [p for out in outputs for p in out[0]]
+        bound = max(out[1] for out in outputs)
+        res = getattr(obj.data.splines[0], "resolution_u", 4) if obj.data.splines else 4
+        result = write_offset(context, obj, "offset", pieces, resolution=(res, res))
+        result["freeform_bound"] = float(bound)
+        result["freeform_tolerance"] = float(tolerance)
+        count = int(sum(np.prod(p.shape) for p in pieces))
+        result["freeform_control_points"] = count
+        folds = write_folds(obj, [(out[0][0], out[2]) for out in outputs if out[2] is not None])
+        flagged = [(i, out[2]) for i, out in enumerate(outputs)
+                   if out[2] is not None and out[2].self_intersects]
+        if flagged:
+            index, worst = min(flagged, key=lambda item: item[1].min_value)
+            warnings.append(f"{obj.name}: the offset self-intersects on {len(flagged)} of "
+                            f"{len(outputs)} spline(s); worst: spline {index}, {worst.warning}")
+        summaries.append({"source": obj.name, "result": result.name, "bound": float(bound),
+                          "control_points": count, "pieces": len(pieces),
+                          "self_intersects": bool(flagged),
+                          "folds": folds.name if folds else None})
+    return summaries, warnings
+
+
+class FREEFORM_OT_offset(bpy.types.Operator):
+    """Offset the selected NURBS surfaces and planar curves with a guaranteed error bound"""
+    bl_idname = "freeform.offset"
+    bl_label = "Offset"
+    bl_options = {'REGISTER', 'UNDO'}
+    freeform_icon = 'MOD_SOLIDIFY'
+
+    distance: bpy.props.FloatProperty(
+        name="Distance", default=0.1, subtype='DISTANCE', unit='LENGTH',
+        description="Offset distance along the surface normal (S_u x S_v) or the curve's "
+                    "left normal, in scene units")
+    distance_end: bpy.props.FloatProperty(
+        name="Distance End", default=0.1, subtype='DISTANCE', unit='LENGTH',
+        description="Distance at the far end of the ramp (variable-distance offset)")
+    ramp: bpy.props.EnumProperty(name="Variable Distance", items=RAMPS, default='NONE')
+    tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=1e-3, min=1e-9, soft_min=1e-6, precision=6,
+        subtype='DISTANCE', unit='LENGTH',
+        description="Guaranteed bound on | |O - C| - d | everywhere, in scene units")
+    method: bpy.props.EnumProperty(name="Method", items=METHODS, default='REFINE')
+    trim: bpy.props.BoolProperty(
+        name="Trim Loops", default=True,
+        description="Cut the self-intersection loops out of curve offsets (sec. 3.4)")
+
+    @classmethod
+    def poll(cls, context):
+        return any(o.type in {'SURFACE', 'CURVE'} for o in context.selected_objects)
+
+    def execute(self, context):
+        objects = [o for o in context.selected_objects]
+        try:
+            summaries, warnings = offset_objects(
+                context, objects, self.distance, self.tolerance, self.method,
+                self.distance_end, self.ramp, self.trim)
+        except OffsetFailure as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        for text in warnings:
+            self.report({'WARNING'}, text)
+        if not summaries:
+            self.report({'ERROR'}, "no NURBS surface or curve could be offset")
+            return {'CANCELLED'}
+        for s in summaries:
+            self.report({'INFO'}, f"{s['result']}: bound {s['bound']:.3g} ≤ tolerance "
+                                  f"{self.tolerance:.3g}, {s['control_points']} control points")
+        return {'FINISHED'}
+
+
+# ------------------------------------------------------------------------ CLI
+def _arguments(parser):
+    parser.add_argument("--distance", type=float, required=True, help="offset distance")
+    parser.add_argument("--distance-end", type=float, default=None,
+                        help="distance at the end of a linear ramp (with --ramp)")
+    parser.add_argument("--ramp", choices=["U", "V"], default=None, help="ramp axis")
+    parser.add_argument("--tolerance", type=float, default=1e-3, help="error bound to meet")
+    parser.add_argument("--method", choices=["refine", "perturb"], default="refine")
+    parser.add_argument("--no-trim", action="store_true", help="keep curve offset loops")
+    parser.add_argument("--objects", nargs="*", default=None,
+                        help="object names (default: every NURBS surface and curve)")
+    parser.add_argument("--out", default=None, help="save the result .blend here")
+
+
+def _command(args):
+    if not args.tolerance > 0:
+        raise cli.CommandError(f"--tolerance must be positive, got {args.tolerance}")
+    scene = bpy.context.scene
+    if args.objects:
+        missing = [n for n in args.objects if n not in bpy.data.objects]
+        if missing:
+            raise cli.CommandError(f"no object named {', '.join(map(repr, missing))}")
+        objects = [bpy.data.objects[n] for n in args.objects]
+    else:
+        freeform = results.result_collection(scene)
+        objects = [o for o in scene.objects if o.type in {'SURFACE', 'CURVE'}
+                   and o.name not in freeform.objects]
+    try:
+        summaries, warnings = offset_objects(
+            bpy.context, objects, args.distance, args.tolerance, args.method.upper(),
+            args.distance_end, args.ramp or 'NONE', not args.no_trim)
+    except OffsetFailure as error:
+        raise cli.CommandError(str(error)) from None
+    for text in warnings:
+        print(f"freeform: warning: {text}")
+    for s in summaries:
+        print(f"freeform: {s['result']}: bound {s['bound']:.3g}, "
+              f"{s['control_points']} control points")
+    if args.out:
+        bpy.ops.wm.save_as_mainfile(filepath=args.out)
+        print(f"freeform: wrote {args.out}")
+    return cli.EXIT_OK if summaries else cli.EXIT_FAILED
+
+
+classes = (FREEFORM_OT_offset,)
+cli_commands = (
+    cli.Command("offset", "offset NURBS surfaces and planar curves with a guaranteed error",
+                _arguments, _command),
+)
