@@ -11,6 +11,11 @@ Kernels:
 - ``product``: eq. 2.12-2.14, any bilinear form of the components at once (products,
   dot and cross products, homogeneous numerator and weight together);
 - ``elevation_matrix``: eq. 2.8/2.9 closed form (raising by t = product with 1 of order t+1);
+- ``derivative``, ``halve``: eq. 2.2/2.3 on pieces, and de Casteljau halving along any
+  parameter axis of a tensor batch as one exact matrix product;
+- scalar batches ``(N, k_0[, k_1])`` (no component axis): ``multiply`` (eq. 2.13/2.14 by
+  the outer product), ``elevate_to`` / ``elevate_common``, ``corners``; ``bernstein``
+  evaluates the basis at parameters;
 - ``blossom_weights`` / ``reduction_rows``: the B-spline coefficients of a piecewise
   polynomial given by its Bezier pieces, on any knot vector the pieces are smooth enough
   for (dual functionals: a coefficient is the blossom of any one piece under its support);
@@ -23,8 +28,9 @@ import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
 __all__ = ["binomials", "product_weights", "product", "elevation_matrix", "elevate",
-           "blossom_weights", "reduction_rows", "reduction_matrix", "subdivide", "evaluate",
-           "roots"]
+           "derivative", "halving_matrices", "halve", "multiply", "elevate_to",
+           "elevate_common", "corners", "bernstein", "blossom_weights", "reduction_rows",
+           "reduction_matrix", "subdivide", "evaluate", "roots"]
 
 
 def _frozen(array):
@@ -202,6 +208,122 @@ def elevate(pieces, axis, times):
         return pieces
     E = elevation_matrix(pieces.shape[1 + axis], times)
     return np.moveaxis(np.tensordot(E, pieces, axes=([1], [1 + axis])), 0, 1 + axis)
+
+
+def derivative(pieces, axis, length):
+    """Derivative along parameter ``axis`` of batched pieces ``(N, k.., [C])`` whose
+    parameter boxes have lengths ``length`` (N,) along it, eq. 2.2/2.3 rescaled to the
+    box: order k - 1 with coefficients (k - 1) (P_{i+1} - P_i) / length (an order-1
+    piece gives zeros of order 1)."""
+    k = pieces.shape[axis + 1]
+    if k == 1:
+        return np.zeros_like(pieces)
+    scale = ((k - 1) / length).reshape((-1,) + (1,) * (pieces.ndim - 1))
+    return np.diff(pieces, axis=axis + 1) * scale
+
+
+@lru_cache(maxsize=512)
+def halving_matrices(order):
+    """Matrices (left, right), each (order, order), of de Casteljau subdivision at the
+    middle (the subdivision of sec. 2.2): ``coefs @ left`` are the Bernstein
+    coefficients on [0, 1/2], ``coefs @ right`` those on [1/2, 1]. The entries
+    C(i, j) / 2^i are exact dyadic numbers, so each new coefficient is one dot product
+    of positive weights summing to 1."""
+    p = order - 1
+    left = np.zeros((order, order))
+    right = np.zeros((order, order))
+    for i in range(order):   # over the degree
+        left[:i + 1, i] = binomials(i) / 2.0 ** i
+        right[i:, i] = binomials(p - i) / 2.0 ** (p - i)
+    return _frozen(left), _frozen(right)
+
+
+def _along(pieces, matrix, axis):
+    """Apply ``matrix`` (k_in, k_out) to the coefficients along parameter ``axis`` (array
+    axis 1 + axis) of a batch."""
+    if pieces.ndim == 2:
+        return pieces @ matrix
+    moved = np.moveaxis(pieces, axis + 1, -1) @ matrix
+    return np.moveaxis(moved, -1, axis + 1)
+
+
+def halve(pieces, axis=0):
+    """Split batched pieces ``(N, k.., [C])`` at the middle of parameter ``axis``:
+    ``(left, right)``, each of the same shape (``halving_matrices``; one matrix product
+    per half, along any axis of a tensor-product batch)."""
+    left, right = halving_matrices(pieces.shape[axis + 1])
+    return _along(pieces, left, axis), _along(pieces, right, axis)
+
+
+# ---------------------------------------------------------------- scalar batches
+# A scalar batch ``(N, k_0[, k_1])`` has no component axis: one scalar polynomial per
+# piece, every axis after the first a parameter axis (the error terms of core.offset).
+
+def multiply(f, g):
+    """Bernstein product of scalar batches ``f`` (N, k_0[, k_1]) and ``g`` (N, l_0[, l_1]),
+    eq. 2.13 / 2.14: the outer product of the coefficients contracted with
+    ``product_weights`` along each axis; (N, k_0 + l_0 - 1[, k_1 + l_1 - 1]).
+
+    Slower than ``product`` on surfaces, but every output coefficient is one weighted
+    sum of the exact products f_i g_j (``product`` folds the binomials into the factors
+    first, at a few more roundings)."""
+    if f.ndim == 2:
+        ka, kb = f.shape[1], g.shape[1]
+        if kb == 1:
+            return f * g
+        if ka == 1:
+            return g * f
+        outer = f[:, :, None] * g[:, None, :]
+        return outer.reshape(f.shape[0], ka * kb) @ product_weights(ka, kb)
+    (ka, la), (kb, lb) = f.shape[1:], g.shape[1:]
+    outer = f[:, :, None, :, None] * g[:, None, :, None, :]
+    outer = outer.reshape(f.shape[0], ka * kb, la * lb)
+    out = product_weights(ka, kb).T @ outer
+    return out @ product_weights(la, lb)
+
+
+@lru_cache(maxsize=512)
+def _raising(order, new_order):
+    """``elevation_matrix`` transposed, (order, new_order), for ``coefs @ matrix``."""
+    return _frozen(np.ascontiguousarray(elevation_matrix(order, new_order - order).T))
+
+
+def elevate_to(f, orders):
+    """Raise a scalar batch ``f`` (N, k_0[, k_1]) to the per-axis ``orders`` (each at
+    least f's; eq. 2.9 in closed form): one matrix product per axis (the small batches
+    of the offset error model pay ``elevate``'s tensordot set-up ten times over), order-1
+    pieces repeated."""
+    for axis, k_new in enumerate(orders):
+        k = f.shape[axis + 1]
+        if k != k_new:
+            f = np.repeat(f, k_new, axis=axis + 1) if k == 1 \
+                else _along(f, _raising(k, k_new), axis)
+    return f
+
+
+def elevate_common(*batches):
+    """Scalar batches raised to their common orders (the largest along each axis), so
+    that they can be added coefficient-wise (eq. 2.6 / 2.7)."""
+    orders = tuple(max(f.shape[axis + 1] for f in batches)
+                   for axis in range(batches[0].ndim - 1))
+    return [elevate_to(f, orders) for f in batches]
+
+
+def corners(f):
+    """Values of a scalar batch (N, k_0[, k_1]) at the corners of its parameter boxes:
+    (N, 2 ** nvar), the corner index's bits the ends (0 low, 1 high) along u[, v]."""
+    if f.ndim == 2:
+        return f[:, [0, -1]]
+    return f[:, [0, 0, -1, -1], [0, -1, 0, -1]]
+
+
+def bernstein(order, t):
+    """Bernstein basis of the given order at local parameters ``t`` (m,): (m, order),
+    B_i(t) = C(p, i) t^i (1 - t)^(p - i) with p = order - 1."""
+    t = np.asarray(t, dtype=float)[:, None]
+    p = order - 1
+    i = np.arange(order)
+    return binomials(p) * t ** i * (1.0 - t) ** (p - i)
 
 
 def blossom_weights(a, b, args):
@@ -441,10 +563,7 @@ def _split_matrix(k, parts):
 def _sample_basis(k, count=17):
     """Nodes (count,) and Bernstein basis (k, count) of degree k - 1 at them."""
     t = np.linspace(0.0, 1.0, count)
-    d = k - 1
-    i = np.arange(k)[:, None]
-    B = binomials(d)[:, None] * t[None, :] ** i * (1.0 - t[None, :]) ** (d - i)
-    return _frozen(t), _frozen(B)
+    return _frozen(t), _frozen(np.ascontiguousarray(bernstein(k, t).T))
 
 
 def _newton_bracketed(c, steps=60):

@@ -28,7 +28,8 @@ import numpy as np
 from . import algebra as _alg
 from .intersect import self_intersections as _self_intersections_of
 from .bounds import extrema as _extrema
-from .offset import _CurveGeometry, _check_tol, offset
+from .offset import _check_tol, offset
+from .offset_geometry import _CurveGeometry
 from .regions import sign_regions as _sign_regions
 from .spline import Spline
 from .zeros import zeros as _zeros
