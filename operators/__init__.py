@@ -24,6 +24,10 @@ import importlib
 # Action modules, in panel order. Append yours.
 ACTION_MODULES = [
     "demo",
+    "offset",
+    "analyze",
+    "tool_regions",
+    "silhouette",
 ]
 
 # Import names of the wheels bundled in the extension zip (see tools/build.py).

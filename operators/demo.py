@@ -22,7 +22,7 @@ from mathutils import Vector
 
 from ..core import basis, samples
 from ..ui import preferences
-from . import cli, convert
+from . import analyze, cli, convert, demo_offset
 from .progress import Progress
 
 SAMPLES_COLLECTION = "Samples"
@@ -37,10 +37,13 @@ HIGH_VIEW_DIRECTION = Vector((0.8, -1.0, 1.6)).normalized()  # for flat-ish surf
 
 @dataclass
 class View:
-    """One render: the objects it shows, written to ``<name>.png``."""
+    """One render: the objects it shows, written to ``<name>.png``; ``after(path)``, when
+    given, runs once the PNG is written (e.g. to composite a legend) and may return more
+    paths it wrote."""
     name: str
     objects: list
     direction: Vector = VIEW_DIRECTION
+    after: object = None
 
 
 @dataclass
@@ -56,8 +59,8 @@ class DemoRun:
     def scene(self):
         return self.context.scene
 
-    def add_view(self, name, objects, direction=VIEW_DIRECTION):
-        self.views.append(View(name, list(objects), direction))
+    def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None):
+        self.views.append(View(name, list(objects), direction, after))
 
 
 # ------------------------------------------------------------------- helpers
@@ -190,6 +193,8 @@ def add_converted_meshes(run):
 DEMO_STEPS = [
     add_sample_surfaces,
     add_converted_meshes,
+    *demo_offset.DEMO_STEPS,
+    *analyze.DEMO_STEPS,
 ]
 
 
@@ -264,6 +269,8 @@ def render_views(run, out_dir, progress):
             scene.render.filepath = str(path)
             bpy.ops.render.render(write_still=True)
             written.append(path)
+            if view.after is not None:
+                written += list(view.after(path) or ())
             progress.step(f"rendered {path.name}")
     finally:
         for obj in scene.objects:
