@@ -49,10 +49,9 @@ def trimmed_curve_offset(run):
     curve = convert.curve_object_from_splines("Wave Curve", [wave_curve()], collection=collection)
     curve.location = (0.0, -9.0, 0.0)
     _thicken(curve)
-    raw, _ = offset_objects(run.context, [curve], CURVE_DISTANCE, CURVE_TOLERANCE, trim=False)
+    raw, _ = offset_objects(run.context, [curve], CURVE_DISTANCE, CURVE_TOLERANCE, trim=False,
+                            kind="raw_offset")
     raw_obj = bpy.data.objects[raw[0]["result"]]
-    raw_obj["freeform_kind"] = "offset_raw"  # keep it: the trimmed run writes "offset"
-    raw_obj.name = "Wave Curve raw offset"
     trimmed, _ = offset_objects(run.context, [curve], CURVE_DISTANCE, CURVE_TOLERANCE, trim=True)
     trimmed_obj = bpy.data.objects[trimmed[0]["result"]]
     for obj in (raw_obj, trimmed_obj):  # already in world space, like every offset result

@@ -78,7 +78,7 @@ def _polylines(contours):
 
 
 def write_offset(context, source, kind, pieces, resolution):
-    name = f"{source.name} offset"
+    name = f"{source.name} {kind.replace('_', ' ')}"
     if pieces[0].nvar == 2:
         return convert.surface_object_from_spline(name, pieces, source=source, kind=kind,
                                                   resolution=resolution)
@@ -103,9 +103,10 @@ def write_folds(source, surfaces_and_folds):
 
 
 def offset_objects(context, objects, distance, tolerance, method='REFINE', distance_end=None,
-                   ramp='NONE', trim=False):
+                   ramp='NONE', trim=False, kind="offset"):
     """Offset every spline of ``objects``; returns (summaries, warnings). Raises
-    ``OffsetFailure`` before touching the scene when a spline cannot be offset."""
+    ``OffsetFailure`` before touching the scene when a spline cannot be offset. The
+    results are "<source> <kind>", one per (source, kind)."""
     found, warnings = convert.collect_splines(objects, world=True)
     for obj in objects:
         if obj.type not in {'SURFACE', 'CURVE'}:
@@ -129,7 +130,7 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
         pieces = [p for out in outputs for p in out[0]]
         bound = max(out[1] for out in outputs)
         res = getattr(obj.data.splines[0], "resolution_u", 4) if obj.data.splines else 4
-        result = write_offset(context, obj, "offset", pieces, resolution=(res, res))
+        result = write_offset(context, obj, kind, pieces, resolution=(res, res))
         result["freeform_bound"] = float(bound)
         result["freeform_tolerance"] = float(tolerance)
         count = int(sum(np.prod(p.shape) for p in pieces))

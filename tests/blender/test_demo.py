@@ -35,7 +35,9 @@ def test_demo_writes_blend_and_renders(demo_output):
     blend = demo_output / "freeform_demo.blend"
     assert blend.is_file() and blend.stat().st_size > 50_000
     pngs = sorted(demo_output.glob("*.png"))
-    assert [p.name for p in pngs] == ["teapot.png", "wavy_surface.png"]
+    names = {p.name for p in pngs}
+    assert {"teapot.png", "wavy_surface.png", "teapot_offset.png", "curve_offset_raw.png",
+            "curve_offset_trimmed.png"} <= names
 
 
 @pytest.mark.parametrize("name", ["teapot.png", "wavy_surface.png"])
@@ -54,13 +56,18 @@ def test_saved_blend_holds_sources_and_results(demo_output, empty_blender):
     bpy.ops.wm.open_mainfile(filepath=str(demo_output / "freeform_demo.blend"))
     samples = bpy.data.collections["Samples"]
     sources = {obj.name: obj for obj in samples.objects}
-    assert set(sources) == {"Teapot", "Wavy Surface"}
-    assert all(obj.type == 'SURFACE' for obj in sources.values())
+    assert {"Teapot", "Wavy Surface", "Wave Curve"} <= set(sources)
+    assert sources["Teapot"].type == sources["Wavy Surface"].type == 'SURFACE'
     assert len(sources["Teapot"].data.splines) == 32
     results = bpy.data.collections["Freeform"].objects
-    teapot_meshes = [obj for obj in results if obj.get("freeform_source") == "Teapot"]
+    teapot_meshes = [obj for obj in results if obj.get("freeform_source") == "Teapot"
+                     and obj.get("freeform_kind", "").startswith("demo mesh")]
     assert len(teapot_meshes) == 32
-    wavy = [obj for obj in results if obj.get("freeform_source") == "Wavy Surface"]
+    (offset,) = [obj for obj in results if obj.get("freeform_source") == "Teapot"
+                 and obj.get("freeform_kind") == "offset"]
+    assert offset.type == 'SURFACE' and offset["freeform_bound"] <= 1e-3
+    wavy = [obj for obj in results if obj.get("freeform_source") == "Wavy Surface"
+            and obj.get("freeform_kind") == "demo mesh"]
     assert len(wavy) == 1 and wavy[0].type == 'MESH'
     assert wavy[0].data.color_attributes.active_color.name == "Color"
 
@@ -70,16 +77,22 @@ def test_summary_reports_exact_roundtrip(demo_output):
     deviations = summary["roundtrip_max_deviation"]
     assert set(deviations) == {"Teapot", "Wavy Surface"}
     assert max(deviations.values()) < 1e-5  # float32 storage in Blender, shape exact
+    assert summary["teapot_offset"]["bound"] <= summary["teapot_offset"]["tolerance"]
+    trimmed = summary["trimmed_curve_offset"]
+    assert trimmed["pieces"] >= 2 and trimmed["bound"] <= trimmed["tolerance"]
 
 
 def test_demo_rerun_replaces_previous_objects(freeform, tmp_path):
     for _ in range(2):
         assert freeform.operators.cli.main(["demo", "--out", str(tmp_path), "--no-render"]) == 0
-    assert len(bpy.data.collections["Samples"].objects) == 2
-    assert len(bpy.data.collections["Freeform"].objects) == 33
-    assert sorted(o.name for o in bpy.data.collections["Samples"].objects) == ["Teapot", "Wavy Surface"]
+    names = [o.name for o in bpy.data.collections["Samples"].objects]
+    assert len(names) == len(set(names)) and {"Teapot", "Wavy Surface", "Wave Curve"} <= set(names)
+    results = bpy.data.collections["Freeform"].objects
+    keys = [(o.get("freeform_source"), o.get("freeform_kind")) for o in results]
+    assert len(keys) == len(set(keys)), "one result per (source, kind) after a rerun"
+    assert ("Teapot", "offset") in keys and ("Wave Curve", "offset") in keys
 
 
 def test_demo_operator_builds_the_scene(freeform):
     assert bpy.ops.freeform.demo() == {'FINISHED'}
-    assert {o.name for o in bpy.data.collections["Samples"].objects} == {"Teapot", "Wavy Surface"}
+    assert {"Teapot", "Wavy Surface"} <= {o.name for o in bpy.data.collections["Samples"].objects}

@@ -1,0 +1,667 @@
+"""Analyze: a property of the selected NURBS surfaces as coloured analysis meshes
+(thesis ch. 4, 6.3-6.5), ``freeform.analyze`` and the CLI subcommand ``analyze``.
+
+One result mesh per source, "<source> analysis" (see ``analysis_mesh`` for its
+attributes and custom properties). Extras per property:
+
+- TRICHOTOMY: the parabolic lines, the exact zero set of the |L̂| numerator (eq. 4.10)
+  contoured in (u, v) and lifted onto the surface ("<source> parabolic", a curve
+  object), and the convex, concave, saddle (and flat) pieces as separate meshes cut along
+  that zero set ("<source> convex", ...), with their surface areas;
+- STEEPNESS with slope angles: the contours S = angle, i.e. n_z² = cos²(angle)
+  ("<source> slope bands");
+- DEVELOPABILITY: the verdict of 4.2.1 ("developable within tolerance").
+
+The scene settings ``scene.freeform_analysis`` hold the panel's choices (also used by
+Live and the legend); ``invoke`` copies them into the operator's unset properties.
+"""
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..core import colormap, properties
+from ..core.spline import Spline
+from . import analysis_mesh as am
+from . import cli, convert, live, results
+from .progress import Progress
+
+# ------------------------------------------------------------------ enum items
+PROPERTY_ITEMS = [(pid, spec.label, f"{spec.label} ({spec.unit or 'no unit'}; thesis eq. "
+                   f"{spec.equation})") for pid, spec in properties.PROPERTIES.items()]
+RESOLUTION_ITEMS = [
+    ('SPAN', "Per Span", "Resolution counts sample intervals in every knot span"),
+    ('SPLINE', "Per Spline", "Resolution counts samples along each whole spline direction"),
+]
+RANGE_ITEMS = [
+    ('AUTO', "Auto", "Robust range of the samples (2nd to 98th percentile; symmetric for "
+                     "signed properties)"),
+    ('USER', "User", "Your minimum and maximum; values beyond are clamped to the end colours"),
+    ('TRUE', "True", "The guaranteed range over the whole surface, from the exact property "
+                     "spline"),
+]
+AXIS_ITEMS = [('X', "X", "World X axis"), ('Y', "Y", "World Y axis"), ('Z', "Z", "World Z axis")]
+
+REGION_CLASSES = ("flat", "convex", "concave", "saddle")
+
+
+def _update_live(self, context):
+    if self.live:
+        live.prime(context.scene)
+
+
+class FreeformAnalysisSettings(bpy.types.PropertyGroup):
+    """Scene settings of the analysis panel (``scene.freeform_analysis``)."""
+    property: bpy.props.EnumProperty(name="Property", items=PROPERTY_ITEMS, default='GAUSSIAN')
+    resolution_mode: bpy.props.EnumProperty(name="Resolution", items=RESOLUTION_ITEMS,
+                                            default='SPAN')
+    resolution: bpy.props.IntProperty(name="Samples", default=12, min=1, soft_max=128,
+                                      max=am.MAX_PER_AXIS,
+                                      description="Samples per knot span or per spline")
+    range_mode: bpy.props.EnumProperty(name="Range", items=RANGE_ITEMS, default='AUTO')
+    range_min: bpy.props.FloatProperty(name="Min", default=-1.0)
+    range_max: bpy.props.FloatProperty(name="Max", default=1.0)
+    up_axis: bpy.props.EnumProperty(name="Up", items=AXIS_ITEMS, default='Z',
+                                    description="Up direction of the steepness")
+    slope_angles: bpy.props.StringProperty(
+        name="Slope Bands", default="",
+        description="Steepness: slope angles in degrees to contour, e.g. '30 45 60'")
+    regions: bpy.props.BoolProperty(
+        name="Regions", default=True,
+        description="Trichotomy: parabolic lines and convex/concave/saddle meshes")
+    live: bpy.props.BoolProperty(
+        name="Live", default=False, update=_update_live,
+        description="Re-analyse a source when its control points or transform change")
+    show_legend: bpy.props.BoolProperty(name="Legend", default=True,
+                                        description="Draw the colour legend in the viewport")
+    tool_radii: bpy.props.StringProperty(
+        name="Tool Radii", default="",
+        description="Ball-end radii in scene units, e.g. '2 1 0.5'")
+    silhouette_axis: bpy.props.EnumProperty(
+        name="View", default='VIEW',
+        items=[('VIEW', "View", "The active 3D view's direction (Z in background)")] + AXIS_ITEMS)
+
+    @classmethod
+    def register(cls):
+        bpy.types.Scene.freeform_analysis = bpy.props.PointerProperty(type=cls)
+        live.register_handler()
+        from ..ui import legend
+        legend.add_draw_handler()
+
+    @classmethod
+    def unregister(cls):
+        from ..ui import legend
+        legend.remove_draw_handler()
+        live.unregister_handler()
+        del bpy.types.Scene.freeform_analysis
+
+
+def scene_settings(context):
+    return getattr(context.scene, "freeform_analysis", None)
+
+
+# ------------------------------------------------------------------ reading
+def read_surfaces(objects):
+    """``(list of (obj, [bivariate world-space Spline]), warnings)``: non-surface objects
+    and invalid or single-row splines are skipped with a warning naming them (invalid
+    splines with Blender's own message)."""
+    surfaces, warnings = [], []
+    seen = set()
+    for obj in objects:
+        if obj is None or obj.name in seen:
+            continue
+        seen.add(obj.name)
+        if obj.type != 'SURFACE':
+            what = "a Freeform result" if obj.get(results.SOURCE_KEY) is not None else obj.type
+            warnings.append(f"object {obj.name!r}: not a NURBS surface ({what}), skipped")
+            continue
+        surfaces.append(obj)
+    found, more = convert.collect_splines(surfaces, world=True)
+    warnings += more
+    pairs = []
+    for obj, splines in found:
+        good = [s for s in splines if s.nvar == 2]
+        if len(good) < len(splines):
+            warnings.append(f"object {obj.name!r}: {len(splines) - len(good)} single-row "
+                            "spline(s) skipped (a surface needs two directions)")
+        if good:
+            pairs.append((obj, good))
+    return pairs, warnings
+
+
+def parse_numbers(text, what):
+    """'2 1, 0.5' -> [2.0, 1.0, 0.5]."""
+    out = []
+    for token in str(text).replace(",", " ").split():
+        try:
+            out.append(float(token))
+        except ValueError:
+            raise am.AnalysisError(f"{what}: {token!r} is not a number") from None
+    return out
+
+
+# ------------------------------------------------------------------ extras
+def _class_color(cls):
+    return colormap.map_values(np.array([cls]), kind="categorical").rgba[0]
+
+
+def trichotomy_regions(scene, source_name, analysis):
+    """Parabolic lines and convex/concave/saddle/flat meshes of a TRICHOTOMY analysis.
+    Returns {class: {"area": surface area, "share": fraction}} and the created objects."""
+    parts = {name: [] for name in REGION_CLASSES}
+    lines, closed = [], []
+    for i, sample in enumerate(analysis.samples):
+        spline, forms = sample.spline, sample.prop.forms
+        verdict = properties.developable(forms)
+        pieces, breaks = am._piece_array(forms.Lh)
+        top = float(np.abs(pieces).max()) if pieces.size else 0.0
+        if verdict.developable or top == 0.0:
+            noise = np.inf  # |L̂| vanishes identically (4.2.1): the whole piece is flat
+        else:
+            noise = 1e-10 * top / verdict.residual  # 1e-10 of the scale² of the verdict
+        sides = []
+        fn = am.zero_set_function(pieces, breaks, noise, sides)
+        regs = am.zero_regions(fn, am.contour_tolerance(spline))
+        edges = am.boundary_zero_lines(spline, sides) if np.isfinite(noise) else []
+        more_lines, more_closed = am.lifted_polylines(spline, regs.contours, extra=edges)
+        lines += more_lines
+        closed += more_closed
+        by_class = {name: [] for name in REGION_CLASSES}
+        for reg in regs:
+            if reg.sign == 0:
+                name = "flat"
+            elif reg.sign < 0:
+                name = "saddle"
+            else:  # K > 0: l̂11 has one sign in the region (l̂11 l̂22 > l̂12² >= 0)
+                d11 = float(np.ravel(forms.D11(np.array([reg.point[0]]),
+                                               np.array([reg.point[1]])))[0])
+                name = "convex" if d11 < 0 else "concave"
+            by_class[name].append(reg)
+        for name, regs_ in by_class.items():
+            if regs_:
+                parts[name].append((i, spline, forms, am.region_cross_section(regs_),
+                                    sample.us, sample.vs))
+    made, areas = [], {}
+    for cls, name in enumerate(REGION_CLASSES):
+        ob, areas[name] = am.region_mesh(scene, f"{source_name} {name}", parts[name],
+                                         _class_color(cls), source_name, name)
+        if ob is not None:
+            made.append(ob)
+    total = sum(areas.values())
+    for ob in made:
+        ob["freeform_area_share"] = ob["freeform_area"] / total if total > 0 else 0.0
+    curve = am.curve_result(scene, f"{source_name} parabolic", lines, closed, source_name,
+                            "parabolic")
+    if curve is not None:
+        made.append(curve)
+    summary = {name: {"area": areas[name], "share": areas[name] / total if total > 0 else 0.0}
+               for name in REGION_CLASSES}
+    return summary, made
+
+
+def slope_band_function(forms, up, angle, sides=None):
+    """Zero-set function of S = angle: (N·up)² - cos²(angle) ‖N‖² (eq. 6.5 squared)."""
+    N = forms.N
+    m = Spline(N.knots, (N.coefs @ np.asarray(up, dtype=float))[..., None])
+    c2 = float(np.cos(np.radians(angle)) ** 2)
+    f = m * m - c2 * forms.nn
+    pieces, breaks = am._piece_array(f)
+    return am.zero_set_function(pieces, breaks, 1e-12 * float(np.abs(pieces).max() or 1.0),
+                                sides)
+
+
+def slope_bands(scene, source_name, analysis, angles):
+    """Contours of the steepness at the given angles (degrees) as one curve object."""
+    up = am.UP_AXES[analysis.options.up_axis]
+    lines, closed, counts = [], [], {}
+    for angle in angles:
+        n = 0
+        for sample in analysis.samples:
+            # the up axis in the frame the forms were built in (Live moves rigidly)
+            sides = []
+            fn = slope_band_function(sample.prop.forms,
+                                     sample.prop.options.get("up", up), angle, sides)
+            cont = am.zero_contours(fn, am.contour_tolerance(sample.spline))
+            more, flags = am.lifted_polylines(
+                sample.spline, cont, extra=am.boundary_zero_lines(sample.spline, sides))
+            lines += more
+            closed += flags
+            n += len(more)
+        counts[f"{angle:g}"] = n
+    ob = am.curve_result(scene, f"{source_name} slope bands", lines, closed, source_name,
+                         "slope bands")
+    if ob is not None:
+        ob["freeform_angles"] = [float(a) for a in angles]
+    return counts, ob
+
+
+# ------------------------------------------------------------------ the run
+@dataclass
+class SourceResult:
+    source: str
+    analysis: object
+    object: object
+    extras: dict = field(default_factory=dict)
+    made: list = field(default_factory=list)
+
+    def summary(self):
+        a = self.analysis
+        lo, hi = self.object["freeform_range"]
+        e_lo, e_hi = a.true_range
+        finite = lambda x: float(x) if np.isfinite(x) else None  # JSON has no inf
+        out = {
+            "result": self.object.name,
+            "splines": len(a.samples),
+            "vertices": a.n_vertices,
+            "range": [finite(lo), finite(hi)],
+            "enclosure": [finite(e_lo), finite(e_hi)],
+            "range_bounded": bool(a.bounded),
+            "range_tight": bool(a.tight),
+            "range_excludes_poles": bool(a.excluded),
+            "sampled_range": list(a.sampled_range()),
+            "color_range": list(self.object["freeform_color_range"]),
+            "undefined": int(self.object["freeform_undefined"]),
+        }
+        if a.developable() is not None:
+            out["developable"] = bool(a.developable())
+            out["developability_residual"] = float(max(v.residual for v in a.verdicts))
+        out.update(self.extras)
+        return out
+
+
+@dataclass
+class AnalyzeRun:
+    options: object
+    results: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    seconds: float = 0.0
+
+    def message(self):
+        spec = properties.PROPERTIES[self.options.property]
+        unit = colormap.unit_label(spec.unit)
+        parts = []
+        for r in self.results:
+            lo, hi = r.object["freeform_range"]
+            s_lo, s_hi = r.analysis.sampled_range()
+            text = (f"{r.source}: exact [{colormap.format_value(lo)}, "
+                    f"{colormap.format_value(hi)}]{unit}, sampled "
+                    f"[{colormap.format_value(s_lo)}, {colormap.format_value(s_hi)}]")
+            undefined = int(r.object["freeform_undefined"])
+            if undefined:
+                text += f", {undefined} undefined"
+            verdict = r.analysis.developable()
+            if verdict is not None:
+                text += (", developable within tolerance" if verdict
+                         else ", not developable")
+            if "regions" in r.extras:
+                shares = [f"{name} {100 * v['share']:.1f}%"
+                          for name, v in r.extras["regions"].items() if v["share"] > 0]
+                text += " (" + ", ".join(shares) + ")"
+            parts.append(text)
+        return f"{spec.label}: " + "; ".join(parts)
+
+
+def write_extras(scene, source_name, analysis):
+    """The property's extras (see the module docstring) for one analysed source; removes
+    extras of an earlier analysis that this one does not make. Returns (summary dict,
+    created objects)."""
+    options = analysis.options
+    extras, made = {}, []
+    if options.property == "TRICHOTOMY" and options.regions:
+        summary, objs = trichotomy_regions(scene, source_name, analysis)
+        extras["regions"] = summary
+        made += objs
+    else:
+        for name in REGION_CLASSES + ("parabolic",):
+            am.remove_results(scene, source_name, name)
+    if options.property == "STEEPNESS" and options.slope_angles:
+        counts, curve = slope_bands(scene, source_name, analysis, options.slope_angles)
+        extras["slope_bands"] = counts
+        if curve is not None:
+            made.append(curve)
+    else:
+        am.remove_results(scene, source_name, "slope bands")
+    return extras, made
+
+
+def set_extras_properties(ob, extras):
+    if "regions" in extras:
+        ob["freeform_region_areas"] = {k: v["area"] for k, v in extras["regions"].items()}
+    elif "freeform_region_areas" in ob:
+        del ob["freeform_region_areas"]
+
+
+def run_analysis(context, objects, options, progress=None):
+    """Analyse ``objects`` (non-surfaces skipped with a warning); returns an AnalyzeRun.
+    Raises ``AnalysisError`` when nothing can be analysed or the samples exceed the
+    memory bound."""
+    started = time.perf_counter()
+    options.check()
+    pairs, warnings = read_surfaces(objects)
+    run = AnalyzeRun(options, warnings=warnings)
+    if not pairs:
+        names = ", ".join(repr(o.name) for o in objects if o is not None) or "nothing"
+        raise am.AnalysisError(f"no NURBS surface to analyse (selected: {names})"
+                               + (f"; {warnings[0]}" if warnings else ""))
+    am.check_budget([s for _, splines in pairs for s in splines], options.resolution_mode,
+                    options.resolution)
+    scene = context.scene
+    own = progress is None
+    steps = sum(len(s) for _, s in pairs) + len(pairs)
+    progress = progress or Progress(f"analyze {options.property}", steps, context)
+    if own:
+        progress.__enter__()
+    try:
+        for obj, splines in pairs:
+            analysis = am.analyze_splines(obj.name, splines, options, progress)
+            ob = am.create_result(context, analysis)
+            run.warnings += analysis.warnings
+            extras, made = write_extras(scene, obj.name, analysis)
+            set_extras_properties(ob, extras)
+            live.remember(obj, analysis)
+            run.results.append(SourceResult(obj.name, analysis, ob, extras, made))
+            progress.step(f"{obj.name} written")
+    finally:
+        if own:
+            progress.__exit__(None, None, None)
+    run.seconds = time.perf_counter() - started
+    return run
+
+
+# ------------------------------------------------------------------ operator
+def _options_from(props):
+    return am.Options(property=props.property, resolution_mode=props.resolution_mode,
+                      resolution=props.resolution, range_mode=props.range_mode,
+                      range_min=props.range_min, range_max=props.range_max,
+                      up_axis=props.up_axis,
+                      slope_angles=parse_numbers(props.slope_angles, "slope bands"),
+                      regions=props.regions)
+
+
+_SHARED = ("property", "resolution_mode", "resolution", "range_mode", "range_min",
+           "range_max", "up_axis", "slope_angles", "regions")
+
+
+class FREEFORM_OT_analyze(bpy.types.Operator):
+    """Colour the selected NURBS surfaces by an exact surface property (curvature,
+    steepness, speed, twist, developability) on analysis meshes"""
+    bl_idname = "freeform.analyze"
+    bl_label = "Analyze Surface"
+    bl_options = {'REGISTER', 'UNDO'}
+    freeform_icon = 'MOD_SMOOTH'
+
+    property: bpy.props.EnumProperty(name="Property", items=PROPERTY_ITEMS, default='GAUSSIAN')
+    resolution_mode: bpy.props.EnumProperty(name="Resolution", items=RESOLUTION_ITEMS,
+                                            default='SPAN')
+    resolution: bpy.props.IntProperty(name="Samples", default=12, min=1, soft_max=128,
+                                      max=am.MAX_PER_AXIS)
+    range_mode: bpy.props.EnumProperty(name="Range", items=RANGE_ITEMS, default='AUTO')
+    range_min: bpy.props.FloatProperty(name="Min", default=-1.0)
+    range_max: bpy.props.FloatProperty(name="Max", default=1.0)
+    up_axis: bpy.props.EnumProperty(name="Up", items=AXIS_ITEMS, default='Z')
+    slope_angles: bpy.props.StringProperty(name="Slope Bands", default="")
+    regions: bpy.props.BoolProperty(name="Regions", default=True)
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
+
+    def invoke(self, context, event):
+        settings = scene_settings(context)
+        if settings is not None:
+            for key in _SHARED:
+                if not self.properties.is_property_set(key):
+                    setattr(self, key, getattr(settings, key))
+        return self.execute(context)
+
+    def execute(self, context):
+        objects = list(context.selected_objects)
+        if not objects and context.active_object is not None:
+            objects = [context.active_object]
+        try:
+            run = run_analysis(context, objects, _options_from(self))
+        except (am.AnalysisError, convert.ConversionError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        for warning in run.warnings:
+            self.report({'WARNING'}, warning)
+        if context.screen is not None:
+            am.show_attribute_colors([w.screen for w in context.window_manager.windows])
+        self.report({'INFO'}, run.message())
+        return {'FINISHED'}
+
+
+# ------------------------------------------------------------------ batch output
+def render_png(context, objects, path):
+    """Workbench render of ``objects`` (everything else hidden) into ``path`` (the
+    demo's camera and light set-up)."""
+    from . import demo
+
+    scene = context.scene
+    demo.setup_workbench(scene)
+    camera = demo.demo_camera(scene)
+    aspect = demo.RENDER_SIZE[0] / demo.RENDER_SIZE[1]
+    hidden = {ob.name: ob.hide_render for ob in scene.objects}
+    shown = {ob.name for ob in objects}
+    try:
+        for ob in scene.objects:
+            ob.hide_render = ob.name not in shown and ob != camera
+        demo.frame_camera(camera, objects, demo.VIEW_DIRECTION, aspect)
+        scene.render.filepath = str(path)
+        bpy.ops.render.render(write_still=True)
+    finally:
+        for ob in scene.objects:
+            ob.hide_render = hidden.get(ob.name, False)
+    return Path(path)
+
+
+def write_outputs(context, run, base, render=True, blend=True):
+    """``base``.blend / .png (legend composited) / _legend.png / .json for one run."""
+    from ..ui import legend
+
+    base = Path(base)
+    written = []
+    am.show_attribute_colors(bpy.data.screens)
+    if blend:
+        path = base.with_suffix(".blend")
+        bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+        written.append(path)
+    if render and run.results:
+        shown = [r.object for r in run.results]
+        for r in run.results:
+            shown += [ob for ob in r.made if ob.type == 'CURVE']
+        png = render_png(context, shown, base.with_suffix(".png"))
+        spec = legend.legend_spec(run.results[0].object)
+        raster = legend.legend_raster(spec)
+        legend_path = base.with_name(base.name + "_legend.png")
+        colormap.write_png(legend_path, raster)
+        legend.composite_png(png, raster)
+        written += [png, legend_path]
+    summary = {
+        "file": bpy.data.filepath or None,
+        "property": run.options.property,
+        "label": properties.PROPERTIES[run.options.property].label,
+        "unit": properties.PROPERTIES[run.options.property].unit,
+        "options": json.loads(run.options.to_json()),
+        "objects": {r.source: r.summary() for r in run.results},
+        "warnings": list(run.warnings),
+        "seconds": round(run.seconds, 3),
+        "outputs": [p.name for p in written],
+    }
+    path = base.with_suffix(".json")
+    path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    written.append(path)
+    return written
+
+
+def _blend_files(items):
+    files = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise cli.CommandError(f"no such file or folder: {item!r}")
+    if not files:
+        raise cli.CommandError("no .blend files in " + ", ".join(map(repr, items)))
+    return files
+
+
+def _analyze_arguments(parser):
+    parser.add_argument("--property", default="GAUSSIAN", type=str.upper,
+                        choices=list(properties.PROPERTIES), metavar="PROPERTY",
+                        help="one of " + ", ".join(properties.PROPERTIES) + " (default GAUSSIAN)")
+    parser.add_argument("--objects", nargs="+", metavar="NAME",
+                        help="surface objects to analyse (default: every NURBS surface)")
+    parser.add_argument("--files", nargs="+", metavar="PATH",
+                        help=".blend files or folders of them, analysed one after another "
+                             "(default: the file Blender opened)")
+    parser.add_argument("--out", default="out", help="output folder (default: out)")
+    parser.add_argument("--resolution", type=int, default=12,
+                        help="samples per knot span (default 12)")
+    parser.add_argument("--per-spline", action="store_true",
+                        help="--resolution counts samples along each whole spline")
+    parser.add_argument("--range", dest="range_mode", default="AUTO", type=str.upper,
+                        choices=am.RANGE_MODES, help="colour range: AUTO, USER or TRUE")
+    parser.add_argument("--min", type=float, default=None, help="USER range minimum")
+    parser.add_argument("--max", type=float, default=None, help="USER range maximum")
+    parser.add_argument("--up", default="Z", type=str.upper, choices=tuple(am.UP_AXES),
+                        help="steepness up axis (default Z)")
+    parser.add_argument("--slopes", nargs="+", type=float, default=[], metavar="DEG",
+                        help="steepness: slope angles to contour")
+    parser.add_argument("--no-regions", action="store_true",
+                        help="trichotomy: skip the parabolic lines and region meshes")
+    parser.add_argument("--no-render", action="store_true", help="skip the PNG render")
+    parser.add_argument("--no-blend", action="store_true", help="skip saving the .blend")
+
+
+def _analyze_command(args):
+    if args.range_mode == "USER" and (args.min is None or args.max is None):
+        raise cli.CommandError("--range USER needs --min and --max")
+    options = am.Options(property=args.property,
+                         resolution_mode="SPLINE" if args.per_spline else "SPAN",
+                         resolution=args.resolution, range_mode=args.range_mode,
+                         range_min=args.min if args.min is not None else 0.0,
+                         range_max=args.max if args.max is not None else 1.0,
+                         up_axis=args.up, slope_angles=list(args.slopes),
+                         regions=not args.no_regions)
+    try:
+        options.check()
+    except am.AnalysisError as error:
+        raise cli.CommandError(str(error)) from None
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise cli.CommandError(f"cannot write to {args.out!r}: {error.strerror or error}") from None
+    files = _blend_files(args.files) if args.files else [None]
+    stems = {}
+    written = []
+    for path in files:
+        if path is not None:
+            try:
+                bpy.ops.wm.open_mainfile(filepath=str(path))
+            except RuntimeError as error:
+                raise cli.CommandError(f"cannot open {str(path)!r}: {error}") from None
+        context = bpy.context
+        scene = context.scene
+        if args.objects:
+            missing = [n for n in args.objects if n not in bpy.data.objects]
+            if missing:
+                raise cli.CommandError(f"{path or 'scene'}: no object named "
+                                       + ", ".join(map(repr, missing)))
+            objects = [bpy.data.objects[n] for n in args.objects]
+        else:
+            objects = [ob for ob in scene.objects if ob.type == 'SURFACE']
+        stem = (Path(path).stem if path is not None
+                else (Path(bpy.data.filepath).stem if bpy.data.filepath else "scene"))
+        stems[stem] = stems.get(stem, 0) + 1
+        if stems[stem] > 1:
+            stem = f"{stem}_{stems[stem]}"
+        try:
+            run = run_analysis(context, objects, options)
+        except (am.AnalysisError, convert.ConversionError) as error:
+            raise cli.CommandError(f"{path or 'scene'}: {error}") from None
+        for warning in run.warnings:
+            print(f"freeform: warning: {warning}", flush=True)
+        print(f"freeform: {run.message()}", flush=True)
+        try:
+            written += write_outputs(context, run, out / f"{stem}_{options.property.lower()}",
+                                     render=not args.no_render, blend=not args.no_blend)
+        except OSError as error:
+            raise cli.CommandError(f"cannot write to {str(out)!r}: {error.strerror or error}") from None
+    for item in written:
+        print(f"freeform: wrote {item}")
+    return cli.EXIT_OK
+
+
+# ------------------------------------------------------------------ demo
+DEMO_COLLECTION = "Analysis Samples"
+DEMO_ANALYSES = (  # (property, view name, copy name, extra options)
+    ("TRICHOTOMY", "teapot_trichotomy", "Teapot Trichotomy", {}),
+    # ξ is heavy-tailed on the teapot (~1e5 at the rims): a user range shows the body
+    ("CURVATURE_BOUND", "teapot_curvature_bound", "Teapot Curvature Bound",
+     {"range_mode": "USER", "range_min": 0.0, "range_max": 10.0}),
+    ("STEEPNESS", "teapot_steepness", "Teapot Steepness", {"slope_angles": [30.0, 60.0]}),
+)
+
+
+def _legend_after(result_name):
+    """demo.View.after: write the legend beside the render and composite it in."""
+    from ..ui import legend
+
+    def after(path):
+        spec = legend.legend_spec(bpy.data.objects.get(result_name))
+        if spec is None:
+            return []
+        raster = legend.legend_raster(spec)
+        legend_path = path.with_name(path.stem + "_legend.png")
+        colormap.write_png(legend_path, raster)
+        legend.composite_png(path, raster)
+        return [legend_path]
+
+    return after
+
+
+def demo_teapot_analyses(run):
+    """The teapot's trichotomy (with its parabolic lines), curvature bound ξ (exact range)
+    and steepness (with slope bands at 30° and 60°): three linked copies of the sample
+    teapot side by side in "Analysis Samples", one render with its legend each."""
+    from . import demo
+
+    teapot = run.sources["Teapot"][0]
+    collection = demo.fresh_collection(run.scene, DEMO_COLLECTION)
+    summary = run.summary.setdefault("analysis", {})
+    for k, (prop, view, name, extra) in enumerate(DEMO_ANALYSES):
+        copy = teapot.copy()  # shares the curve data: the sample itself is not touched
+        copy.name = name
+        copy.location = (teapot.location.x - 8.0 + 8.0 * k, teapot.location.y - 7.0,
+                         teapot.location.z)
+        collection.objects.link(copy)
+        run.context.view_layer.update()
+        options = am.Options(property=prop, resolution=run.samples_per_span, **extra)
+        result = run_analysis(run.context, [copy], options)
+        source = result.results[0]
+        shown = [source.object]
+        for ob in source.made:
+            if ob.type == 'CURVE':
+                ob.data.bevel_depth = 0.015  # visible in the render
+                shown.append(ob)
+        run.add_view(view, shown, after=_legend_after(source.object.name))
+        summary[view] = source.summary()
+    demo.hide_in_viewport(run.context, collection)
+
+
+DEMO_STEPS = [demo_teapot_analyses]
+
+classes = (FreeformAnalysisSettings, FREEFORM_OT_analyze)
+cli_commands = (
+    cli.Command("analyze", "colour NURBS surfaces by an exact property; writes .blend, PNG "
+                "(with legend) and JSON of the ranges and region areas",
+                _analyze_arguments, _analyze_command),
+)
