@@ -57,8 +57,10 @@ def bezier_patch(ctrl):
 
 
 def teapot(path=TEAPOT_PATH):
-    """The teapot as 32 clamped bicubic splines, one per Bézier patch."""
-    return [bezier_patch(ctrl) for ctrl in teapot_patches(path)]
+    """The teapot as 32 clamped bicubic splines, one per Bézier patch, oriented so that
+    S_u × S_v points out of the pot. Newell's nets point it inwards (their tessellation
+    encloses a negative signed volume), so v is reversed; u keeps the file's order."""
+    return [bezier_patch(ctrl[:, ::-1]) for ctrl in teapot_patches(path)]
 
 
 def wavy_height(x, y):

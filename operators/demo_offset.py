@@ -9,9 +9,7 @@ from .. import core
 from . import convert
 from .offset import offset_objects
 
-# Newell's patches are oriented with S_u x S_v pointing into the pot (the signed volume
-# of their tessellation is -25.9), so an outward offset has a negative distance.
-TEAPOT_DISTANCE = -0.15
+TEAPOT_DISTANCE = 0.15  # outwards: core.samples.teapot() has S_u x S_v pointing out
 TEAPOT_TOLERANCE = 1e-3
 CURVE_DISTANCE = 1.3  # above the wave's smallest radius of curvature (~1.0): loops form
 CURVE_TOLERANCE = 1e-4

@@ -36,7 +36,21 @@ def test_teapot_known_points():
 def test_teapot_splines_interpolate_their_corners():
     for ctrl, spline in zip(samples.teapot_patches(), samples.teapot()):
         corners = spline.grid(np.array([0.0, 1.0]), np.array([0.0, 1.0]))
-        np.testing.assert_allclose(corners, ctrl[[0, -1]][:, [0, -1]], atol=1e-12)
+        # v runs against the file's order (outward normals)
+        np.testing.assert_allclose(corners, ctrl[[0, -1]][:, [-1, 0]], atol=1e-12)
+
+
+def test_teapot_normals_point_outwards():
+    """S_u × S_v points out: the tessellation of all patches encloses a positive volume
+    (divergence theorem, V = 1/3 ∮ p·n dA, summed over triangles)."""
+    t = np.linspace(0.0, 1.0, 41)
+    volume = 0.0
+    for spline in samples.teapot():
+        p = spline.grid(t, t)
+        a, b, c, d = p[:-1, :-1], p[1:, :-1], p[1:, 1:], p[:-1, 1:]
+        for x, y, z in ((a, b, c), (a, c, d)):  # b - a along u, d - a along v
+            volume += np.einsum("...i,...i", x, np.cross(y, z)).sum() / 6.0
+    assert volume == pytest.approx(25.92, rel=1e-2)
 
 
 def _boundary_edges(ctrl):
@@ -52,8 +66,8 @@ def _edge_params(name, t):
 
 
 def test_teapot_patches_meet_along_shared_edges():
-    patches = samples.teapot_patches()
     splines = samples.teapot()
+    patches = [s.coefs for s in splines]  # the nets as oriented for the splines
     t = np.linspace(0.0, 1.0, 9)
     shared = 0
     touching = set()
