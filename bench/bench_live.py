@@ -21,13 +21,10 @@ Run: ``.venv/bin/python bench/bench_live.py [--samples 128] [--repeat 30]``.
 """
 import argparse
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
+from _common import median_ms, occt_slprops  # tools/ (headless) on sys.path
 
 PROPS = ("GAUSSIAN", "MEAN", "CURVATURE_BOUND", "STEEPNESS", "TRICHOTOMY", "TWIST_NORMAL")
 
@@ -37,46 +34,6 @@ class _Quiet:
 
     def step(self, *args, **kwargs):
         pass
-
-
-def median_ms(fn, repeat, setup=None):
-    times = []
-    for _ in range(repeat):
-        if setup is not None:
-            setup()
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * float(np.median(times))
-
-
-def occt_props(surface):
-    try:
-        from OCP.Geom import Geom_BSplineSurface
-        from OCP.GeomLProp import GeomLProp_SLProps
-        from OCP.collections import Array1_double, Array1_int, Array2_gp_Pnt
-        from OCP.gp import gp_Pnt
-    except ImportError:
-        return None
-    s = surface.clamped()
-    cart = s.cartesian_coefs()
-    nu, nv = s.shape
-    poles = Array2_gp_Pnt(1, nu, 1, nv)
-    for i in range(nu):
-        for j in range(nv):
-            poles.SetValue(i + 1, j + 1, gp_Pnt(*map(float, cart[i, j])))
-
-    def knots(k):
-        vals, mult = np.unique(k, return_counts=True)
-        a, m = Array1_double(1, len(vals)), Array1_int(1, len(vals))
-        for i, (x, c) in enumerate(zip(vals, mult)):
-            a.SetValue(i + 1, float(x))
-            m.SetValue(i + 1, int(c))
-        return a, m
-
-    (uk, um), (vk, vm) = knots(s.knots[0]), knots(s.knots[1])
-    geom = Geom_BSplineSurface(poles, uk, vk, um, vm, *s.degrees, False, False)
-    return GeomLProp_SLProps(geom, 2, 1e-12)
 
 
 def occt_grid(props, pid, us, vs):
@@ -120,7 +77,7 @@ def main(argv):
         surface = samples.wavy_surface()
         ob = convert.surface_object_from_spline("Wavy", surface)
         bpy.context.view_layer.update()
-        props = occt_props(convert.splines_from_object(ob, world=True)[0])
+        props = occt_slprops(convert.splines_from_object(ob, world=True)[0], weights=False)
         print(f"bench_live: 10x10 bicubic, {args.samples}x{args.samples} samples, "
               f"median of {args.repeat} (ms)")
         print(f"{'property':<16}{'update':>9}{'handler move':>14}{'handler edit':>14}"

@@ -15,54 +15,12 @@ Surface: the bundled 10×10 bicubic (``core.samples.wavy_surface``). Per propert
 Run: ``.venv/bin/python bench/bench_properties.py [--samples 128] [--repeat 30]``.
 """
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from core import colormap, properties, samples  # noqa: E402
-
-
-def median_ms(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * float(np.median(times))
-
-
-def occt_setup(surface):
-    try:
-        from OCP.Geom import Geom_BSplineSurface
-        from OCP.GeomLProp import GeomLProp_SLProps
-        from OCP.collections import Array1_double, Array1_int, Array2_double, Array2_gp_Pnt
-        from OCP.gp import gp_Pnt
-    except ImportError:
-        return None
-    s = surface.clamped()
-    cart, w = s.cartesian_coefs(), s.weights
-    nu, nv = s.shape
-    poles, weights = Array2_gp_Pnt(1, nu, 1, nv), Array2_double(1, nu, 1, nv)
-    for i in range(nu):
-        for j in range(nv):
-            poles.SetValue(i + 1, j + 1, gp_Pnt(*map(float, cart[i, j])))
-            weights.SetValue(i + 1, j + 1, float(w[i, j]))
-
-    def knots(k):
-        vals, mult = np.unique(k, return_counts=True)
-        a, m = Array1_double(1, len(vals)), Array1_int(1, len(vals))
-        for i, (x, c) in enumerate(zip(vals, mult)):
-            a.SetValue(i + 1, float(x))
-            m.SetValue(i + 1, int(c))
-        return a, m
-
-    (uk, um), (vk, vm) = knots(s.knots[0]), knots(s.knots[1])
-    geom = Geom_BSplineSurface(poles, weights, uk, vk, um, vm, *s.degrees, False, False)
-    return GeomLProp_SLProps(geom, 2, 1e-12)
+from _common import median_ms, occt_slprops  # repository root on sys.path
+from core import colormap, properties, samples
 
 
 def occt_value(props, pid):
@@ -112,7 +70,7 @@ def main(argv=None):
     surface = samples.wavy_surface()
     n = args.samples
     us, vs = np.linspace(0, 1, n), np.linspace(0, 1, n)
-    occt = occt_setup(surface)
+    occt = occt_slprops(surface, weights=True)
     print(f"surface: 10x10 bicubic (core.samples.wavy_surface), live grid {n}x{n}, "
           f"medians of {args.repeat} (OCCT: {args.occt_repeat})")
     head = (f"{'property':20s} {'build ms':>9s} {'exact ms':>9s} {'live ms':>8s} "

@@ -103,6 +103,22 @@ def scene_settings(context):
     return getattr(context.scene, "freeform_analysis", None)
 
 
+def defaults_from_settings(operator, settings, keys):
+    """Copy each of ``keys`` from the scene settings into ``operator`` unless the caller
+    set it (operator invoke: the panel's values are the defaults)."""
+    for key in keys:
+        if not operator.properties.is_property_set(key):
+            setattr(operator, key, getattr(settings, key))
+
+
+def selected_or_active(context):
+    """The selected objects, or the active object alone when nothing is selected."""
+    objects = list(context.selected_objects)
+    if not objects and context.active_object is not None:
+        objects = [context.active_object]
+    return objects
+
+
 # ------------------------------------------------------------------ reading
 def read_surfaces(objects):
     """``(list of (obj, [bivariate world-space Spline]), warnings)``: non-surface objects
@@ -412,15 +428,11 @@ class FREEFORM_OT_analyze(bpy.types.Operator):
     def invoke(self, context, event):
         settings = scene_settings(context)
         if settings is not None:
-            for key in _SHARED:
-                if not self.properties.is_property_set(key):
-                    setattr(self, key, getattr(settings, key))
+            defaults_from_settings(self, settings, _SHARED)
         return self.execute(context)
 
     def execute(self, context):
-        objects = list(context.selected_objects)
-        if not objects and context.active_object is not None:
-            objects = [context.active_object]
+        objects = selected_or_active(context)
         try:
             run = run_analysis(context, objects, _options_from(self))
         except (am.AnalysisError, convert.ConversionError) as error:

@@ -112,9 +112,7 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
         return self.execute(context)
 
     def execute(self, context):
-        objects = list(context.selected_objects)
-        if not objects and context.active_object is not None:
-            objects = [context.active_object]
+        objects = analyze.selected_or_active(context)
         pairs, warnings = analyze.read_surfaces(objects)
         if not pairs:
             self.report({'ERROR'}, "no NURBS surface selected"

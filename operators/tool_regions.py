@@ -153,15 +153,11 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
         if settings is not None:
             if not self.properties.is_property_set("radii"):
                 self.radii = settings.tool_radii
-            for key in ("resolution_mode", "resolution"):
-                if not self.properties.is_property_set(key):
-                    setattr(self, key, getattr(settings, key))
+            analyze.defaults_from_settings(self, settings, ("resolution_mode", "resolution"))
         return self.execute(context)
 
     def execute(self, context):
-        objects = list(context.selected_objects)
-        if not objects and context.active_object is not None:
-            objects = [context.active_object]
+        objects = analyze.selected_or_active(context)
         try:
             radii = analyze.parse_numbers(self.radii, "tool radii")
             if not radii:

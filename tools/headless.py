@@ -14,14 +14,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def load_extension(name="freeform"):
-    """Import the repository root as the package ``name``."""
+    """Import the repository root as the package ``name`` (once: later calls return the
+    module already in ``sys.modules``). Also used by ``tests/blender/conftest.py``."""
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(
         name, ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]  # a failed import leaves no half-initialised package
+        raise
     return module
 
 

@@ -4,7 +4,6 @@ The repository root is the extension package, whatever the clone's folder is cal
 it is loaded from ``ROOT/__init__.py`` under the name ``freeform`` (inside Blender it
 would be ``bl_ext.<repo>.freeform``; relative imports make both work).
 """
-import importlib.util
 import sys
 from pathlib import Path
 
@@ -12,27 +11,15 @@ import bpy
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _import_extension(name="freeform"):
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(
-        name, ROOT / "__init__.py", submodule_search_locations=[str(ROOT)])
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return module
+if str(ROOT / "tools") not in sys.path:
+    sys.path.append(str(ROOT / "tools"))  # appended: tools/build.py shadows nothing
+from headless import load_extension  # noqa: E402 (tools/headless.py, ./run demo's loader)
 
 
 @pytest.fixture(scope="session")
 def freeform_package():
     """The extension package ``freeform`` (imported once per session, not registered)."""
-    return _import_extension()
+    return load_extension()
 
 
 @pytest.fixture

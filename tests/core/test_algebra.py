@@ -13,42 +13,9 @@ except ImportError:
 needs_splipy = pytest.mark.skipif(splipy is None, reason="splipy (test oracle) not installed")
 
 from core import Spline, algebra, basis, normal, rational
+from tests.helpers.random_splines import random_knots, random_spline
 
 SEEDS = range(12)
-
-
-# ----------------------------------------------------------------- generators
-def random_knots(rng, order, n, lo=0.0, hi=1.0, clamped=True, max_mult=None):
-    """Non-uniform knot vector with random interior multiplicities (up to the order)."""
-    count = n - order
-    max_mult = order if max_mult is None else max_mult
-    interior = []
-    while len(interior) < count:
-        value = rng.uniform(lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo))
-        mult = int(rng.integers(1, max_mult + 1))
-        interior.extend([value] * min(mult, count - len(interior)))
-    interior = np.sort(interior)
-    if clamped:
-        return np.concatenate([np.full(order, lo), interior, np.full(order, hi)])
-    left = np.sort(rng.uniform(lo - 1, lo, order - 1))
-    right = np.sort(rng.uniform(hi, hi + 1, order - 1))
-    return np.concatenate([left, [lo], interior, [hi], right])
-
-
-def random_spline(rng, nvar, dim=None, rational=None, orders=None, max_order=8,
-                  extra=5, domain=None, clamped=True, max_mult=None):
-    orders = orders or [int(rng.integers(1, max_order + 1)) for _ in range(nvar)]
-    domain = domain or [(0.0, 1.0)] * nvar
-    shape = [o + int(rng.integers(0, extra + 1)) for o in orders]
-    knots = [random_knots(rng, o, n, lo, hi, clamped, max_mult)
-             for o, n, (lo, hi) in zip(orders, shape, domain)]
-    dim = dim or int(rng.integers(1, 4))
-    rational = bool(rng.integers(0, 2)) if rational is None else rational
-    cart = rng.normal(size=tuple(shape) + (dim,))
-    if rational:
-        w = rng.uniform(0.4, 2.5, size=tuple(shape) + (1,))
-        return Spline(knots, np.concatenate([cart * w, w], axis=-1), True)
-    return Spline(knots, cart)
 
 
 def params(rng, spline, count=150):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core import Spline, basis, bezier, compose
-from test_algebra import random_knots, random_spline
+from tests.helpers.random_splines import random_knots, random_spline
 
 
 def random_curve_in(rng, domain, order, n=None, rational=False, margin=0.0):

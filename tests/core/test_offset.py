@@ -263,9 +263,10 @@ def test_opencascade_exact_offset_surface():
     from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
     from OCP.Geom import Geom_OffsetSurface
     from OCP.gp import gp_Pnt
+    from tests.helpers.occ import occ_surface
     s = wavy_surface()
     d, tol = 0.3, 4e-3
-    exact = Geom_OffsetSurface(_occ_surface(s), d)
+    exact = Geom_OffsetSurface(occ_surface(s), d)
     rng = np.random.default_rng(8)
     u, v = rng.uniform(0.01, 0.99, 150), rng.uniform(0.01, 0.99, 150)
     base = s(u, v)
@@ -287,42 +288,6 @@ def test_opencascade_exact_offset_surface():
 
 def _xyz(p):
     return [p.X(), p.Y(), p.Z()]
-
-
-def _occ_surface(s):
-    from OCP.Geom import Geom_BSplineSurface
-    from OCP.gp import gp_Pnt
-    try:
-        from OCP.TColgp import TColgp_Array2OfPnt as Poles
-        from OCP.TColStd import TColStd_Array1OfInteger as Ints
-        from OCP.TColStd import TColStd_Array1OfReal as Reals
-        from OCP.TColStd import TColStd_Array2OfReal as Reals2
-    except ImportError:   # OCCT 8 bindings: NCollection arrays
-        from OCP.OCP.collections import Array1_double as Reals
-        from OCP.OCP.collections import Array1_int as Ints
-        from OCP.OCP.collections import Array2_double as Reals2
-        from OCP.OCP.collections import Array2_gp_Pnt as Poles
-    cart, w = s.cartesian_coefs(), s.weights
-    nu, nv = s.shape
-    poles, weights = Poles(1, nu, 1, nv), Reals2(1, nu, 1, nv)
-    for i in range(nu):
-        for j in range(nv):
-            poles.SetValue(i + 1, j + 1, gp_Pnt(*map(float, cart[i, j])))
-            weights.SetValue(i + 1, j + 1, float(w[i, j]))
-
-    def knots(k):
-        vals, mult = np.unique(k, return_counts=True)
-        a, m = Reals(1, len(vals)), Ints(1, len(vals))
-        for i, (x, c) in enumerate(zip(vals, mult)):
-            a.SetValue(i + 1, float(x))
-            m.SetValue(i + 1, int(c))
-        return a, m
-
-    (ua, um), (va, vm) = knots(s.knots[0]), knots(s.knots[1])
-    du, dv = s.orders[0] - 1, s.orders[1] - 1
-    if s.rational:
-        return Geom_BSplineSurface(poles, weights, ua, va, um, vm, du, dv)
-    return Geom_BSplineSurface(poles, ua, va, um, vm, du, dv)
 
 
 # ---------------------------------------------------------------- bad input

@@ -14,6 +14,7 @@ import pytest
 from core import Spline, basis
 from core import properties as P
 from core.forms import SurfaceForms
+from tests.helpers.random_splines import random_surface
 
 S2 = math.sqrt(0.5)
 RNG_SEED = 20261212
@@ -95,21 +96,6 @@ def tilted_plane(angle_deg, spin_deg=30.0):
     R = rotation([0, 0, 1], math.radians(spin_deg)) @ rotation([1, 0, 0], math.radians(angle_deg))
     pts = pts @ R.T
     return bilinear(pts[0], pts[1], pts[2], pts[3])
-
-
-def random_surface(rng, orders=(4, 4), shape=(6, 6), rational=True):
-    """A graph-like random B-spline surface with non-uniform knots (and weights)."""
-    knots = [basis.clamped_knots(0.0, 1.0, o, np.sort(rng.uniform(0.1, 0.9, n - o)))
-             for o, n in zip(orders, shape)]
-    gu, gv = basis.greville(knots[0], orders[0]), basis.greville(knots[1], orders[1])
-    X, Y = np.meshgrid(gu * 3, gv * 3, indexing="ij")
-    pts = np.stack([X + rng.normal(scale=0.05, size=X.shape),
-                    Y + rng.normal(scale=0.05, size=X.shape),
-                    rng.normal(scale=0.4, size=X.shape)], -1)
-    if not rational:
-        return Spline(knots, pts)
-    w = rng.uniform(0.5, 2.0, size=X.shape)
-    return Spline(knots, np.concatenate([pts * w[..., None], w[..., None]], -1), True)
 
 
 def fd_normal(s, u, v, h=1e-6):

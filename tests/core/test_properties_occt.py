@@ -9,46 +9,17 @@ import numpy as np
 import pytest
 
 OCP = pytest.importorskip("OCP")
-from OCP.Geom import Geom_BSplineSurface  # noqa: E402
-from OCP.GeomLProp import GeomLProp_SLProps  # noqa: E402
-from OCP.collections import Array1_double, Array1_int, Array2_double, Array2_gp_Pnt  # noqa: E402
-from OCP.gp import gp_Pnt  # noqa: E402
-
-from core import Spline, basis, samples  # noqa: E402
+from core import samples  # noqa: E402
 from core import properties as P  # noqa: E402
+from tests.helpers import random_splines  # noqa: E402
+from tests.helpers.occ import occ_slprops  # noqa: E402
 
 RNG_SEED = 20261213
 
 
-def to_occt(s):
-    s = s.clamped()
-    cart, w = s.cartesian_coefs(), s.weights
-    nu, nv = s.shape
-    poles = Array2_gp_Pnt(1, nu, 1, nv)
-    weights = Array2_double(1, nu, 1, nv)
-    for i in range(nu):
-        for j in range(nv):
-            poles.SetValue(i + 1, j + 1, gp_Pnt(*map(float, cart[i, j])))
-            weights.SetValue(i + 1, j + 1, float(w[i, j]))
-
-    def knots(k):
-        vals, mult = np.unique(k, return_counts=True)
-        a, m = Array1_double(1, len(vals)), Array1_int(1, len(vals))
-        for i, (x, c) in enumerate(zip(vals, mult)):
-            a.SetValue(i + 1, float(x))
-            m.SetValue(i + 1, int(c))
-        return a, m
-
-    (uk, um), (vk, vm) = knots(s.knots[0]), knots(s.knots[1])
-    du, dv = s.degrees
-    if s.rational:
-        return Geom_BSplineSurface(poles, weights, uk, vk, um, vm, du, dv, False, False)
-    return Geom_BSplineSurface(poles, uk, vk, um, vm, du, dv, False, False)
-
-
 def occt_props(s, uv):
     """Per point: K, H, kmax, kmin, normal (3), D1U, D1V, D2U, D2V, DUV (3 each)."""
-    props = GeomLProp_SLProps(to_occt(s), 2, 1e-12)
+    props = occ_slprops(s)
     out = []
     for u, v in uv:
         props.SetParameters(float(u), float(v))
@@ -64,17 +35,8 @@ def occt_props(s, uv):
 
 
 def random_surface(rng, rational, orders=(4, 4), shape=(6, 7)):
-    knots = [basis.clamped_knots(0.0, 1.0, o, np.sort(rng.uniform(0.05, 0.95, n - o)))
-             for o, n in zip(orders, shape)]
-    gu, gv = basis.greville(knots[0], orders[0]), basis.greville(knots[1], orders[1])
-    X, Y = np.meshgrid(gu * 3, gv * 3, indexing="ij")
-    pts = np.stack([X + rng.normal(scale=0.1, size=X.shape),
-                    Y + rng.normal(scale=0.1, size=X.shape),
-                    rng.normal(scale=0.5, size=X.shape)], -1)
-    if not rational:
-        return Spline(knots, pts)
-    w = rng.uniform(0.4, 2.5, size=X.shape)
-    return Spline(knots, np.concatenate([pts * w[..., None], w[..., None]], -1), True)
+    return random_splines.random_surface(rng, orders, shape, rational, knot_range=(0.05, 0.95),
+                                         jitter=0.1, height=0.5, weight_range=(0.4, 2.5))
 
 
 def rel(a, b, scale=None):

@@ -7,39 +7,21 @@ import pytest
 
 from core import Spline
 from core import basis
+from tests.helpers import random_splines
 
 RNG_SEED = 20261212
 
 
 def random_knots(rng, order, n, lo=0.0, hi=1.0, clamped=True):
-    """Non-uniform knot vector with random interior multiplicities up to the order."""
-    count = n - order  # interior knots
-    interior = []
-    while len(interior) < count:
-        value = rng.uniform(lo, hi)
-        mult = int(rng.integers(1, order + 1))
-        interior.extend([value] * min(mult, count - len(interior)))
-    interior = np.sort(interior)
-    if clamped:
-        return np.concatenate([np.full(order, lo), interior, np.full(order, hi)])
-    left = np.sort(rng.uniform(lo - 1, lo, order - 1))
-    right = np.sort(rng.uniform(hi, hi + 1, order - 1))
-    return np.concatenate([left, [lo], interior, [hi], right])
+    """Non-uniform knot vector with random interior multiplicities up to the order,
+    interior knots anywhere in (lo, hi)."""
+    return random_splines.random_knots(rng, order, n, lo, hi, clamped, margin=0.0)
 
 
 def random_spline(rng, nvar, rational=None, dim=None, max_order=8, clamped=True):
-    orders = [int(rng.integers(1, max_order + 1)) for _ in range(nvar)]
-    shape = [o + int(rng.integers(0, 5)) for o in orders]
-    knots = [random_knots(rng, o, n, clamped=clamped) for o, n in zip(orders, shape)]
-    dim = dim or int(rng.integers(1, 4))
-    rational = bool(rng.integers(0, 2)) if rational is None else rational
-    cart = rng.normal(size=tuple(shape) + (dim,))
-    if rational:
-        w = rng.uniform(0.3, 3.0, size=tuple(shape) + (1,))
-        coefs = np.concatenate([cart * w, w], axis=-1)
-    else:
-        coefs = cart
-    return Spline(knots, coefs, rational)
+    return random_splines.random_spline(rng, nvar, dim=dim, rational=rational,
+                                        max_order=max_order, extra=4, clamped=clamped,
+                                        margin=0.0, weight_range=(0.3, 3.0))
 
 
 def random_params(rng, spline, count):

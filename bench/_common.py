@@ -1,0 +1,41 @@
+"""Set-up shared by the bench scripts (not a bench itself: ``./run bench`` skips
+``bench/_*.py``).
+
+Importing it puts the repository root on ``sys.path`` (for ``core`` and the test-only
+OpenCASCADE oracle ``tests.helpers.occ``) and ``tools/`` (for ``headless``).
+"""
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+for _path in (ROOT / "tools", ROOT):
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
+
+
+def median_ms(fn, repeat, setup=None):
+    """Median wall time of ``fn()`` over ``repeat`` runs, in ms; ``setup()`` (untimed)
+    before each run."""
+    times = []
+    for _ in range(repeat):
+        if setup is not None:
+            setup()
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1e3 * float(np.median(times))
+
+
+def occt_slprops(surface, weights=None):
+    """OpenCASCADE's ``GeomLProp_SLProps`` on ``surface`` as a ``Geom_BSplineSurface``
+    (see ``tests.helpers.occ.occ_surface`` for ``weights``), or None without
+    cadquery-ocp."""
+    try:
+        import OCP.GeomLProp  # noqa: F401
+    except ImportError:
+        return None
+    from tests.helpers.occ import occ_slprops
+    return occ_slprops(surface, weights)
