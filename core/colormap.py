@@ -211,7 +211,9 @@ def format_value(value, step=None):
     if 1e-3 <= mag < 1e5:
         decimals = 0
         if step is not None and step > 0:
-            decimals = max(0, int(-np.floor(np.log10(step) + 1e-9)))
+            # enough decimals that the step itself prints exactly (2.5 needs one)
+            decimals = next((d for d in range(7)
+                             if abs(round(step, d) - step) <= 1e-9 * step), 6)
         else:
             decimals = max(0, 3 - int(np.floor(np.log10(mag))))
         text = f"{value:.{min(decimals, 6)}f}"

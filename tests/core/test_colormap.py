@@ -173,3 +173,12 @@ def test_map_values_speed_16k_points():
     for _ in range(10):
         cm.map_values(values, und, "diverging")
     assert (time.perf_counter() - t) / 10 < 0.01
+
+
+def test_tick_labels_keep_the_step_decimals():
+    from core.colormap import format_value, nice_ticks
+    ticks = nice_ticks(0.0, 10.0, 5)
+    np.testing.assert_allclose(ticks, [0, 2.5, 5, 7.5, 10])
+    assert [format_value(t, 2.5) for t in ticks] == ["0", "2.5", "5", "7.5", "10"]
+    assert [format_value(t, 0.02) for t in (0.02, 0.04)] == ["0.02", "0.04"]
+    assert format_value(300.0, 100.0) == "300"
