@@ -21,6 +21,7 @@ from core import Spline, basis  # noqa: E402
 from core.bounds import bernstein  # noqa: E402
 from core.contours import contours  # noqa: E402
 from core.zeros import zeros  # noqa: E402
+from tests.helpers.bernstein_roots import bernstein_from_roots  # noqa: E402
 
 
 def median_ms(fn, repeat):
@@ -34,21 +35,6 @@ def median_ms(fn, repeat):
 
 
 # ------------------------------------------------------------------- test inputs
-def bernstein_from_roots(roots, scale=1.0):
-    """Bernstein coefficients on [0, 1] of scale * prod (t - r), by exact-form products
-    of linear factors (eq. 2.13)."""
-    c = np.array([scale])
-    for r in roots:
-        p = len(c) - 1
-        new = np.zeros(p + 2)
-        lin = (-r, 1.0 - r)
-        for i in range(p + 1):
-            for j in range(2):
-                new[i + j] += c[i] * lin[j] * math.comb(p, i) / math.comb(p + 1, i + j)
-        c = new
-    return c
-
-
 def bezier_curve(c):
     k = len(c)
     return Spline([np.r_[np.zeros(k), np.ones(k)]], c)
