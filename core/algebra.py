@@ -46,9 +46,14 @@ division and ``rational`` build quotients of polynomial splines, the derivative 
 rational spline is its quotient rule (X'w - Xw') / w^2.
 
 Composition (6.2, ``compose``) splits the inner curve where it crosses the outer spline's
-knot lines (Bernstein root finding, ``bezier.roots``) and composes the Bernstein bases of
-each patch with each curve piece by products, batched over all pieces (cubic uv-curve on
-the bicubic 8x8: 0.7-1.3 ms, order 19, exact to 6e-16).
+knot lines (one batched Bernstein root isolation over all (curve piece, knot line) pairs
+of both directions, ``bezier.roots_split``) and composes the Bernstein bases of each
+patch with each curve piece (``bezier.composed_bases``: one matrix product per degree),
+contracted with the patches in two batched matrix products (``bezier.composed_patch``),
+all sub-pieces at once; the knot-dependent parts (levels, extraction blocks, reduction
+rows) are cached plans. Cubic uv-curve on the bicubic 8x8: 0.28-0.35 ms warm (was
+0.8-1.1 ms with per-step Bernstein products and ``bezier.roots``), order 19, exact to
+6e-16; cold ~1.2-1.6 ms, mostly the extraction and reduction plans.
 
 Bad input raises ``ValueError`` saying what does not match: parameter counts, domains
 (equal up to 1e-12 of their width; knot values that close are merged), dimensions,
@@ -792,13 +797,15 @@ def compose(f, g, minimal=True):
     a curve over g's domain, of degree d * (m_0 + ... ) for g of degree d and f of degrees
     m_a (Table 6.1), rational when f or g is.
 
-    g is split where it crosses f's knot lines (the roots of g_a(t) - knot, found by
-    Bernstein subdivision and Newton, ``bezier.roots``); on each piece the Bernstein
-    basis of f's patch is composed with the piece through the recursion
-    B^r_i(c) = (w - c) B^{r-1}_i + c B^{r-1}_{i-1} (eq. 6.2/6.3 in homogeneous form,
-    batched Bernstein products over all pieces), then contracted with the patch's
-    coefficients. ``minimal`` reduces the knot vector to the continuity guaranteed by
-    f and g at each break (min of both); otherwise the result is in C0 Bezier form.
+    g is split where it crosses f's knot lines (the roots of g_a(t) - knot w(t) for all
+    pieces and knot lines of every axis in one batch, ``bezier.roots_split``: sub-interval
+    isolation and Newton, full Bernstein subdivision ``bezier.roots`` for tangencies and
+    multiple roots); on each piece the Bernstein basis of f's patch is composed with the
+    piece through the recursion B^r_i(c) = (w - c) B^{r-1}_i + c B^{r-1}_{i-1} (eq.
+    6.2/6.3 in homogeneous form, ``bezier.composed_bases``, batched over all pieces and
+    axes), then contracted with the patch's coefficients (``bezier.composed_patch``).
+    ``minimal`` reduces the knot vector to the continuity guaranteed by f and g at each
+    break (min of both); otherwise the result is in C0 Bezier form.
     A curve that leaves f's domain raises ValueError (with the parameter where it does)."""
     _require_spline(f, "compose")
     _require_spline(g, "compose")
@@ -815,154 +822,212 @@ def compose(f, g, minimal=True):
     k = f.nvar
     go = g.orders[0]
     d = go - 1
-    glo, ghi, gvals, gmults = _structure(_kb(g.knots[0]), go)
-    gbreaks = np.concatenate([[glo], gvals, [ghi]])
-    ext = _extraction(_kb(g.knots[0]), go, gbreaks.tobytes())
-    G = ext.apply(g.coefs, 0).reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
+    gbreaks, ext, c_g, tol_t = _compose_inner(_kb(g.knots[0]), go)
+    ghi = gbreaks[-1]
+    outer = _compose_outer(tuple(_kb(x) for x in f.knots), f.orders)
+    levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl = outer[:8]
+    widths = dhi - dlo
+    if ext.dense is not None:
+        G = ext.dense @ g.coefs
+    elif ext.index is not None:
+        G = g.coefs[ext.index]
+    else:
+        G = ext.apply(g.coefs, 0)
+    G = G.reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
     S = G.shape[0]
-    W = G[..., -1] if g.rational else np.ones(G.shape[:2])
-    wscale = np.max(np.abs(W))
-    # --- crossings of g_a(t) with the knot lines (and domain ends) of f, per axis
-    fdom = f.domain
-    levels, level_cont, level_axis = [], [], []
-    for a in range(k):
-        lo, hi, vals, mults = _structure(_kb(f.knots[a]), f.orders[a])
-        levels.append(np.concatenate([[lo], vals, [hi]]))
-        level_cont.append(np.concatenate([[_NO_KNOT], _continuity(f.orders[a], mults),
-                                          [_NO_KNOT]]))
-        level_axis.append(np.full(len(vals) + 2, a))
-    lev = np.concatenate(levels)
-    lev_cont = np.concatenate(level_cont)
-    lev_axis = np.concatenate(level_axis)
-    widths = np.array([hi - lo for lo, hi in fdom])
-    # batch (piece, level): coefficients of g_a - level * w
+    # --- crossings of g_a(t) with the knot lines (and domain ends) of f, all axes and
+    # pieces at once: batch (piece, level) of the coefficients of g_a - level * w
     ga = G[:, :, lev_axis]  # (S, go, L)
-    batch = ga - lev[None, None, :] * W[:, :, None]
-    batch = batch.transpose(0, 2, 1)  # (S, L, go)
-    atol = (_SNAP * widths[lev_axis] * wscale)[None, :] + np.zeros((S, 1))
-    lo_c = batch.min(axis=2)
-    hi_c = batch.max(axis=2)
-    touch = (lo_c <= atol) & (hi_c >= -atol)
+    if g.rational:
+        W = G[..., -1]
+        batch = ga - lev * W[:, :, None]
+        wscale = np.max(np.abs(W))
+    else:
+        batch = ga - lev
+        wscale = 1.0
+    atol = _SNAP * widths[lev_axis] * wscale  # (L,)
+    touch = (batch.min(axis=1) <= atol) & (batch.max(axis=1) >= -atol)
     pi, li = np.nonzero(touch)
-    owner, r = _bez.roots(batch[pi, li], atol[pi, li])
+    owner, r = _bez.roots_split(batch[pi, :, li], atol[li])
     # --- breaks: g's own breaks with its continuity, plus the crossings
-    t_g = gbreaks
-    c_g = np.concatenate([[_NO_KNOT], _continuity(go, gmults), [_NO_KNOT]])
     piece = pi[owner]
     t_r = gbreaks[piece] + r * (gbreaks[piece + 1] - gbreaks[piece])
     c_r = lev_cont[li[owner]]
-    t_all = np.concatenate([t_g, t_r])
+    t_all = np.concatenate([gbreaks, t_r])
     c_all = np.concatenate([c_g, c_r])
-    src = np.concatenate([np.zeros(len(t_g), dtype=int), np.ones(len(t_r), dtype=int)])
-    order_idx = np.lexsort((src, t_all))
+    # stable sort by t: g's own breaks first among equal values
+    order_idx = np.argsort(t_all, kind="stable")
     t_all, c_all = t_all[order_idx], c_all[order_idx]
-    tol_t = _SNAP * (ghi - glo)
-    new_group = np.concatenate([[True], np.diff(t_all) > tol_t])
-    group = np.cumsum(new_group) - 1
+    new_group = np.empty(len(t_all), dtype=bool)
+    new_group[0] = True
+    np.greater(t_all[1:] - t_all[:-1], tol_t, out=new_group[1:])
     breaks = t_all[new_group]  # first of each group: g's own break when there is one
-    cont = np.full(len(breaks), _NO_KNOT)
-    np.minimum.at(cont, group, c_all)
+    if len(breaks) == len(t_all):
+        cont = c_all
+    else:
+        cont = np.minimum.reduceat(c_all, np.flatnonzero(new_group))
     breaks[-1] = ghi  # the domain end stays exact
     # --- g's pieces on the new breaks: blossoms of the original pieces (exact splits)
     M = len(breaks) - 1
     mids = 0.5 * (breaks[:-1] + breaks[1:])
-    src_piece = np.clip(np.searchsorted(gbreaks, mids, side="right") - 1, 0, S - 1)
+    src_piece = np.minimum(np.maximum(np.searchsorted(gbreaks, mids, side="right") - 1, 0),
+                           S - 1)
     a0, a1 = gbreaks[src_piece], gbreaks[src_piece + 1]
     s0 = (breaks[:-1] - a0) / (a1 - a0)
     s1 = (breaks[1:] - a0) / (a1 - a0)
     if d > 0:
-        rr = np.arange(go)
-        args = np.where(np.arange(d)[None, :] < (d - rr)[:, None], 0.0, 1.0)  # (go, d)
-        # blossom arguments per (sub-piece, coefficient): s0 where 0, s1 where 1
-        full = s0[:, None, None] + (s1 - s0)[:, None, None] * args[None]
-        Wb = _bez.blossom_weights(np.zeros(M * go), np.ones(M * go),
-                                  full.reshape(M * go, d)).reshape(M, go, go)
-        Gs = np.einsum("mrk,mkc->mrc", Wb, G[src_piece])
+        # coefficient r of a sub-piece: the blossom at d - r arguments s0 and r at s1
+        Gs = np.matmul(_bez.split_weights(s0, s1, go), G[src_piece])
     else:
         Gs = G[src_piece]
-    Ws = Gs[..., -1] if g.rational else np.ones(Gs.shape[:2])
     # --- patch of f under every sub-piece (from its midpoint)
-    Dg = Gs.shape[2]
-    mid_h = _bez.evaluate(Gs.transpose(0, 2, 1).reshape(M * Dg, go),
-                          np.full(M * Dg, 0.5)).reshape(M, Dg)
-    mid = mid_h[:, :k] / mid_h[:, -1:] if g.rational else mid_h
-    spans = []
+    mid = _half_basis(go) @ Gs  # (M, Dg)
+    if g.rational:
+        Ws = Gs[..., -1]
+        mid = mid[:, :k] / mid[:, -1:]
+    tol = 1e-9 * widths
+    bad = (mid < dlo - tol) | (mid > dhi + tol)
+    if bad.any():
+        a = int(np.argmax(bad.any(axis=0)))
+        i = int(np.argmax(bad[:, a]))
+        raise ValueError(
+            f"compose: the curve leaves the outer spline's domain on axis {a}: "
+            f"g({mids[i]:.6g}) = {mid[i, a]:.6g} outside [{dlo[a]}, {dhi[a]}]")
+    spans = np.empty((k, M), dtype=int)
     for a in range(k):
-        lo, hi = fdom[a]
-        tol = 1e-9 * (hi - lo)
-        bad = (mid[:, a] < lo - tol) | (mid[:, a] > hi + tol)
-        if np.any(bad):
-            i = int(np.argmax(bad))
-            raise ValueError(
-                f"compose: the curve leaves the outer spline's domain on axis {a}: "
-                f"g({mids[i]:.6g}) = {mid[i, a]:.6g} outside [{lo}, {hi}]")
-        spans.append(np.clip(np.searchsorted(levels[a], mid[:, a], side="right") - 1,
-                             0, len(levels[a]) - 2))
-    fpl = [_extraction(_kb(f.knots[a]), f.orders[a], levels[a].tobytes()) for a in range(k)]
-    F = _pieces_of(f.coefs, fpl, f.orders)  # (prod S_a, k.., Df)
-    flat = spans[0]
-    for a in range(1, k):
-        flat = flat * (len(levels[a]) - 1) + spans[a]
-    P = F[flat]  # (M, k_0[, k_1], Df)
+        np.subtract(np.searchsorted(levels[a], mid[:, a], side="right"), 1, out=spans[a])
+    np.maximum(spans, 0, out=spans)
+    np.minimum(spans, (offs[1:] - offs[:-1] - 2)[:, None], out=spans)
+    blocks = outer[8]
+    if blocks is not None:
+        # only the patches under the sub-pieces: E_u[span_u] C E_v[span_v]^T
+        Df = f.coefs.shape[-1]
+        X = np.matmul(blocks[0][spans[0]], f.coefs.reshape(f.coefs.shape[0], -1))
+        if k == 2:
+            X = X.reshape(M, f.orders[0], f.coefs.shape[1], Df)
+            P = np.matmul(blocks[1][spans[1]][:, None], X)  # (M, k_0, k_1, Df)
+        else:
+            P = X
+    else:
+        F = _pieces_of(f.coefs, fpl, f.orders)  # (prod S_a, k.., Df)
+        flat = spans[0]
+        if k == 2:
+            flat = flat * (len(levels[1]) - 1) + spans[1]
+        P = F[flat]  # (M, k_0[, k_1], Df)
     out_rational = f.rational or g.rational
     if g.rational and not f.rational:
         P = np.concatenate([P, np.ones(P.shape[:-1] + (1,))], axis=-1)
-    Df = P.shape[-1]
     # --- composed Bernstein bases per axis, U_a (M, m_a d + 1, m_a + 1), by the recursion
-    # B^r_i = (w - c) B^{r-1}_i + c B^{r-1}_{i-1}; axes of equal order share the batch
-    bases = [None] * k
-    by_order = {}
-    for a in range(k):
-        by_order.setdefault(f.orders[a], []).append(a)
-    for order_a, axes in by_order.items():
-        cs = []
-        for a in axes:
-            lo, hi = levels[a][spans[a]], levels[a][spans[a] + 1]
-            cbar = (Gs[:, :, a] - lo[:, None] * Ws) / (hi - lo)[:, None]
-            cs.append(np.stack([Ws - cbar, cbar], axis=-1))  # (M, go, 2)
-        XY = np.concatenate(cs, axis=0)
-        B = np.ones((XY.shape[0], 1, 1))
-        for rdeg in range(1, order_a):
-            B = _bez.product(XY, B, _recursion_form(rdeg))
-        for j, a in enumerate(axes):
-            bases[a] = B[j * M:(j + 1) * M]
+    # B^r_i = (w - c) B^{r-1}_i + c B^{r-1}_{i-1} (c = g_a mapped to [0, 1] of the patch,
+    # homogeneous); axes of equal order share the batch
+    idx = offs[:k, None] + spans
+    lo, hi = lev[idx].T, lev[idx + 1].T  # (M, k)
+    if g.rational:
+        Wk = Ws[:, :, None]
+        cbar = (Gs[:, :, :k] - lo[:, None, :] * Wk) / (hi - lo)[:, None, :]  # (M, go, k)
+    else:
+        Wk = 1.0
+        cbar = (Gs[:, :, :k] - lo[:, None, :]) / (hi - lo)[:, None, :]
+    XY = np.stack([Wk - cbar, cbar], axis=-1).transpose(2, 0, 1, 3)  # (k, M, go, 2)
+    if k == 1 or f.orders[0] == f.orders[1]:
+        B = _bez.composed_bases(XY.reshape(k * M, go, 2), f.orders[0])
+        bases = [B[a * M:(a + 1) * M] for a in range(k)]
+    else:
+        bases = [_bez.composed_bases(XY[a], f.orders[a]) for a in range(k)]
     # --- contract with the patch coefficients: sum_ij P_ij U_i(t) V_j(t)
-    R = np.einsum("mtj,m...je->mt...e", bases[k - 1], P)  # (M, T, [k_0,] Df)
     if k == 2:
-        k0 = f.orders[0]
-        R = _bez.product(bases[0], R.reshape(M, R.shape[1], k0 * Df),
-                         _contract_form(k0, Df))
+        R = _bez.composed_patch(bases[0], bases[1], P)  # (M, T, Df)
+    else:
+        R = np.matmul(bases[0], P)
     order = R.shape[1]
     D = order - 1
-    mults = np.clip(D - cont[1:-1], 1, D + 1)
+    mults = np.minimum(np.maximum(D - cont[1:-1], 1), D + 1)
     if not minimal:
         mults = np.maximum(mults, max(D, 1))
-    knots = _knot_vector(breaks, mults, order)
-    piece, Wr = _bez.reduction_rows(breaks, knots, order)
-    coefs = np.einsum("nk,nkd->nd", Wr, R[piece])
+    knots, index, mat, piece, Wr = _compose_reduction(breaks.tobytes(), order,
+                                                      mults.astype(int).tobytes())
+    if index is not None:
+        coefs = R.reshape(M * order, -1)[index]
+    elif mat is not None:
+        coefs = mat @ R.reshape(M * order, -1)
+    else:
+        coefs = np.einsum("nk,nkd->nd", Wr, R[piece])
+    knots = knots.copy()
     return _make([knots], coefs, out_rational)
 
 
-@lru_cache(maxsize=64)
-def _recursion_form(r):
-    """Form (2, r, r + 1) of B^r_i = Y B^{r-1}_i + X B^{r-1}_{i-1} over (Y, X) x B^{r-1}."""
-    F = np.zeros((2, r, r + 1))
-    i = np.arange(r)
-    F[0, i, i] = 1.0
-    F[1, i, i + 1] = 1.0
-    F.setflags(write=False)
-    return F
+@lru_cache(maxsize=256)
+def _compose_inner(kb, order):
+    """Plan of an inner curve's knots for ``compose``: its breaks, the Bezier extraction
+    map, the continuity at each break (domain ends unlimited), the break merging
+    tolerance."""
+    lo, hi, vals, mults = _structure(kb, order)
+    breaks = np.concatenate([[lo], vals, [hi]])
+    cont = np.concatenate([[_NO_KNOT], _continuity(order, mults), [_NO_KNOT]])
+    return (_frozen(breaks), _extraction(kb, order, breaks.tobytes()), _frozen(cont),
+            _SNAP * (hi - lo))
 
 
-@lru_cache(maxsize=64)
-def _contract_form(ka, cols):
-    """Form (ka, ka * cols, cols): sum_i U_i R_(i, c)."""
-    F = np.zeros((ka, ka * cols, cols))
-    i = np.arange(ka)[:, None]
-    c = np.arange(cols)[None, :]
-    F[i, i * cols + c, c] = 1.0
-    F.setflags(write=False)
-    return F
+@lru_cache(maxsize=256)
+def _compose_outer(kbs, orders):
+    """Plan of an outer spline's knots for ``compose``: per axis its levels (domain ends
+    and interior knot values), then all levels concatenated with their continuity and
+    axis, the offsets of each axis in them, the domain ends, and the Bezier extraction
+    maps per axis."""
+    levels, conts, axes = [], [], []
+    for a, (kb, o) in enumerate(zip(kbs, orders)):
+        lo, hi, vals, mults = _structure(kb, o)
+        levels.append(_frozen(np.concatenate([[lo], vals, [hi]])))
+        conts.append(np.concatenate([[_NO_KNOT], _continuity(o, mults), [_NO_KNOT]]))
+        axes.append(np.full(len(vals) + 2, a))
+    offs = np.concatenate([[0], np.cumsum([len(x) for x in levels])])
+    dlo = np.array([x[0] for x in levels])
+    dhi = np.array([x[-1] for x in levels])
+    fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
+    # the same maps as dense blocks (spans, order, n) when small, to extract only the
+    # patches a composition needs
+    blocks = []
+    for m, o, x in zip(fpl, orders, levels):
+        if m.m * m.n > _DENSE_LIMIT:
+            blocks = None
+            break
+        dense = m.dense if m.dense is not None else m.apply(np.eye(m.n), 0)
+        blocks.append(_frozen(np.ascontiguousarray(dense).reshape(len(x) - 1, o, m.n)))
+    return (tuple(levels), _frozen(np.concatenate(levels)), _frozen(np.concatenate(conts)),
+            _frozen(np.concatenate(axes)), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
+            None if blocks is None else tuple(blocks))
+
+
+@lru_cache(maxsize=16)
+def _half_basis(go):
+    """Bernstein basis of order go at 1/2."""
+    return _frozen(_bez.bernstein(go, [0.5])[0])
+
+
+@lru_cache(maxsize=256)
+def _compose_reduction(breaks_b, order, mults_b):
+    """Knot vector and dual-functional rows (``bezier.reduction_rows``) of a composed
+    curve, cached by its breaks and multiplicities (a knot plan, as in the products):
+    (knots, index, matrix, piece, W): a gather ``index`` into the stacked pieces when
+    every row is a copy, else the dense matrix when small, else the rows."""
+    breaks = _arr(breaks_b)
+    knots = _knot_vector(breaks, np.frombuffer(mults_b, dtype=int), order)
+    piece, W = _bez.reduction_rows(breaks, knots, order)
+    n = W.shape[0]
+    cols = piece[:, None] * order + np.arange(order)[None, :]
+    index = mat = None
+    if np.all((W == 0.0) | (W == 1.0)) and np.all(np.count_nonzero(W, axis=1) == 1):
+        index = _frozen(cols[np.arange(n), np.argmax(W, axis=1)])
+    elif n * (len(breaks) - 1) * order <= _DENSE_LIMIT:
+        mat = np.zeros((n, (len(breaks) - 1) * order))
+        np.put_along_axis(mat, cols, W, axis=1)
+        mat = _frozen(mat)
+    return _frozen(knots), index, mat, _frozen(piece), _frozen(W)
+
+
+def _frozen(x):
+    x.setflags(write=False)
+    return x
 
 
 def _clear_caches():

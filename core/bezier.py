@@ -20,7 +20,12 @@ Kernels:
   polynomial given by its Bezier pieces, on any knot vector the pieces are smooth enough
   for (dual functionals: a coefficient is the blossom of any one piece under its support);
 - ``subdivide``, ``evaluate``, ``roots``: de Casteljau subdivision and Bernstein root finding
-  (subdivision until one sign change isolates a root, then safeguarded Newton).
+  (subdivision until one sign change isolates a root, then safeguarded Newton);
+  ``roots_split``: the same roots with one split into 32 sub-intervals for the common
+  case of simple, separated roots (``roots`` for the rest);
+- composition (``core.algebra.compose``): ``composed_bases`` (Bernstein bases composed
+  with curve pieces), ``composed_patch`` (their contraction with patches),
+  ``split_weights`` (restriction of pieces to sub-intervals).
 """
 from functools import lru_cache
 
@@ -30,7 +35,8 @@ from numpy.lib.stride_tricks import as_strided
 __all__ = ["binomials", "product_weights", "product", "elevation_matrix", "elevate",
            "derivative", "halving_matrices", "halve", "multiply", "elevate_to",
            "elevate_common", "corners", "bernstein", "blossom_weights", "reduction_rows",
-           "reduction_matrix", "subdivide", "evaluate", "roots"]
+           "reduction_matrix", "subdivide", "evaluate", "roots", "roots_split",
+           "composed_bases", "composed_patch", "split_weights"]
 
 
 def _frozen(array):
@@ -606,3 +612,218 @@ def _newton_bracketed(c, steps=60):
             good = (df != 0) & (newton >= a) & (newton <= b)
             return np.where(good, newton, t)
     return t
+
+
+# ------------------------------------------------------------ composition kernels
+# (core.algebra.compose, thesis 6.2): small constant tensors cached by their sizes, so
+# that each step over a batch of pieces is one broadcast product and one matrix product.
+
+@lru_cache(maxsize=64)
+def _basis_step(go, T, r):
+    """Matrix (go * 2 * T * r, (T + go - 1) * (r + 1)) of one step of the recursion
+    B^r_i = Y B^{r-1}_i + X B^{r-1}_{i-1} on Bernstein coefficients: rows (a, c, t, i)
+    of the outer product of (Y, X) (order go, c = 0 for Y) and B^{r-1} (order T, index
+    i < r), columns (s, i') of B^r (order T + go - 1), weights of eq. 2.12."""
+    d = go - 1
+    K = T + d
+    w = product_weights(go, T).reshape(go, T, K)  # w[a, t, a + t]
+    G = np.zeros((go, 2, T, r, K, r + 1))
+    i = np.arange(r)
+    for c in (0, 1):
+        G[:, c, :, i, :, i + c] = w[None]
+    return _frozen(np.ascontiguousarray(G.reshape(go * 2 * T * r, K * (r + 1))))
+
+
+def composed_bases(XY, order):
+    """Bernstein bases of degree order - 1 composed with curve pieces: ``XY`` (N, go, 2)
+    holds per piece the coefficients of Y = w - c and X = c (c the curve's coordinate
+    mapped to [0, 1] of the patch, w its weight, 1 for a polynomial curve); returns
+    (N, (order - 1) (go - 1) + 1, order), the coefficients of
+    B_i(c / w) w^(order - 1) = C(p, i) X^i Y^(p - i) for i < order, by the recursion
+    B^r_i = Y B^{r-1}_i + X B^{r-1}_{i-1} (eq. 6.2/6.3, homogeneous), one matrix
+    product per degree."""
+    N, go, _ = XY.shape
+    if order == 1:
+        return np.ones((N, 1, 1))
+    B = XY
+    T = go
+    for r in range(2, order):
+        O = XY[:, :, :, None, None] * B[:, None, None, :, :]  # (N, go, 2, T, r)
+        B = (O.reshape(N, -1) @ _basis_step(go, T, r)).reshape(N, T + go - 1, r + 1)
+        T += go - 1
+    return B
+
+
+def composed_patch(U, V, P):
+    """Sum_ij P_ij U_i V_j per piece, in Bernstein form: ``U`` (N, Tu, k0) and ``V``
+    (N, Tv, k1) the composed bases along u and v (``composed_bases``), ``P`` (N, k0, k1,
+    E) the patches' coefficients; returns (N, Tu + Tv - 1, E) (eq. 2.13 for the final
+    products U_i V_j, contracted first with the patch: two batched matrix products and one
+    with the weights of eq. 2.12)."""
+    N, Tu, k0 = U.shape
+    Tv = V.shape[1]
+    E = P.shape[-1]
+    Z = np.matmul(V[:, None], P)  # (N, k0, Tv, E): sum_j V_bj P_ij
+    Y = np.matmul(U, Z.reshape(N, k0, Tv * E)).reshape(N, Tu * Tv, E)
+    return np.matmul(_product_tensor(Tu, Tv)[1], Y)  # (N, Tu + Tv - 1, E)
+
+
+def roots_split(coefs, atol=0.0, parts=32):
+    """``roots`` for batches where most polynomials have simple, well separated roots:
+    every polynomial is cut into ``parts`` equal intervals at once (one matrix product);
+    where each interval is either free of sign changes or isolates one (a single sign
+    change with non-zero ends), the roots are the zero ends of the former and the Newton
+    roots (``_newton_isolated``) of the latter; every other polynomial (multiple roots,
+    tangencies, clusters, zero ends inside a crossing) goes through ``roots``. Same
+    output convention as ``roots``: (owner, t) sorted, duplicates removed."""
+    coefs = np.asarray(coefs, dtype=float)
+    M, k = coefs.shape
+    tol_all = np.asarray(atol, dtype=float)
+    if tol_all.shape != (M,):
+        tol_all = np.broadcast_to(tol_all, (M,))
+    if M == 0:
+        return np.zeros(0, dtype=int), np.zeros(0)
+    # coefficients on the sub-intervals, laid out (k, parts, M): reductions over the
+    # coefficient index are then element-wise operations on contiguous rows
+    c = (_split_matrix_t(k, parts) @ coefs.T).reshape(k, parts, M)
+    c[0, 1:] = c[-1, :-1]  # shared ends bitwise equal (the value at the division point)
+    # signs beyond the tolerance; an interval isolates one root when its signs are
+    # monotone between non-zero ends of opposite sign (every positive coefficient on one
+    # side of every negative one: one sign change); other crossings are left to roots
+    sg = (c > tol_all).view(np.int8) - (c < -tol_all).view(np.int8)
+    lo_s, hi_s = sg.min(axis=0), sg.max(axis=0)
+    crossing = (hi_s - lo_s) == 2
+    if k > 2:
+        step = sg[1:] - sg[:-1]
+        monotone = (step.min(axis=0) >= 0) | (step.max(axis=0) <= 0)
+    else:
+        monotone = True
+    single = (sg[0] * sg[-1] < 0) & monotone
+    hard = (crossing & ~single).any(axis=0)  # (M,)
+    easy = ~hard
+    behind = (hi_s != lo_s) & ~crossing & easy  # one sign, not all zero
+    p_lo, o_lo = np.nonzero(behind & (sg[0] == 0))
+    p_hi, o_hi = np.nonzero(behind & (sg[-1] == 0))
+    p_s, o_s = np.nonzero(single & easy)
+    found_o = [o_lo, o_hi, o_s]
+    found_t = [p_lo / parts, (p_hi + 1) / parts]
+    found_t.append((p_s + _newton_isolated(c[:, p_s, o_s].T)) / parts if o_s.size
+                   else np.zeros(0))
+    if np.any(hard):
+        rows = np.flatnonzero(hard)
+        o_h, t_h = roots(coefs[rows], tol_all[rows])
+        found_o.append(rows[o_h])
+        found_t.append(t_h)
+    o = np.concatenate(found_o)
+    t = np.concatenate(found_t).astype(float)
+    if o.size == 0:
+        return o.astype(int), t
+    order = np.lexsort((t, o))
+    o, t = o[order], t[order]
+    keep = np.empty(len(o), dtype=bool)
+    keep[0] = True
+    keep[1:] = (o[1:] != o[:-1]) | (t[1:] > t[:-1])
+    return o[keep], t[keep]
+
+
+@lru_cache(maxsize=64)
+def _split_matrix_t(k, parts):
+    """``_split_matrix`` transposed with its columns in (coefficient, part) order:
+    (k * parts, k), for sub-interval coefficients laid out (k, parts, M)."""
+    S = _split_matrix(k, parts).reshape(k, parts, k).transpose(2, 1, 0)
+    return _frozen(np.ascontiguousarray(S.reshape(k * parts, k)))
+
+
+@lru_cache(maxsize=16)
+def _exponents(k):
+    """Exponents 0..k-1 (floats) and 1..k-1 of the power form of order k."""
+    e = np.arange(k, dtype=float)
+    return _frozen(e), _frozen(e[1:].copy())
+
+
+@lru_cache(maxsize=16)
+def _power_matrix(k):
+    """Matrix (k, k): Bernstein coefficients of order k to power coefficients on [0, 1]
+    (``coefs @ matrix``), a_j = sum_i c_i C(p, j) C(j, i) (-1)^(j - i) for i <= j."""
+    p = k - 1
+    i = np.arange(k)[:, None]
+    j = np.arange(k)[None, :]
+    jc = np.maximum(j, i)
+    Cji = np.array([[binomials(jj)[ii] if ii <= jj else 0.0 for jj in range(k)]
+                    for ii in range(k)])
+    mat = np.where(i <= j, binomials(p)[jc] * Cji * (-1.0) ** (j - i), 0.0)
+    return _frozen(mat)
+
+
+def _newton_isolated(c, max_power=6):
+    """The single root in [0, 1] of each row of c (M, d+1) whose coefficients change sign
+    once between non-zero end values: Newton from the secant point of the end values on
+    the power form (few operations per step; low degrees only), polished by one Newton
+    step on the Bernstein form (de Casteljau); rows that do not converge inside [0, 1]
+    go through the safeguarded ``_newton_bracketed``."""
+    M, k = c.shape
+    if k > max_power or k < 2:
+        return _newton_bracketed(c)
+    f0 = c[:, 0]
+    t = f0 / (f0 - c[:, -1])
+    a = c @ _power_matrix(k)
+    e, e1 = _exponents(k)
+    da = a[:, 1:] * e1
+    add = np.add.reduce
+    for _ in range(10):
+        T = t[:, None] ** e
+        df = add(da * T[:, :-1], axis=1)
+        step = np.divide(add(a * T, axis=1), df, out=np.full(M, np.inf), where=df != 0)
+        t = t - step
+        if np.abs(step).max() <= 1e-6:  # quadratic: the polishing step below ends it
+            break
+    f, df = evaluate(c, t, derivative=True)
+    new = t - np.divide(f, df, out=np.full(M, np.inf), where=df != 0)
+    bad = ~((np.abs(new - t) <= 1e-6) & (new >= 0.0) & (new <= 1.0))
+    if np.any(bad):
+        new[bad] = _newton_bracketed(c[bad])
+    return new
+
+
+@lru_cache(maxsize=16)
+def _split_tables(go):
+    """Index and weight tables of ``split_weights`` for order go: Q-index (go, go) and
+    binomials (go, go) of the s0 factors (row r: degree d - r), the same for s1 (row r:
+    degree r), and the convolution (go * go, go)."""
+    d = go - 1
+    r = np.arange(go)[:, None]
+    j = np.arange(go)[None, :]
+    q0 = d - r
+    ok0 = j <= q0
+    idx0 = np.where(ok0, q0 - j, 0)
+    K0 = np.where(ok0, [[binomials(int(q))[min(int(jj), int(q))] for jj in range(go)]
+                        for q in q0[:, 0]], 0.0)
+    ok1 = j <= r
+    idx1 = np.where(ok1, r - j, 0)
+    K1 = np.where(ok1, [[binomials(int(rr))[min(int(jj), int(rr))] for jj in range(go)]
+                        for rr in r[:, 0]], 0.0)
+    conv = np.zeros((go, go, go))
+    a = np.arange(go)
+    ii = a[:, None] + a[None, :]
+    ok = ii < go
+    conv[np.nonzero(ok)[0], np.nonzero(ok)[1], ii[ok]] = 1.0
+    return (_frozen(idx0), _frozen(K0), _frozen(idx1), _frozen(K1),
+            _frozen(conv.reshape(go * go, go)))
+
+
+def split_weights(s0, s1, order):
+    """Matrices (N, order, order) taking the Bezier coefficients of a piece on [0, 1] to
+    those of its restriction to [s0, s1] (N each, inside [0, 1]): row r is the blossom
+    at d - r arguments s0 and r arguments s1, as the product of
+    ((1 - s0) + s0 z)^(d - r) and ((1 - s1) + s1 z)^r (sums of positive terms)."""
+    s0 = np.asarray(s0, dtype=float)
+    s1 = np.asarray(s1, dtype=float)
+    N = s0.shape[0]
+    if order == 1:
+        return np.ones((N, 1, 1))
+    idx0, K0, idx1, K1, conv = _split_tables(order)
+    e = _exponents(order)[0]
+    A0 = (s0[:, None] ** e)[:, None, :] * ((1.0 - s0)[:, None] ** e)[:, idx0] * K0
+    A1 = (s1[:, None] ** e)[:, None, :] * ((1.0 - s1)[:, None] ** e)[:, idx1] * K1
+    O = A0[:, :, :, None] * A1[:, :, None, :]  # (N, r, j, l)
+    return (O.reshape(N * order, order * order) @ conv).reshape(N, order, order)

@@ -238,3 +238,68 @@ def test_subdivision_and_evaluation():
     np.testing.assert_allclose(bezier.evaluate(left, x), bezier.evaluate(c, s * x), atol=1e-14)
     np.testing.assert_allclose(bezier.evaluate(right, x),
                                bezier.evaluate(c, s + (1 - s) * x), atol=1e-14)
+
+
+def test_split_roots_agree_with_subdivision_roots():
+    rng = np.random.default_rng(4242)
+    for k in range(1, 9):
+        c = rng.normal(size=(400, k))
+        c[:40] = c[:40].round(1)  # exact zeros, roots at ends and double roots
+        c[40:60, 0] = 0.0
+        c[60:80] = np.outer(rng.normal(size=20), [1.0, -1.0, 1.0, -1.0, 1.0, 1.0, 1.0, 1.0][:k])
+        o1, t1 = bezier.roots(c, 1e-14)
+        o2, t2 = bezier.roots_split(c, 1e-14)
+        assert np.array_equal(o1, o2)
+        assert np.max(np.abs(t1 - t2), initial=0.0) <= 1e-12
+    o, t = bezier.roots_split(np.zeros((0, 4)))
+    assert o.size == 0 and t.size == 0
+    # a tangency and a double root go through the full subdivision
+    c = np.array([[0.25, -0.25, 0.25], [1.0, -0.5, 0.25], [1.0, -1.0, 1.0]])
+    o1, t1 = bezier.roots(c)
+    o2, t2 = bezier.roots_split(c)
+    assert list(o2) == list(o1) and list(o2)[:1] == [0]
+    assert np.allclose(t1, t2, rtol=0.0, atol=1e-12)
+
+
+def test_composed_bases_and_patch_match_pointwise_evaluation():
+    rng = np.random.default_rng(99)
+    ts = np.linspace(0.0, 1.0, 11)
+    for go in (1, 2, 4):
+        for order in (1, 2, 3, 5):
+            c = rng.uniform(0.0, 1.0, (6, go))
+            XY = np.stack([1.0 - c, c], axis=-1)
+            U = bezier.composed_bases(XY, order)
+            assert U.shape == (6, (order - 1) * (go - 1) + 1, order)
+            got = np.einsum("sa,nai->nsi", bezier.bernstein(U.shape[1], ts), U)
+            cv = np.einsum("sa,na->ns", bezier.bernstein(go, ts), c)
+            want = np.stack([bezier.bernstein(order, row) for row in cv])
+            assert np.max(np.abs(got - want)) <= 1e-13
+    U, V = rng.normal(size=(3, 7, 3)), rng.normal(size=(3, 10, 4))
+    P = rng.normal(size=(3, 3, 4, 2))
+    R = bezier.composed_patch(U, V, P)
+    Uv = np.einsum("sa,nai->nsi", bezier.bernstein(7, ts), U)
+    Vv = np.einsum("sb,nbj->nsj", bezier.bernstein(10, ts), V)
+    want = np.einsum("nsi,nsj,nije->nse", Uv, Vv, P)
+    assert np.max(np.abs(np.einsum("sk,nke->nse", bezier.bernstein(16, ts), R) - want)) <= 1e-12
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_large_surface_and_many_crossings(rational):
+    """Sizes past the dense fast paths: patch extraction by the banded maps and the
+    reduction by rows (hundreds of sub-pieces)."""
+    rng = np.random.default_rng(31 + rational)
+    nu, nv = 300, 6
+    ku = basis.uniform_knots(0.0, 1.0, 4, nu)
+    kv = basis.uniform_knots(0.0, 1.0, 3, nv)
+    coefs = rng.normal(size=(nu, nv, 3))
+    if rational:
+        coefs = np.concatenate([coefs, rng.uniform(0.5, 2.0, (nu, nv, 1))], axis=-1)
+    S = Spline([ku, kv], coefs, rational)
+    n = 40
+    pts = np.stack([np.linspace(0.02, 0.98, n), np.where(np.arange(n) % 2, 0.95, 0.05)], -1)
+    C = Spline([basis.uniform_knots(0.0, 1.0, 4, n)], pts)
+    t = rng.uniform(0, 1, 400)
+    for minimal in (True, False):
+        R = compose(S, C, minimal)
+        close(R(t), direct(S, C, t))
+        assert R.orders == (3 * (3 + 2) + 1,)

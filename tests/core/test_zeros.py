@@ -1,5 +1,4 @@
 """core.zeros: roots of scalar curves (Alg. 2.2), built from known roots in Bernstein form."""
-import math
 import time
 
 import numpy as np
