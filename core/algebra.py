@@ -1004,7 +1004,7 @@ def _half_basis(go):
     return _frozen(_bez.bernstein(go, [0.5])[0])
 
 
-@lru_cache(maxsize=256)
+@lru_cache(maxsize=64)  # dense matrices up to _DENSE_LIMIT entries: <= 32 MB
 def _compose_reduction(breaks_b, order, mults_b):
     """Knot vector and dual-functional rows (``bezier.reduction_rows``) of a composed
     curve, cached by its breaks and multiplicities (a knot plan, as in the products):

@@ -766,15 +766,16 @@ def _newton_isolated(c, max_power=6):
         return _newton_bracketed(c)
     f0 = c[:, 0]
     t = f0 / (f0 - c[:, -1])
-    a = c @ _power_matrix(k)
     e, e1 = _exponents(k)
-    da = a[:, 1:] * e1
-    add = np.add.reduce
+    # power coefficients of f and f' side by side: (f, f') = (1, t, t^2, ..) @ A
+    A = np.zeros((M, k, 2))
+    A[:, :, 0] = c @ _power_matrix(k)
+    A[:, :-1, 1] = A[:, 1:, 0] * e1
     for _ in range(10):
-        T = t[:, None] ** e
-        df = add(da * T[:, :-1], axis=1)
-        step = np.divide(add(a * T, axis=1), df, out=np.full(M, np.inf), where=df != 0)
-        t = t - step
+        fd = np.matmul((t[:, None] ** e)[:, None, :], A)[:, 0]  # (M, 2)
+        df = fd[:, 1]
+        step = np.divide(fd[:, 0], df, out=np.full(M, np.inf), where=df != 0)
+        t = np.minimum(np.maximum(t - step, 0.0), 1.0)  # bounded (no overflow)
         if np.abs(step).max() <= 1e-6:  # quadratic: the polishing step below ends it
             break
     f, df = evaluate(c, t, derivative=True)
