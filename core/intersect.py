@@ -200,6 +200,23 @@ def _flat(p, rel=1e-3):
     return (length > 0) & (d <= rel * length)
 
 
+def _newton_update(s, t, ds, dt):
+    """One damped Newton step on local parameters (singular rows stay put, steps are kept
+    near the piece); ``done`` when every step is below rounding."""
+    ds = np.where(np.isfinite(ds), ds, 0.0)
+    dt = np.where(np.isfinite(dt), dt, 0.0)
+    s = np.clip(s + ds, -0.5, 1.5)
+    t = np.clip(t + dt, -0.5, 1.5)
+    return s, t, bool(np.all((np.abs(ds) < 1e-15) & (np.abs(dt) < 1e-15)))
+
+
+def _residual(A, B, ia, ib, s, t):
+    """Distance between A(s) and B(t) per pair."""
+    pa = A.derivs(ia, s, 0)[0]
+    pb = B.derivs(ib, t, 0)[0]
+    return np.hypot(*(pa - pb).T)
+
+
 def _newton_cross(A, B, ia, ib, s, t, iters=30):
     """Newton on A(s) - B(t) = 0 (local piece parameters); returns s, t, residual."""
     for _ in range(iters):
@@ -213,15 +230,10 @@ def _newton_cross(A, B, ia, ib, s, t, iters=30):
         with np.errstate(all="ignore"):
             ds = -(F[:, 0] * jb[:, 1] - F[:, 1] * jb[:, 0]) / det
             dt = -(ja[:, 0] * F[:, 1] - ja[:, 1] * F[:, 0]) / det
-        ds = np.where(np.isfinite(ds), ds, 0.0)
-        dt = np.where(np.isfinite(dt), dt, 0.0)
-        s = np.clip(s + ds, -0.5, 1.5)
-        t = np.clip(t + dt, -0.5, 1.5)
-        if np.all((np.abs(ds) < 1e-15) & (np.abs(dt) < 1e-15)):
+        s, t, done = _newton_update(s, t, ds, dt)
+        if done:
             break
-    pa = A.derivs(ia, s, 0)[0]
-    pb = B.derivs(ib, t, 0)[0]
-    return s, t, np.hypot(*(pa - pb).T)
+    return s, t, _residual(A, B, ia, ib, s, t)
 
 
 def _newton_tangent(A, B, ia, ib, s, t, iters=40):
@@ -244,15 +256,10 @@ def _newton_tangent(A, B, ia, ib, s, t, iters=40):
         with np.errstate(all="ignore"):
             ds = -(g1 * j22 - g2 * j12) / det
             dt = -(j11 * g2 - j21 * g1) / det
-        ds = np.where(np.isfinite(ds), ds, 0.0)
-        dt = np.where(np.isfinite(dt), dt, 0.0)
-        s = np.clip(s + ds, -0.5, 1.5)
-        t = np.clip(t + dt, -0.5, 1.5)
-        if np.all((np.abs(ds) < 1e-15) & (np.abs(dt) < 1e-15)):
+        s, t, done = _newton_update(s, t, ds, dt)
+        if done:
             break
-    pa = A.derivs(ia, s, 0)[0]
-    pb = B.derivs(ib, t, 0)[0]
-    return s, t, np.hypot(*(pa - pb).T)
+    return s, t, _residual(A, B, ia, ib, s, t)
 
 
 def _chord_start(pa, pb):
