@@ -336,6 +336,18 @@ def _blit(image, mask, top, left, rgb):
     region[sub, 3] = 1.0
 
 
+def _titled_canvas(height, width, background, title, scale, pad, line):
+    """An RGBA canvas filled with ``background`` and the title line drawn at the top;
+    returns (image, first free row)."""
+    img = np.zeros((height, width, 4), dtype=np.float32)
+    img[:] = background
+    y = pad
+    if title:
+        _blit(img, text_mask(title, scale), y, pad, np.ones(3, dtype=np.float32))
+        y += line
+    return img, y
+
+
 def legend_raster(lo, hi, kind="sequential", unit="", title="", count=5, width=320,
                   bar_height=20, scale=1, background=(0.0, 0.0, 0.0, 0.0)):
     """Legend as a float32 RGBA raster (H, W, 4), linear colour, row 0 at the top: an
@@ -349,12 +361,7 @@ def legend_raster(lo, hi, kind="sequential", unit="", title="", count=5, width=3
     if kind == "categorical":
         items = legend_ticks(lo, hi, kind)
         height = pad + (line if title else 0) + len(items) * (line + scale) + pad
-        img = np.zeros((height, width, 4), dtype=np.float32)
-        img[:] = background
-        y = pad
-        if title:
-            _blit(img, text_mask(title, scale), y, pad, ink)
-            y += line
+        img, y = _titled_canvas(height, width, background, title, scale, pad, line)
         for _, label, rgba in items:
             sw = GLYPH_H * scale
             img[y:y + sw, pad:pad + 2 * sw, :3] = rgba[:3]
@@ -367,12 +374,7 @@ def legend_raster(lo, hi, kind="sequential", unit="", title="", count=5, width=3
     if suffix:
         title = f"{title} ({suffix})" if title else f"({suffix})"
     height = pad + (line if title else 0) + bar_height + 3 * scale + line + pad
-    img = np.zeros((height, width, 4), dtype=np.float32)
-    img[:] = background
-    y = pad
-    if title:
-        _blit(img, text_mask(title, scale), y, pad, ink)
-        y += line
+    img, y = _titled_canvas(height, width, background, title, scale, pad, line)
     # the bar is inset so that end labels fit
     left, right = pad + 12 * scale, width - pad - 12 * scale
     n = max(right - left, 2)
