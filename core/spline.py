@@ -282,7 +282,6 @@ class Spline:
             extra = np.repeat(values, np.maximum(0, target - counts))
             if extra.size:
                 out = out.refine(axis, _basis.merge_knots(k, extra))
-            # drop knots above the target multiplicity (order-1 pieces need none)
         return out
 
     def bezier_pieces(self):

@@ -33,4 +33,5 @@ from .analysis_zero_sets import (  # noqa: F401
     model_size, zero_contours, zero_regions, zero_set_function)
 from .analysis_regions import (  # noqa: F401
     AREA_ORDER, LIFT_TOL, curve_result, lift, lifted_polylines, region_cross_section,
-    region_mesh, remove_results, surface_area, triangle_mesh_object, triangulate)
+    region_mesh, surface_area, triangle_mesh_object, triangulate)
+from .results import remove_results  # noqa: F401  (analysis code calls am.remove_results)

@@ -68,26 +68,10 @@ def lifted_polylines(spline, contours_, rel_tol=LIFT_TOL, extra=()):
     return lines, closed
 
 
-def remove_results(scene, source_name, kind_prefix):
-    """Remove earlier results of ``source_name`` whose kind starts with ``kind_prefix``
-    (with their data when orphaned)."""
-    for ob in results.find_results(scene, source_name):
-        kind = ob.get(results.KIND_KEY, "")
-        if ob.name == source_name or not str(kind).startswith(kind_prefix):
-            continue
-        data = ob.data
-        bpy.data.objects.remove(ob, do_unlink=True)
-        if data is not None and data.users == 0:
-            if isinstance(data, bpy.types.Mesh):
-                bpy.data.meshes.remove(data)
-            elif isinstance(data, bpy.types.Curve):
-                bpy.data.curves.remove(data)
-
-
 def curve_result(scene, name, lines, closed, source_name, kind):
     """Polyline curve object of lifted contours, replacing the previous result of
     ``kind``; none (and the old one removed) when there are no lines."""
-    remove_results(scene, source_name, kind)
+    results.remove_results(scene, source_name, kind)
     if not lines:
         return None
     return convert.polyline_curve_object(name, lines, closed, source=source_name, kind=kind)
@@ -282,7 +266,7 @@ def region_mesh(scene, name, parts, rgba, source_name, kind):
         uvs.append(uv)
         index.append(np.full(len(uv), i, dtype=np.int32))
         count += len(uv)
-    remove_results(scene, source_name, kind)
+    results.remove_results(scene, source_name, kind)
     if not tris:
         return None, 0.0
     uv = np.concatenate(uvs)

@@ -77,7 +77,7 @@ def _polylines(contours):
     return [np.asarray(p, dtype=float) for p in lines if len(p) >= 2]
 
 
-def write_offset(context, source, kind, pieces, resolution):
+def write_offset(source, kind, pieces, resolution):
     name = f"{source.name} {kind.replace('_', ' ')}"
     if pieces[0].nvar == 2:
         return convert.surface_object_from_spline(name, pieces, source=source, kind=kind,
@@ -130,7 +130,7 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
         pieces = [p for out in outputs for p in out[0]]
         bound = max(out[1] for out in outputs)
         res = getattr(obj.data.splines[0], "resolution_u", 4) if obj.data.splines else 4
-        result = write_offset(context, obj, kind, pieces, resolution=(res, res))
+        result = write_offset(obj, kind, pieces, resolution=(res, res))
         result["freeform_bound"] = float(bound)
         result["freeform_tolerance"] = float(tolerance)
         count = int(sum(np.prod(p.shape) for p in pieces))

@@ -82,9 +82,10 @@ def replace_result(scene, source_name, kind, new_object):
     return new_object
 
 
-def remove_results(scene, source_name, kind):
-    """Remove the results of ``kind`` for ``source_name`` (e.g. a fold report that no
-    longer applies after a rerun). The source object is never removed."""
-    for ob in find_results(scene, source_name, kind):
-        if ob.name != source_name:
+def remove_results(scene, source_name, kind_prefix):
+    """Remove the results of ``source_name`` whose kind starts with ``kind_prefix`` (an
+    exact kind is its own prefix), with their orphaned data: e.g. a fold report that no
+    longer applies after a rerun. The source object is never removed."""
+    for ob in find_results(scene, source_name):
+        if ob.name != source_name and str(ob.get(KIND_KEY, "")).startswith(kind_prefix):
             _remove_object(ob)
