@@ -256,6 +256,7 @@ def legend_ticks(lo, hi, kind="sequential", unit="", count=5):
 # 5x7 glyphs, one string of 7 rows per character ('#' = ink). Enough for numbers, units
 # and the class names.
 _GLYPHS = {
+    "=": (".....", ".....", "#####", ".....", "#####", ".....", "....."),
     "0": (".###.", "#...#", "#..##", "#.#.#", "##..#", "#...#", ".###."),
     "1": ("..#..", ".##..", "..#..", "..#..", "..#..", "..#..", ".###."),
     "2": (".###.", "#...#", "....#", "...#.", "..#..", ".#...", "#####"),
@@ -394,6 +395,27 @@ def legend_raster(lo, hi, kind="sequential", unit="", title="", count=5, width=3
             continue
         _blit(img, mask, y + 3 * scale, lx, ink)
         last_end = lx + mask.shape[1]
+    return img
+
+
+def key_raster(items, title="", scale=2, width=None, background=(0.0, 0.0, 0.0, 0.55)):
+    """A key naming what a render shows: one swatch and label per item, ``items`` as
+    (label, sRGB (3,)) pairs, white text on a translucent dark panel (linear RGBA raster,
+    row 0 at the top, as ``legend_raster``)."""
+    pad = 4 * scale
+    line = (GLYPH_H + 3) * scale
+    sw = GLYPH_H * scale
+    labels = [title] + [label for label, _ in items]
+    widest = max(text_mask(label, scale).shape[1] for label in labels)
+    width = width or pad + 3 * sw + widest + pad
+    height = pad + (line if title else 0) + len(items) * (line + scale) + pad
+    img, y = _titled_canvas(height, width, np.asarray(background, dtype=np.float32), title,
+                            scale, pad, line)
+    for label, srgb in items:
+        img[y:y + sw, pad:pad + 2 * sw, :3] = srgb_to_linear(np.asarray(srgb, dtype=float))
+        img[y:y + sw, pad:pad + 2 * sw, 3] = 1.0
+        _blit(img, text_mask(label, scale), y, pad + 3 * sw, np.ones(3, dtype=np.float32))
+        y += line + scale
     return img
 
 

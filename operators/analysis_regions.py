@@ -4,7 +4,8 @@ surface area integrated); shared by analyze, tool_regions and silhouette.
 
 Region meshes carry the ``freeform_uv``, ``freeform_spline`` and ``freeform_color`` POINT
 attributes of the analysis meshes (see ``analysis_write``) and ``freeform_area`` on the
-object. manifold3d (a bundled wheel) is imported where it is used, not at import time.
+object. The polygon booleans go through ``core.planar`` (manifold3d, a bundled wheel, in
+whichever major version is loaded), imported where they are used, not at import time.
 """
 import numpy as np
 
@@ -79,22 +80,17 @@ def curve_result(scene, name, lines, closed, source_name, kind):
 
 # ------------------------------------------------------------------ region meshes
 def _cross_section(outer, holes):
-    import manifold3d
+    from ..core import planar
 
-    loops = [np.asarray(outer, dtype=float)[:-1]] + [np.asarray(h, dtype=float)[:-1]
-                                                    for h in holes]
-    loops = [l for l in loops if len(l) >= 3]
-    return manifold3d.CrossSection(loops, manifold3d.FillRule.EvenOdd)
+    # the region polygons repeat their first point at the end
+    return planar.even_odd([np.asarray(loop, dtype=float)[:-1] for loop in [outer, *holes]])
 
 
 def region_cross_section(regions):
     """Union (manifold3d CrossSection) of ``core.regions.Region`` polygons in (u, v)."""
-    import manifold3d
+    from ..core import planar
 
-    parts = [_cross_section(r.outer, r.holes) for r in regions]
-    if not parts:
-        return manifold3d.CrossSection()
-    return manifold3d.CrossSection.batch_boolean(parts, manifold3d.OpType.Add)
+    return planar.union(_cross_section(r.outer, r.holes) for r in regions)
 
 
 def triangulate(section, us, vs):
@@ -103,7 +99,7 @@ def triangulate(section, us, vs):
     boundary crosses are clipped against the region (quadtree of manifold3d
     intersections) and their pieces triangulated. Returns (uv (P, 2), triangles (T, 3)),
     counter-clockwise in (u, v)."""
-    import manifold3d
+    from ..core import planar
 
     us, vs = np.asarray(us, dtype=float), np.asarray(vs, dtype=float)
     nu, nv = len(us), len(vs)
@@ -113,8 +109,7 @@ def triangulate(section, us, vs):
         return np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64)
 
     def block(i0, i1, j0, j1):
-        w, h = us[i1] - us[i0], vs[j1] - vs[j0]
-        return manifold3d.CrossSection.square((w, h)).translate((us[i0], vs[j0]))
+        return planar.rectangle(us[i0], vs[j0], us[i1], vs[j1])
 
     stack = [(section, 0, nu - 1, 0, nv - 1)]
     while stack:
@@ -153,11 +148,10 @@ def triangulate(section, us, vs):
         count += 4 * n
     # boundary cells: clipped pieces
     for piece in pieces:
-        polys = [np.asarray(p, dtype=float) for p in piece.to_polygons()]
-        polys = [p for p in polys if len(p) >= 3]
+        polys = [p for p in planar.polygons(piece) if len(p) >= 3]
         if not polys:
             continue
-        t = np.asarray(manifold3d.triangulate(polys), dtype=np.int64).reshape(-1, 3)
+        t = planar.triangulate(polys)
         flat = np.concatenate(polys)
         pts.append(flat)
         tris.append(t + count)

@@ -20,8 +20,9 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
-from ..core import basis, samples
-from ..ui import preferences
+from ..core import basis, colormap, samples
+from ..core.colormap import srgb_to_linear
+from ..ui import legend, preferences
 from . import analyze, cli, convert, demo_offset
 from .progress import Progress
 
@@ -39,11 +40,20 @@ HIGH_VIEW_DIRECTION = Vector((0.8, -1.0, 1.6)).normalized()  # for flat-ish surf
 class View:
     """One render: the objects it shows, written to ``<name>.png``; ``after(path)``, when
     given, runs once the PNG is written (e.g. to composite a legend) and may return more
-    paths it wrote."""
+    paths it wrote.
+
+    ``colors`` (object name -> sRGB (3,)) renders those objects in flat object colours
+    instead of their colour attributes (curves and NURBS results have none); ``key``
+    ((label, sRGB) pairs) is composited into the corner so the render says what is what;
+    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset)."""
     name: str
     objects: list
     direction: Vector = VIEW_DIRECTION
     after: object = None
+    colors: dict = None
+    key: list = None
+    title: str = ""
+    xray: float = None
 
 
 @dataclass
@@ -59,8 +69,9 @@ class DemoRun:
     def scene(self):
         return self.context.scene
 
-    def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None):
-        self.views.append(View(name, list(objects), direction, after))
+    def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None, **style):
+        """Ask for a render; ``style`` takes View's colors, key, title and xray."""
+        self.views.append(View(name, list(objects), direction, after, **style))
 
 
 # ------------------------------------------------------------------- helpers
@@ -118,12 +129,6 @@ def roundtrip_deviation(original, read_back, count=25):
     ours = [to_breakpoint_parameters(g, basis.breakpoints(k, o))
             for g, k, o in zip(grids, original.knots, original.orders)]
     return float(np.max(np.linalg.norm(original.grid(*ours) - read_back.grid(*grids), axis=-1)))
-
-
-def srgb_to_linear(srgb):
-    """sRGB-encoded components to the linear values a FLOAT_COLOR attribute holds."""
-    srgb = np.asarray(srgb, dtype=float)
-    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
 
 
 HEIGHT_STOPS = np.array([  # sRGB: blue, cyan, green, yellow, red
@@ -251,6 +256,18 @@ def frame_camera(camera, objects, direction, aspect):
     camera.data.clip_end = 8.0 * radius + 10.0
 
 
+def _style_view(scene, view):
+    """Workbench colour source and X-ray for one view (see ``View``)."""
+    shading = scene.display.shading
+    shading.color_type = 'OBJECT' if view.colors else 'VERTEX'
+    for obj in view.objects:
+        if view.colors and obj.name in view.colors:
+            obj.color = (*srgb_to_linear(view.colors[obj.name]), 1.0)
+    shading.show_xray = view.xray is not None
+    if view.xray is not None:
+        shading.xray_alpha = view.xray
+
+
 def render_views(run, out_dir, progress):
     """One PNG per view; everything else in the scene is hidden while it renders."""
     scene = run.scene
@@ -264,17 +281,22 @@ def render_views(run, out_dir, progress):
             shown = {obj.name for obj in view.objects}
             for obj in scene.objects:
                 obj.hide_render = obj.name not in shown and obj != camera
+            _style_view(scene, view)
             frame_camera(camera, view.objects, view.direction, aspect)
             path = out_dir / f"{view.name}.png"
             scene.render.filepath = str(path)
             bpy.ops.render.render(write_still=True)
             written.append(path)
+            if view.key:
+                legend.composite_png(path, colormap.key_raster(view.key, view.title))
             if view.after is not None:
                 written += list(view.after(path) or ())
             progress.step(f"rendered {path.name}")
     finally:
         for obj in scene.objects:
             obj.hide_render = hidden_before.get(obj.name, False)
+        setup_workbench(scene)
+        scene.display.shading.show_xray = False
     return written
 
 

@@ -63,10 +63,10 @@ class ToolRegions:
 
 
 def _domain_section(spline):
-    import manifold3d
+    from ..core import planar
 
     (u0, u1), (v0, v1) = spline.domain
-    return manifold3d.CrossSection.square((u1 - u0, v1 - v0)).translate((u0, v0))
+    return planar.rectangle(u0, v0, u1, v1)
 
 
 def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", resolution=12,

@@ -2,8 +2,8 @@
 
 1. Download the bundled wheels, ``--only-binary=:all: --no-deps`` for CPython 3.11, into
    ``wheels/`` (gitignored): trimesh (pure Python, one wheel) and manifold3d (one wheel
-   per platform). Versions are those installed in the running environment (``.venv``),
-   so the zip ships what the tests ran against.
+   per platform), in exactly the versions ``requirements-dev.txt`` pins (the lock the
+   tests ran against; ``./run upgrade`` moves it).
 2. Stage the add-on into a temporary folder: root ``__init__.py``, ``core/``,
    ``operators/``, ``ui/``, ``samples/``, the wheels, and a copy of
    ``blender_manifest.toml`` with ``wheels = [...]`` written into it. The committed
@@ -12,7 +12,6 @@
    then ``blender_ext.py validate`` on the zip.
 """
 import argparse
-import importlib.metadata
 import importlib.util
 import shutil
 import subprocess
@@ -21,6 +20,8 @@ import tempfile
 import tomllib
 import zipfile
 from pathlib import Path
+
+import pins  # tools/pins.py (this folder is on sys.path when run as a script)
 
 ROOT = Path(__file__).resolve().parents[1]
 WHEEL_DIR = ROOT / "wheels"
@@ -64,15 +65,25 @@ def valid_tags():
 
 
 def pinned(name):
+    """``name==version`` as the dev lock pins it: the zip bundles what the tests ran with."""
     try:
-        return f"{name}=={importlib.metadata.version(name)}"
-    except importlib.metadata.PackageNotFoundError:
-        raise BuildError(f"{name} is not installed in {sys.prefix}; it pins the bundled version") from None
+        return pins.pinned(name, pins.DEV_LOCK)
+    except pins.PinError as error:
+        raise BuildError(str(error)) from None
 
 
-def download_wheel(requirement, platform_tags):
-    """``pip download`` one wheel for the given platform tags into ``wheels/``."""
-    WHEEL_DIR.mkdir(exist_ok=True)
+def bundled_wheels():
+    """The wheels the zip must hold: (requirement, Blender platform or None, pip tags)."""
+    any_platform = next(iter(PLATFORMS.values()))
+    wanted = [(pinned(name), None, any_platform) for name in PURE_WHEELS]
+    wanted += [(pinned(name), platform, tags) for name in PLATFORM_WHEELS
+               for platform, tags in PLATFORMS.items()]
+    return wanted
+
+
+def download_wheel(requirement, platform_tags, wheel_dir=WHEEL_DIR):
+    """``pip download`` one wheel for the given platform tags into ``wheel_dir``."""
+    wheel_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         command = [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps",
                    "--only-binary=:all:", "--python-version", PYTHON_VERSION,
@@ -85,23 +96,44 @@ def download_wheel(requirement, platform_tags):
             detail = (result.stderr or result.stdout).strip().splitlines()
             raise BuildError(f"pip download {requirement} for {platform_tags[0]} failed: "
                              + (detail[-1] if detail else f"{len(found)} wheels"))
-        target = WHEEL_DIR / found[0].name
+        target = wheel_dir / found[0].name
         shutil.move(found[0], target)
         return target
 
 
-def download_wheels():
+def download_wheels(wheel_dir=WHEEL_DIR):
     """Every bundled wheel, for every platform in ``PLATFORMS``; returns their paths."""
     wheels = []
-    any_platform = next(iter(PLATFORMS.values()))
-    for name in PURE_WHEELS:
-        wheels.append(download_wheel(pinned(name), any_platform))
-    for name in PLATFORM_WHEELS:
-        for platform, tags in PLATFORMS.items():
-            path = download_wheel(pinned(name), tags)
-            print(f"build: {platform}: {path.name}")
-            wheels.append(path)
+    for requirement, platform, tags in bundled_wheels():
+        path = download_wheel(requirement, tags, wheel_dir)
+        print(f"build: {platform or 'any platform'}: {path.name}")
+        wheels.append(path)
     return wheels
+
+
+def wheel_requirement(filename):
+    """``name==version`` of a wheel file name (``manifold3d-4.0.0-cp311-...whl``)."""
+    name, version = Path(filename).name.split("-")[:2]
+    return f"{pins.normalise(name)}=={version}"
+
+
+def pinned_requirements():
+    """The normalised ``name==version`` set the zip must bundle."""
+    found = set()
+    for requirement, _, _ in bundled_wheels():
+        name, version = requirement.split("==")
+        found.add(f"{pins.normalise(name)}=={version}")
+    return found
+
+
+def check_wheels(wheels):
+    """The wheels are exactly the pinned versions, one per platform wheel."""
+    want = sorted(pinned_requirements())
+    have = sorted({wheel_requirement(w) for w in wheels})
+    if have != want:
+        raise BuildError(f"wheels {have} are not the pinned {want} (./run build downloads them)")
+    if len(wheels) != len(bundled_wheels()):
+        raise BuildError(f"{len(wheels)} wheels, expected {len(bundled_wheels())} (one per platform)")
 
 
 def manifest_with_wheels(text, wheel_names):
@@ -141,16 +173,19 @@ def run_tool(*args):
     return result.stdout
 
 
-def build(offline=False):
+def build(offline=False, dist_dir=DIST_DIR, wheel_dir=WHEEL_DIR):
     if offline:
-        wheels = sorted(WHEEL_DIR.glob("*.whl"))
+        wheels = sorted(wheel_dir.glob("*.whl"))
         if not wheels:
             raise BuildError("--offline: no wheels in wheels/ yet")
+        wanted = pinned_requirements()
+        wheels = [w for w in wheels if wheel_requirement(w) in wanted]  # stale versions stay out
     else:
-        wheels = download_wheels()
-    DIST_DIR.mkdir(exist_ok=True)
+        wheels = download_wheels(wheel_dir)
+    check_wheels(wheels)
+    dist_dir.mkdir(parents=True, exist_ok=True)
     version = tomllib.loads((ROOT / "blender_manifest.toml").read_text())["version"]
-    archive = DIST_DIR / f"freeform-{version}.zip"
+    archive = dist_dir / f"freeform-{version}.zip"
     with tempfile.TemporaryDirectory() as tmp:
         stage = stage_package(Path(tmp) / "freeform", wheels)
         run_tool("validate", str(stage), "--valid-tags", str(valid_tags()))
@@ -168,14 +203,17 @@ def build(offline=False):
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="./run build", description=__doc__.splitlines()[0])
     parser.add_argument("--offline", action="store_true", help="use the wheels already in wheels/")
+    parser.add_argument("--dist", type=Path, default=DIST_DIR, help="output folder (dist/)")
+    parser.add_argument("--wheels", type=Path, default=WHEEL_DIR, help="wheel folder (wheels/)")
     args = parser.parse_args(argv)
     try:
-        archive, names = build(offline=args.offline)
+        archive, names = build(offline=args.offline, dist_dir=args.dist.resolve(),
+                               wheel_dir=args.wheels.resolve())
     except BuildError as error:
         print(f"build: error: {error}", file=sys.stderr)
         return 1
     wheels = [n for n in names if n.endswith(".whl")]
-    print(f"build: {archive.relative_to(ROOT)}: {archive.stat().st_size / 1e6:.1f} MB, "
+    print(f"build: {archive}: {archive.stat().st_size / 1e6:.1f} MB, "
           f"{len(names)} files, {len(wheels)} wheels; validated")
     return 0
 

@@ -52,6 +52,41 @@ def test_renders_are_not_blank(demo_output, name):
     assert len(np.unique((rgb[covered] * 8).astype(int), axis=0)) > 20
 
 
+def _share_near(rgb, srgb, tol=0.12):
+    """Share of pixels within ``tol`` of the sRGB colour (render PNGs are sRGB)."""
+    return float((np.abs(rgb - np.asarray(srgb)).max(axis=-1) < tol).mean())
+
+
+@pytest.mark.parametrize("name, result", [("curve_offset_raw.png", "LOOPS_SRGB"),
+                                          ("curve_offset_trimmed.png", "TRIMMED_SRGB")])
+def test_offset_renders_tell_source_and_result_apart(demo_output, freeform_package, name, result):
+    """Source and result in distinct colours (lit, so matched loosely), with the key
+    composited bottom left naming them."""
+    style = freeform_package.operators.demo_offset
+    rgb = _png_pixels(demo_output / name)[::-1, :, :3]  # Blender images load bottom-up
+    hue = lambda c: np.argmax(c)  # noqa: E731  dominant channel of the result colour
+    result_srgb = np.asarray(getattr(style, result))
+    dominant = np.argmax(rgb, axis=-1) == hue(result_srgb)
+    strong = rgb.max(axis=-1) - rgb.min(axis=-1) > 0.3
+    assert (dominant & strong).mean() > 0.005, "the result is drawn in its saturated colour"
+    light = (rgb.min(axis=-1) > 0.6) & (rgb.max(axis=-1) - rgb.min(axis=-1) < 0.1)
+    assert light.mean() > 0.002, "the source is drawn light"
+    # the key: its swatches in the exact colours, bottom left
+    corner = rgb[-120:, :400]
+    assert _share_near(corner, result_srgb, 0.02) > 0.001
+    assert _share_near(corner, style.SOURCE_SRGB, 0.02) > 0.001
+
+
+def test_teapot_offset_render_shows_source_inside_its_offset(demo_output, freeform_package):
+    style = freeform_package.operators.demo_offset
+    rgb = _png_pixels(demo_output / "teapot_offset.png")[::-1, :, :3]
+    offset_only = rgb[..., 2] > rgb[..., 0] + 0.1  # the blue shell beyond the source
+    # the orange source through the translucent blue offset: red above green, about blue
+    source_seen = (rgb[..., 0] > rgb[..., 1] + 0.03) & (rgb[..., 0] >= rgb[..., 2] - 0.02)
+    assert offset_only.mean() > 0.02 and source_seen[:560].mean() > 0.05
+    assert _share_near(rgb[-120:, :500], style.OFFSET_SRGB, 0.02) > 0.001
+
+
 def test_saved_blend_holds_sources_and_results(demo_output, empty_blender):
     bpy.ops.wm.open_mainfile(filepath=str(demo_output / "freeform_demo.blend"))
     samples = bpy.data.collections["Samples"]

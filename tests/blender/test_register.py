@@ -179,6 +179,45 @@ def test_source_builds_into_an_installable_extension(tmp_path):
     assert "installed-ok" in installed.stdout, installed.stdout + installed.stderr
 
 
+WHEELS_SCRIPT = """
+import sys, importlib.metadata
+import bpy
+result = bpy.ops.extensions.package_install_files(
+    filepath=sys.argv[1], repo="user_default", enable_on_install=True)
+assert result == {'FINISHED'}, result
+assert "bl_ext.user_default.freeform" in bpy.context.preferences.addons
+local = bpy.utils.user_resource('EXTENSIONS', path=".local")
+found = sorted(p.name for p in __import__("pathlib").Path(local).rglob("*.dist-info"))
+print("dist-info:", " ".join(found))
+"""
+
+
+def test_built_zip_bundles_exactly_the_pinned_wheels_and_installs(tmp_path):
+    """``tools/build.py`` as ``./run build`` runs it (downloads from PyPI, into tmp): the
+    manifest inside the zip names the pinned trimesh and manifold3d wheels, one manifold3d
+    per platform, and Blender installs the zip and its wheels and enables it."""
+    pins = build_tool.pins
+    archive, names = build_tool.build(dist_dir=tmp_path / "dist", wheel_dir=tmp_path / "wheels")
+    with zipfile.ZipFile(archive) as zf:
+        manifest = build_tool.tomllib.loads(zf.read("blender_manifest.toml").decode())
+        assert sorted(manifest["wheels"]) == sorted(f"./{n}" for n in names if n.endswith(".whl"))
+    lock = pins.read_pins(ROOT / "requirements-dev.txt")
+    listed = [build_tool.wheel_requirement(w) for w in manifest["wheels"]]
+    assert listed.count(f"trimesh=={lock['trimesh']}") == 1
+    assert listed.count(f"manifold3d=={lock['manifold3d']}") == len(build_tool.PLATFORMS)
+    assert set(listed) == {f"trimesh=={lock['trimesh']}", f"manifold3d=={lock['manifold3d']}"}
+    platforms = {w.split("-")[-1] for w in manifest["wheels"] if "manifold3d" in w}
+    assert len(platforms) == len(build_tool.PLATFORMS)
+    home = tmp_path / "home"
+    env = dict(os.environ, HOME=str(home), BLENDER_USER_RESOURCES=str(home / "blender"))
+    installed = subprocess.run([sys.executable, "-c", WHEELS_SCRIPT, str(archive)],
+                               capture_output=True, text=True, env=env, timeout=300)
+    assert "dist-info:" in installed.stdout, installed.stdout + installed.stderr
+    line = next(l for l in installed.stdout.splitlines() if l.startswith("dist-info:"))
+    assert f"manifold3d-{lock['manifold3d']}.dist-info" in line
+    assert f"trimesh-{lock['trimesh']}.dist-info" in line
+
+
 def test_progress_prints_lines_in_background(freeform, capsys):
     from freeform.operators.progress import Progress
 
