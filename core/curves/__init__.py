@@ -1,0 +1,14 @@
+"""Curves out: piecewise cubic Bézier approximations within a proven tolerance (sec. 6.1).
+
+- ``cubic_approximation(curve, tol)``: Alg. 6.1 for any one-parameter spline;
+- ``fit_cubics(points, tol)``: the same for polylines (e.g. ``core.contours`` results);
+- ``CubicApproximation``: the ordered (n, 4, dim) pieces with their proven ``bound``.
+
+Modules: ``source`` (the curve as Bézier pieces and corners), ``hermite`` (the cubic of a
+piece and its tangent speeds), ``distance`` (the symbolic error and its proven maximum),
+``approximate`` (the subdivision of Alg. 6.1), ``result``.
+"""
+from .approximate import cubic_approximation, fit_cubics
+from .result import CubicApproximation
+
+__all__ = ["cubic_approximation", "fit_cubics", "CubicApproximation"]

@@ -1,0 +1,165 @@
+"""C¹ piecewise-cubic approximation within a proven tolerance (Alg. 6.1), for curves of
+any order, rational or not (``cubic_approximation``), and for polylines (``fit_cubics``).
+
+Alg. 6.1, batched over every open piece at once:
+(1) a Hermite cubic per piece (end points and tangent directions of the source; the
+    speeds chosen by ``hermite.optimal_speeds``, or the source's speed),
+(2) the distance δ between cubic and source, raised to the source's order symbolically
+    and bounded globally (``distance``),
+(3) pieces whose proven bound exceeds the tolerance are subdivided at the parameter of
+    their largest error (kept 2 % of the piece away from its ends), where the new ends
+    interpolate the source, so the error there is zero.
+Pieces never cross a corner of the source (a knot where the tangent direction jumps):
+corners stay corners, and everywhere else neighbouring cubics share the source's tangent
+direction (G¹, C¹ under ``result.knots``).
+"""
+import numpy as np
+
+from .. import bezier as _bez
+from . import distance, hermite
+from .result import CubicApproximation, c1_knots
+from .source import check_tolerance, from_polyline, from_spline
+
+EPS = np.finfo(float).eps
+SPEEDS = ("optimal", "source")
+# Work limits: Alg. 6.1 rounds, and cubics in the answer.
+_MAX_ROUNDS = 200
+_MAX_PIECES = 200_000
+_TIGHTNESS = 0.1    # proven bound² within (1 + this) of the largest error² found
+
+
+def cubic_approximation(curve, tol, speeds="optimal", start="spans"):
+    """C¹ piecewise cubic Bézier approximation of ``curve`` (a one-parameter
+    ``core.Spline``, any order, rational or not, any dimension, any knots) within the
+    distance ``tol`` (Alg. 6.1): a ``CubicApproximation`` whose ``bound`` ≤ tol is the
+    proven maximum distance both ways. A polynomial curve of order ≤ 4 comes back exact
+    (its own Bézier pieces, degree-raised). ``speeds``: "optimal" (default) or "source"
+    (the thesis' choice, a = b = 1). ``start``: "spans" starts from the source's Bézier
+    pieces, "chains" from whole runs between corners."""
+    tol = check_tolerance(tol)
+    if speeds not in SPEEDS:
+        raise ValueError(f"speeds must be one of {SPEEDS}, got {speeds!r}")
+    if start not in ("spans", "chains"):
+        raise ValueError(f"start must be 'spans' or 'chains', got {start!r}")
+    source = from_spline(curve)
+    if not source.rational and source.order <= 4:
+        return _exact(source, tol)
+    return _approximate(source, tol, speeds, start)
+
+
+def fit_cubics(points, tol, speeds="optimal"):
+    """C¹ piecewise cubics within ``tol`` of a polyline ``points`` (m, dim) (e.g. a
+    contour of ``core.contours``), with the bound semantics of ``cubic_approximation``
+    against the chord-length parametrised polyline. Splits are kept off the vertices, so
+    that neighbouring cubics share a tangent (that of the polyline edge they cut)."""
+    tol = check_tolerance(tol)
+    if speeds not in SPEEDS:
+        raise ValueError(f"speeds must be one of {SPEEDS}, got {speeds!r}")
+    source = from_polyline(points)
+    if len(source.pieces) == 1:
+        return _exact(source, tol)
+    return _approximate(source, tol, speeds, "chains")
+
+
+def _scale(source):
+    pts = source.pieces[..., :-1] / source.pieces[..., -1:] if source.rational \
+        else source.pieces
+    return float(np.abs(pts).max())
+
+
+def _allowance(source):
+    """Rounding allowance added to the proven bound: the coefficients of N − w B carry
+    relative errors of a few eps per product and per de Casteljau level."""
+    return 64.0 * (source.order + 4) * EPS * max(_scale(source), 1e-300)
+
+
+def _exact(source, tol):
+    """Polynomial pieces of order ≤ 4 raised to cubics (eq. 2.9): the curve itself."""
+    pieces = _bez.elevate(source.pieces, 0, 4 - source.order)
+    breaks = source.breaks
+    cuts = source.chains[1:, 0]
+    corners = np.isin(breaks[1:-1], cuts)
+    bound = 0.0 if source.order == 4 else 4.0 * EPS * _scale(source)
+    return CubicApproximation(pieces, breaks, c1_knots(pieces, breaks, corners), corners,
+                              np.ones((len(pieces), 2)), bound, tol)
+
+
+def _initial(source, start):
+    chains = source.chains
+    if start == "chains" or source.soft_breaks:
+        return chains[:, 0].copy(), chains[:, 1].copy()
+    brk = source.breaks
+    cuts = np.unique(np.concatenate([brk, chains.ravel()]))
+    return cuts[:-1], cuts[1:]
+
+
+def _split_points(source, t0, t1, at):
+    """Where each failing piece is cut: at its largest error (Alg. 6.1 line (3)), kept
+    2 % of the piece from its ends, and for polylines off the vertices (a cut there
+    would leave the two cubics different tangents)."""
+    h = t1 - t0
+    at = np.where(np.isfinite(at), at, 0.5 * (t0 + t1))
+    at = np.clip(at, t0 + 0.02 * h, t1 - 0.02 * h)
+    if source.soft_breaks:
+        brk = source.breaks
+        i = np.clip(np.searchsorted(brk, at), 1, len(brk) - 2)
+        near = np.where(np.abs(brk[i - 1] - at) < np.abs(brk[i] - at), i - 1, i)
+        near = np.clip(near, 1, len(brk) - 2)
+        left = brk[near] - brk[near - 1]
+        right = brk[near + 1] - brk[near]
+        close = np.abs(at - brk[near]) < 0.1 * np.minimum(left, right)
+        moved = np.where(right >= left, brk[near] + 0.25 * right, brk[near] - 0.25 * left)
+        at = np.where(close, np.clip(moved, t0 + 0.02 * h, t1 - 0.02 * h), at)
+    return at
+
+
+def _approximate(source, tol, speeds, start):
+    allowance = _allowance(source)
+    if tol <= 4.0 * allowance:
+        raise ValueError(f"tol {tol:.3g} is below what double precision can prove for a "
+                         f"curve of this size (about {4.0 * allowance:.3g})")
+    limit = (tol - allowance) ** 2
+    floor = (1e-3 * tol) ** 2
+    t0, t1 = _initial(source, start)
+    done = []
+    total = 0
+    for _ in range(_MAX_ROUNDS):
+        p0, tan0, p3, tan1 = hermite.ends(source, t0, t1)
+        if speeds == "optimal":
+            sp = hermite.optimal_speeds(source, t0, t1, p0, tan0, p3, tan1)
+        else:
+            sp = np.ones((len(t0), 2))
+        cub = hermite.cubics(p0, tan0, p3, tan1, sp)
+        F, W, owner, box = distance.error_model(source, t0, t1, cub)
+        upper, _, at = distance.proven_max(F, W, owner, box, len(t0), limit,
+                                           rtol=_TIGHTNESS, floor=floor)
+        ok = upper <= limit
+        done.append((t0[ok], t1[ok], cub[ok], sp[ok], upper[ok]))
+        total += int(ok.sum())
+        if np.all(ok):
+            break
+        bad = ~ok
+        if total + 2 * int(bad.sum()) > _MAX_PIECES:
+            raise ValueError(f"tol {tol:.3g} needs more than {_MAX_PIECES} cubics")
+        cut = _split_points(source, t0[bad], t1[bad], at[bad])
+        t0, t1 = np.concatenate([t0[bad], cut]), np.concatenate([cut, t1[bad]])
+    else:
+        raise ValueError(f"tol {tol:.3g} not reached after {_MAX_ROUNDS} subdivision rounds")
+    return _assemble(source, done, allowance, tol)
+
+
+def _assemble(source, done, allowance, tol):
+    t0 = np.concatenate([d[0] for d in done])
+    order = np.argsort(t0, kind="stable")
+    t0 = t0[order]
+    t1 = np.concatenate([d[1] for d in done])[order]
+    pieces = np.concatenate([d[2] for d in done])[order]
+    speeds = np.concatenate([d[3] for d in done])[order]
+    upper = np.concatenate([d[4] for d in done])
+    breaks = np.concatenate([t0, t1[-1:]])
+    # neighbours share the end point exactly (the same source evaluation at the cut)
+    pieces[1:, 0] = pieces[:-1, 3]
+    corners = np.isin(t0[1:], source.chains[1:, 0])
+    bound = float(np.sqrt(max(float(upper.max()), 0.0))) + allowance
+    return CubicApproximation(pieces, breaks, c1_knots(pieces, breaks, corners), corners,
+                              speeds, bound, tol)

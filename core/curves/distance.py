@@ -1,0 +1,142 @@
+"""Proven maximum distance between cubic pieces and the curve they approximate (sec. 6.1,
+the distance δ(t) of Alg. 6.1, computed as in ch. 3: symbolically, then bounded globally).
+
+For a cubic B on the source interval [t0, t1] the parametric error δ(t) = C(t) − B(v(t)),
+v = (t − t0) / (t1 − t0), bounds the distance both ways: every point of C has the point of
+B at the same parameter within ‖δ‖ and vice versa, so max ‖δ‖ bounds the Hausdorff
+distance. On each source Bézier piece the cubic's restriction is a cubic, and with
+C = N / w (common denominator; w = 1 for a polynomial curve)
+
+    ‖δ‖² = ‖N − w B‖² / w²   (eqs. 2.12-2.14 for the products, 2.9 for degree raising)
+
+is a rational scalar Bézier function with positive denominator coefficients, so on every
+(sub)piece it lies below its largest coefficient ratio (the convex hull of sec. 2.2).
+``proven_max`` runs the branch and bound of ``core.solve.extrema`` over all pieces of
+all cubics at once (one batch, halving by de Casteljau), until each cubic's bound is
+within a factor of the largest value actually taken, or decides it against a tolerance.
+
+Shapes: "pairs" are (cubic, source piece) overlaps, P rows: scalar Bézier batches
+(P, K) for ‖N − w B‖² and w², ``owner`` (P,) the cubic each row belongs to, ``box``
+(P, 2) its global parameter interval.
+"""
+import numpy as np
+
+from .. import bezier as _bez
+
+# Branch-and-bound limits: halvings per row, and rows alive at once.
+_MAX_DEPTH = 40
+_MAX_ROWS = 1 << 16
+
+
+def error_model(source, t0, t1, cubics):
+    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each pair.
+
+    F: (P, K) coefficients of ‖N − w B‖²; W: (P, K) those of w² (None when the curve
+    is polynomial: W = 1)."""
+    first = source.piece_of(t0, "right")
+    last = np.maximum(source.piece_of(t1, "left"), first)
+    counts = last - first + 1
+    owner = np.repeat(np.arange(len(t0)), counts)
+    offsets = np.cumsum(counts) - counts
+    piece = first[owner] + np.arange(owner.size) - offsets[owner]
+    lo = np.maximum(t0[owner], source.breaks[piece])
+    hi = np.minimum(t1[owner], source.breaks[piece + 1])
+    span = source.breaks[piece + 1] - source.breaks[piece]
+    u0 = np.clip((lo - source.breaks[piece]) / span, 0.0, 1.0)
+    u1 = np.clip((hi - source.breaks[piece]) / span, 0.0, 1.0)
+    h = (t1 - t0)[owner]
+    v0 = np.clip((lo - t0[owner]) / h, 0.0, 1.0)
+    v1 = np.clip((hi - t0[owner]) / h, 0.0, 1.0)
+    hom = source.restrict(piece, u0, u1)                             # (P, n, C)
+    cub = np.einsum("prj,pjc->prc", _bez.split_weights(v0, v1, 4), cubics[owner])
+    p, n, _ = hom.shape
+    dim = source.dim
+    # components stacked along the batch axis: one product per kernel call
+    cub_rows = np.moveaxis(cub, 2, 1).reshape(p * dim, 4)
+    if source.rational:
+        w = hom[:, :, -1]
+        num_rows = np.moveaxis(hom[:, :, :-1], 2, 1).reshape(p * dim, n)
+        wb = _bez.multiply(np.repeat(w, dim, axis=0), cub_rows)      # (P dim, n + 3)
+        err = _bez.elevate_to(num_rows, (n + 3,)) - wb
+        W = _bez.multiply(w, w)
+    else:
+        k = max(n, 4)
+        num_rows = np.moveaxis(hom, 2, 1).reshape(p * dim, n)
+        err = _bez.elevate_to(num_rows, (k,)) - _bez.elevate_to(cub_rows, (k,))
+        W = None
+    sq = _bez.multiply(err, err).reshape(p, dim, -1).sum(axis=1)    # (P, K)
+    if W is not None:
+        W = _bez.elevate_to(W, (sq.shape[1],))
+    return sq, W, owner, np.stack([lo, hi], axis=1)
+
+
+def _group_max(values, owner, count):
+    out = np.full(count, -np.inf)
+    np.maximum.at(out, owner, values)
+    return out
+
+
+def _argmax_per_group(values, owner, count):
+    """Row index of the largest value per group (-1 for empty groups)."""
+    order = np.lexsort((values, owner))
+    grouped = owner[order]
+    last = np.flatnonzero(np.r_[grouped[1:] != grouped[:-1], True])
+    out = np.full(count, -1)
+    out[grouped[last]] = order[last]
+    return out
+
+
+def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
+    """Branch and bound for max F / W per cubic (squared distances).
+
+    Returns (upper, best, at), each (count,): ``upper`` a guaranteed bound of the
+    maximum, ``best`` a value taken (at global parameter ``at``). A cubic is finished
+    when ``best > limit`` (it fails the tolerance ``limit``; refinement stops there) or
+    when ``upper <= max(floor, min((1 + rtol) best, limit))``: tight to ``rtol`` or just
+    proven below ``limit``. Rows whose hull lies below that threshold are retired, the
+    others halved (de Casteljau at 1/2, ``core.bezier.halve``)."""
+    best = np.full(count, -np.inf)
+    at = np.full(count, np.nan)
+    retired = np.full(count, -np.inf)  # largest hull among rows dropped so far
+    for depth in range(_MAX_DEPTH + 1):
+        ratio = F if W is None else F / W
+        k = ratio.shape[1]
+        hull = ratio.max(axis=1)
+        # values taken: both ends, and the point under the largest coefficient
+        node = np.argmax(ratio, axis=1) / (k - 1)
+        value = _bez.evaluate(F, node)
+        if W is not None:
+            value = value / _bez.evaluate(W, node)
+        cand = np.stack([ratio[:, 0], ratio[:, -1], value], axis=1)
+        which = np.argmax(cand, axis=1)
+        taken = cand[np.arange(len(cand)), which]
+        where = box[:, 0] + np.array([0.0, 1.0, 0.0])[which] * (box[:, 1] - box[:, 0])
+        where = np.where(which == 2, box[:, 0] + node * (box[:, 1] - box[:, 0]), where)
+        row = _argmax_per_group(taken, owner, count)
+        has = row >= 0
+        better = has & (taken[np.maximum(row, 0)] > best)
+        best[better] = taken[row[better]]
+        at[better] = where[row[better]]
+        threshold = np.maximum(floor, np.minimum((1.0 + rtol) * best, limit))
+        failed = best > limit
+        alive = ~failed[owner] & (hull > threshold[owner])
+        done_rows = ~alive
+        if np.any(done_rows):
+            retired = np.maximum(retired, _group_max(hull[done_rows], owner[done_rows], count))
+        if not np.any(alive):
+            break
+        if depth == _MAX_DEPTH or 2 * int(alive.sum()) > _MAX_ROWS:
+            retired = np.maximum(retired, _group_max(hull[alive], owner[alive], count))
+            break
+        F, owner, box = F[alive], owner[alive], box[alive]
+        W = None if W is None else W[alive]
+        Fl, Fr = _bez.halve(F)
+        mid = 0.5 * (box[:, 0] + box[:, 1])
+        F = np.concatenate([Fl, Fr])
+        if W is not None:
+            Wl, Wr = _bez.halve(W)
+            W = np.concatenate([Wl, Wr])
+        box = np.concatenate([np.stack([box[:, 0], mid], 1), np.stack([mid, box[:, 1]], 1)])
+        owner = np.concatenate([owner, owner])
+    upper = np.maximum(retired, best)
+    return upper, best, at
