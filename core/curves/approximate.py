@@ -3,9 +3,12 @@ any order, rational or not (``cubic_approximation``), and for polylines (``fit_c
 
 Alg. 6.1, batched over every open piece at once:
 (1) a Hermite cubic per piece (end points and tangent directions of the source; the
-    speeds chosen by ``hermite.optimal_speeds``, or the source's speed),
+    speeds chosen by ``hermite.fit_pieces``, or the source's speed),
 (2) the distance δ between cubic and source, raised to the source's order symbolically
-    and bounded globally (``distance``),
+    and bounded globally (``distance``); the cubic is compared at a reparametrised
+    parameter phi(v) fitted to its foot points, which leaves the bound valid both ways
+    (phi is onto [0, 1]) and brings it within a few per cent of the true distance
+    instead of adding the tangential drift of the two parametrisations,
 (3) pieces whose proven bound exceeds the tolerance are subdivided at the parameter of
     their largest error (kept 2 % of the piece away from its ends), where the new ends
     interpolate the source, so the error there is zero.
@@ -28,14 +31,15 @@ _MAX_PIECES = 200_000
 _TIGHTNESS = 0.1    # proven bound² within (1 + this) of the largest error² found
 
 
-def cubic_approximation(curve, tol, speeds="optimal", start="spans"):
+def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametrize=True):
     """C¹ piecewise cubic Bézier approximation of ``curve`` (a one-parameter
     ``core.Spline``, any order, rational or not, any dimension, any knots) within the
     distance ``tol`` (Alg. 6.1): a ``CubicApproximation`` whose ``bound`` ≤ tol is the
     proven maximum distance both ways. A polynomial curve of order ≤ 4 comes back exact
     (its own Bézier pieces, degree-raised). ``speeds``: "optimal" (default) or "source"
     (the thesis' choice, a = b = 1). ``start``: "spans" starts from the source's Bézier
-    pieces, "chains" from whole runs between corners."""
+    pieces, "chains" from whole runs between corners. ``reparametrize=False`` proves the
+    bound on the plain parametric distance ‖C(t) − B(v)‖ (the thesis' δ)."""
     tol = check_tolerance(tol)
     if speeds not in SPEEDS:
         raise ValueError(f"speeds must be one of {SPEEDS}, got {speeds!r}")
@@ -44,7 +48,7 @@ def cubic_approximation(curve, tol, speeds="optimal", start="spans"):
     source = from_spline(curve)
     if not source.rational and source.order <= 4:
         return _exact(source, tol)
-    return _approximate(source, tol, speeds, start)
+    return _approximate(source, tol, speeds, start, reparametrize)
 
 
 def fit_cubics(points, tol, speeds="optimal"):
@@ -113,7 +117,7 @@ def _split_points(source, t0, t1, at):
     return at
 
 
-def _approximate(source, tol, speeds, start):
+def _approximate(source, tol, speeds, start, reparametrize=True):
     allowance = _allowance(source)
     if tol <= 4.0 * allowance:
         raise ValueError(f"tol {tol:.3g} is below what double precision can prove for a "
@@ -125,12 +129,11 @@ def _approximate(source, tol, speeds, start):
     total = 0
     for _ in range(_MAX_ROUNDS):
         p0, tan0, p3, tan1 = hermite.ends(source, t0, t1)
-        if speeds == "optimal":
-            sp = hermite.optimal_speeds(source, t0, t1, p0, tan0, p3, tan1)
-        else:
-            sp = np.ones((len(t0), 2))
+        sp, phi = hermite.fit_pieces(source, t0, t1, p0, tan0, p3, tan1,
+                                     optimise=speeds == "optimal", reparametrize=reparametrize)
         cub = hermite.cubics(p0, tan0, p3, tan1, sp)
-        F, W, owner, box = distance.error_model(source, t0, t1, cub)
+        approximant = hermite.composed(cub, phi) if reparametrize else cub
+        F, W, owner, box = distance.error_model(source, t0, t1, approximant)
         upper, _, at = distance.proven_max(F, W, owner, box, len(t0), limit,
                                            rtol=_TIGHTNESS, floor=floor)
         ok = upper <= limit

@@ -29,7 +29,9 @@ _MAX_ROWS = 1 << 16
 
 
 def error_model(source, t0, t1, cubics):
-    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each pair.
+    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each pair;
+    ``cubics`` (G, k, dim) are the approximants as functions of v (any order k: the
+    cubics composed with their reparametrisation, ``hermite.composed``).
 
     F: (P, K) coefficients of ‖N − w B‖²; W: (P, K) those of w² (None when the curve
     is polynomial: W = 1)."""
@@ -48,19 +50,20 @@ def error_model(source, t0, t1, cubics):
     v0 = np.clip((lo - t0[owner]) / h, 0.0, 1.0)
     v1 = np.clip((hi - t0[owner]) / h, 0.0, 1.0)
     hom = source.restrict(piece, u0, u1)                             # (P, n, C)
-    cub = np.einsum("prj,pjc->prc", _bez.split_weights(v0, v1, 4), cubics[owner])
+    k_app = cubics.shape[1]
+    cub = np.einsum("prj,pjc->prc", _bez.split_weights(v0, v1, k_app), cubics[owner])
     p, n, _ = hom.shape
     dim = source.dim
     # components stacked along the batch axis: one product per kernel call
-    cub_rows = np.moveaxis(cub, 2, 1).reshape(p * dim, 4)
+    cub_rows = np.moveaxis(cub, 2, 1).reshape(p * dim, k_app)
     if source.rational:
         w = hom[:, :, -1]
         num_rows = np.moveaxis(hom[:, :, :-1], 2, 1).reshape(p * dim, n)
         wb = _bez.multiply(np.repeat(w, dim, axis=0), cub_rows)      # (P dim, n + 3)
-        err = _bez.elevate_to(num_rows, (n + 3,)) - wb
+        err = _bez.elevate_to(num_rows, (n + k_app - 1,)) - wb
         W = _bez.multiply(w, w)
     else:
-        k = max(n, 4)
+        k = max(n, k_app)
         num_rows = np.moveaxis(hom, 2, 1).reshape(p * dim, n)
         err = _bez.elevate_to(num_rows, (k,)) - _bez.elevate_to(cub_rows, (k,))
         W = None

@@ -41,47 +41,113 @@ def cubics(p0, tan0, p3, tan1, speeds):
     return np.stack([p0, p0 + a * tan0 / 3.0, p3 - b * tan1 / 3.0, p3], axis=1)
 
 
-def optimal_speeds(source, t0, t1, p0, tan0, p3, tan1):
-    """Speeds (G, 2) minimising the sampled max of ‖C − B‖ (Lawson's algorithm).
+def _cubic_at(ctrl, s):
+    """Values, first and second derivatives (G, K, dim) of cubics ctrl (G, 4, dim) at
+    local parameters s (G, K) (Bernstein form, eq. 2.2 for the derivatives)."""
+    g, k = s.shape
+    flat = s.ravel()
+    b3 = _bez.bernstein(4, flat).reshape(g, k, 4)
+    b2 = _bez.bernstein(3, flat).reshape(g, k, 3)
+    b1 = _bez.bernstein(2, flat).reshape(g, k, 2)
+    d1 = 3.0 * np.diff(ctrl, axis=1)
+    d2 = 2.0 * np.diff(d1, axis=1)
+    return (np.einsum("gki,gid->gkd", b3, ctrl), np.einsum("gki,gid->gkd", b2, d1),
+            np.einsum("gki,gid->gkd", b1, d2))
 
-    With beta the cubic Bernstein basis at the samples v_k, the error is
-    r_k = R_k − a U_k − b V_k, R = C − P0 (beta0 + beta1) − P3 (beta2 + beta3),
-    U = beta1 T0 / 3, V = −beta2 T1 / 3. Each step solves the weighted normal equations
-    and re-weights by the residual norms, which drives the least-squares fit towards
-    the minimax one. A tiny ridge towards a = b = 1 keeps pieces with a vanishing tangent
-    (a cusp at an end) well posed."""
+
+def _foot_points(ctrl, points, s, steps=3):
+    """Parameters (G, K) of the points of the cubics closest to ``points`` (G, K, dim),
+    by Newton on (B(s) − p)·B'(s) = 0 from ``s``, kept in [0, 1]."""
+    for _ in range(steps):
+        val, d1, d2 = _cubic_at(ctrl, s)
+        diff = val - points
+        g = np.einsum("gkd,gkd->gk", diff, d1)
+        dg = np.einsum("gkd,gkd->gk", d1, d1) + np.einsum("gkd,gkd->gk", diff, d2)
+        step = np.where(dg > 0, g / np.where(dg > 0, dg, 1.0), 0.0)
+        s = np.clip(s - step, 0.0, 1.0)
+    return s
+
+
+def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=True):
+    """Speeds (G, 2) and reparametrisations (G, 4) for the pieces [t0, t1].
+
+    Speeds: with ``optimise``, those minimising the sampled max of the distance from
+    the source to the cubic, by Lawson's iteratively re-weighted least squares with
+    parameter correction: at the foot points s_k of the samples C(t_k) on the cubic the
+    error r_k = R_k − a U_k − b V_k is affine in (a, b), R = C − P0 (beta0 + beta1) −
+    P3 (beta2 + beta3), U = beta1 T0 / 3, V = −beta2 T1 / 3 (beta the cubic Bernstein
+    basis at s_k), so each step is a 2 x 2 solve per piece; the weights are then scaled
+    by the residual norms, which drives the fit towards the minimax one. A tiny ridge
+    towards a = b = 1 keeps a piece with a vanishing end tangent (a cusp) well posed.
+    Without ``optimise``: a = b = 1, the source's speed (the thesis' choice).
+
+    Reparametrisation phi (cubic Bernstein coefficients [0, m1, m2, 1]): the least-squares
+    fit of the foot-point parameters s_k over the v_k, so that C(t) is compared with
+    B(phi(v)) rather than B(v) (the proof in ``distance`` holds for any phi with
+    phi(0) = 0, phi(1) = 1: it is onto [0, 1]). Without ``reparametrize``: phi(v) = v."""
     g = len(t0)
-    v = _SAMPLES
-    beta = _bez.bernstein(4, v)                                    # (K, 4)
-    t = (t0[:, None] + v[None, :] * (t1 - t0)[:, None]).ravel()
-    c = source.evaluate(t).reshape(g, len(v), -1)                  # (G, K, dim)
-    R = c - p0[:, None] * (beta[:, 0] + beta[:, 1])[None, :, None] \
-          - p3[:, None] * (beta[:, 2] + beta[:, 3])[None, :, None]
-    U = tan0[:, None] * (beta[:, 1] / 3.0)[None, :, None]
-    V = -tan1[:, None] * (beta[:, 2] / 3.0)[None, :, None]
-    uu = np.einsum("gkd,gkd->gk", U, U)
-    uv = np.einsum("gkd,gkd->gk", U, V)
-    vv = np.einsum("gkd,gkd->gk", V, V)
-    ur = np.einsum("gkd,gkd->gk", U, R)
-    vr = np.einsum("gkd,gkd->gk", V, R)
-    weights = np.full((g, len(v)), 1.0 / len(v))
+    v = np.broadcast_to(_SAMPLES, (g, len(_SAMPLES)))
+    t = (t0[:, None] + v * (t1 - t0)[:, None]).ravel()
+    c = source.evaluate(t).reshape(g, v.shape[1], -1)              # (G, K, dim)
     speeds = np.ones((g, 2))
-    for _ in range(_LAWSON_STEPS):
-        A11, A12, A22 = (weights * uu).sum(1), (weights * uv).sum(1), (weights * vv).sum(1)
-        r1, r2 = (weights * ur).sum(1), (weights * vr).sum(1)
-        ridge = 1e-12 * (A11 + A22) + 1e-300
-        A11, A22 = A11 + ridge, A22 + ridge
-        r1, r2 = r1 + ridge, r2 + ridge
+    s = v.copy()
+    steps = _LAWSON_STEPS if optimise else 1
+    weights = np.full(v.shape, 1.0 / v.shape[1])
+    for step in range(steps):
+        if optimise:
+            speeds = _weighted_speeds(c, s, p0, tan0, p3, tan1, weights)
+        ctrl = cubics(p0, tan0, p3, tan1, speeds)
+        if reparametrize or optimise:
+            s = _foot_points(ctrl, c, s)
+        if optimise and step < steps - 1:
+            norm = np.linalg.norm(_cubic_at(ctrl, s)[0] - c, axis=2)
+            top = norm.max(axis=1, keepdims=True)
+            weights = weights * norm / np.where(top > 0, top, 1.0) + 1e-12
+            weights /= weights.sum(axis=1, keepdims=True)
+    phi = np.tile([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0], (g, 1))
+    if reparametrize:
+        beta = _bez.bernstein(4, v.ravel()).reshape(g, v.shape[1], 4)
+        target = s - beta[..., 3]
+        A11 = np.einsum("gk,gk->g", beta[..., 1], beta[..., 1])
+        A12 = np.einsum("gk,gk->g", beta[..., 1], beta[..., 2])
+        A22 = np.einsum("gk,gk->g", beta[..., 2], beta[..., 2])
+        r1 = np.einsum("gk,gk->g", beta[..., 1], target)
+        r2 = np.einsum("gk,gk->g", beta[..., 2], target)
         det = A11 * A22 - A12 * A12
-        ok = det > 1e-14 * A11 * A22
-        a = np.where(ok, (A22 * r1 - A12 * r2) / np.where(ok, det, 1.0), 1.0)
-        b = np.where(ok, (A11 * r2 - A12 * r1) / np.where(ok, det, 1.0), 1.0)
-        speeds = np.clip(np.stack([a, b], axis=1), *SPEED_RANGE)
-        res = R - speeds[:, None, :1] * U - speeds[:, None, 1:] * V
-        norm = np.linalg.norm(res, axis=2)
-        top = norm.max(axis=1, keepdims=True)
-        if not np.any(top > 0):
-            break
-        weights = weights * norm / np.where(top > 0, top, 1.0) + 1e-12
-        weights /= weights.sum(axis=1, keepdims=True)
-    return speeds
+        m1 = (A22 * r1 - A12 * r2) / det
+        m2 = (A11 * r2 - A12 * r1) / det
+        phi[:, 1] = np.clip(m1, -0.5, 1.5)
+        phi[:, 2] = np.clip(m2, -0.5, 1.5)
+    return speeds, phi
+
+
+def _weighted_speeds(c, s, p0, tan0, p3, tan1, weights):
+    g, k = s.shape
+    beta = _bez.bernstein(4, s.ravel()).reshape(g, k, 4)
+    R = c - p0[:, None] * (beta[..., 0] + beta[..., 1])[..., None] \
+          - p3[:, None] * (beta[..., 2] + beta[..., 3])[..., None]
+    U = tan0[:, None] * (beta[..., 1] / 3.0)[..., None]
+    V = -tan1[:, None] * (beta[..., 2] / 3.0)[..., None]
+    A11 = np.einsum("gk,gkd,gkd->g", weights, U, U)
+    A12 = np.einsum("gk,gkd,gkd->g", weights, U, V)
+    A22 = np.einsum("gk,gkd,gkd->g", weights, V, V)
+    r1 = np.einsum("gk,gkd,gkd->g", weights, U, R)
+    r2 = np.einsum("gk,gkd,gkd->g", weights, V, R)
+    ridge = 1e-12 * (A11 + A22) + 1e-300
+    A11, A22, r1, r2 = A11 + ridge, A22 + ridge, r1 + ridge, r2 + ridge
+    det = A11 * A22 - A12 * A12
+    ok = det > 1e-14 * A11 * A22
+    a = np.where(ok, (A22 * r1 - A12 * r2) / np.where(ok, det, 1.0), 1.0)
+    b = np.where(ok, (A11 * r2 - A12 * r1) / np.where(ok, det, 1.0), 1.0)
+    return np.clip(np.stack([a, b], axis=1), *SPEED_RANGE)
+
+
+def composed(ctrl, phi):
+    """Bézier coefficients (G, 10, dim) of B(phi(v)), the cubics ctrl (G, 4, dim)
+    composed with the cubic reparametrisations phi (G, 4): sum_i b_i C(3, i) phi^i
+    (1 − phi)^(3 − i), products by eq. 2.13 (``core.bezier.multiply``)."""
+    one = 1.0 - phi
+    mul = _bez.multiply
+    terms = [mul(mul(one, one), one), 3.0 * mul(mul(phi, one), one),
+             3.0 * mul(mul(phi, phi), one), mul(mul(phi, phi), phi)]
+    return np.einsum("igk,gid->gkd", np.stack(terms), ctrl)

@@ -1,0 +1,237 @@
+"""``freeform.to_bezier``: selected curves as Blender Bézier curves within a proven
+tolerance (sec. 6.1, Alg. 6.1 through ``core.curves.cubic_approximation``).
+
+Reads every spline of the selected curve objects (NURBS of any order, rational or not,
+and curve results such as offsets) in world space, approximates each by C¹ piecewise
+cubics whose distance to it, both ways, is proven ≤ the tolerance, and writes
+"<source> bezier" into the "Freeform" collection: one Bézier spline per source spline,
+handles ALIGNED where the source is tangent-continuous, FREE at its corners. The info
+line reports the bound and the piece count. The source objects are never modified.
+"""
+from pathlib import Path
+
+import numpy as np
+
+import bpy
+
+from ..core.curves import cubic_approximation
+from . import cli, convert, results
+from .progress import Progress
+
+KIND = "bezier"
+# Bézier points per written spline; Blender stores them in one int-indexed array, and
+# beyond this the curve is unusable interactively anyway.
+MAX_POINTS = 1 << 20
+
+
+class BezierFailure(ValueError):
+    """A spline could not be approximated; the message names the object and spline."""
+
+
+def approximate_objects(context, objects, tolerance):
+    """``(planned, warnings)``: per object ``(obj, [CubicApproximation, ...])``. Raises
+    ``BezierFailure`` before touching the scene when a spline cannot be approximated."""
+    curves = [o for o in objects if o.type == 'CURVE']
+    warnings = [f"{o.name}: not a curve object, skipped" for o in objects if o.type != 'CURVE']
+    found, more = convert.collect_splines(curves, world=True)
+    warnings += more
+    planned = []
+    total = sum(len(s) for _, s in found)
+    with Progress("to bezier", total, context=context) as progress:
+        for obj, splines in found:
+            fits = []
+            for index, spline in enumerate(splines):
+                label = f"{obj.name}, spline {index}"
+                try:
+                    fit = cubic_approximation(spline, tolerance)
+                except ValueError as error:
+                    raise BezierFailure(f"{label}: {error}") from None
+                if len(fit) + 1 > MAX_POINTS:
+                    raise BezierFailure(f"{label}: {len(fit) + 1} Bézier points exceed the "
+                                        f"{MAX_POINTS} a Blender curve spline takes; "
+                                        "raise the tolerance")
+                fits.append(fit)
+                progress.step(label)
+            planned.append((obj, fits))
+    return planned, warnings
+
+
+def bezier_curve_object(name, fits, source=None, kind=KIND):
+    """A 3-D 'CURVE' object with one Bézier spline per ``CubicApproximation`` (2-D pieces
+    padded with z = 0): point i at the start of piece i, its right handle the piece's
+    second control point, the next point's left handle the third. Placed as
+    ``convert.curve_object_from_splines`` places its results."""
+    data = bpy.data.curves.new(name, 'CURVE')
+    data.dimensions = '3D'
+    for fit in fits:
+        pieces = np.asarray(fit)
+        if pieces.shape[2] < 3:
+            pieces = np.concatenate([pieces, np.zeros(pieces.shape[:2] + (3 - pieces.shape[2],))],
+                                    axis=2)
+        n = len(pieces)
+        co = np.concatenate([pieces[:, 0], pieces[-1:, 3]])
+        left = np.concatenate([pieces[:1, 0], pieces[:, 2]])
+        right = np.concatenate([pieces[:, 1], pieces[-1:, 3]])
+        sp = data.splines.new('BEZIER')
+        sp.bezier_points.add(n)
+        for attr, values in (("co", co), ("handle_left", left), ("handle_right", right)):
+            sp.bezier_points.foreach_set(attr, values[:, :3].astype(np.float32).ravel())
+        smooth = np.concatenate([[False], ~fit.corners, [False]])
+        types = np.where(smooth, "ALIGNED", "FREE")
+        for point, kind_name in zip(sp.bezier_points, types):  # one enum per point
+            point.handle_left_type = kind_name
+            point.handle_right_type = kind_name
+        # writing the types may have nudged handles; put the exact ones back
+        for attr, values in (("co", co), ("handle_left", left), ("handle_right", right)):
+            sp.bezier_points.foreach_set(attr, values[:, :3].astype(np.float32).ravel())
+    ob = bpy.data.objects.new(name, data)
+    scene = bpy.context.scene
+    if source is not None:
+        results.result_collection(scene).objects.link(ob)
+        results.replace_result(scene, source if isinstance(source, str) else source.name,
+                               kind, ob)
+    else:
+        scene.collection.objects.link(ob)
+    return ob
+
+
+def convert_objects(context, objects, tolerance):
+    """Approximate and write every curve of ``objects``: (summaries, warnings)."""
+    planned, warnings = approximate_objects(context, objects, tolerance)
+    summaries = []
+    for obj, fits in planned:  # only now write: a failure above leaves the scene as it was
+        result = bezier_curve_object(f"{obj.name} bezier", fits, source=obj)
+        bound = max(f.bound for f in fits)
+        pieces = sum(len(f) for f in fits)
+        result["freeform_bound"] = float(bound)
+        result["freeform_tolerance"] = float(tolerance)
+        result["freeform_pieces"] = int(pieces)
+        summaries.append({"source": obj.name, "result": result.name, "bound": float(bound),
+                          "pieces": int(pieces)})
+    return summaries, warnings
+
+
+class FREEFORM_OT_to_bezier(bpy.types.Operator):
+    """Convert the selected curves into Bézier curves within a proven tolerance (Alg. 6.1)"""
+    bl_idname = "freeform.to_bezier"
+    bl_label = "To Bézier"
+    bl_options = {'REGISTER', 'UNDO'}
+    freeform_icon = 'CURVE_BEZCURVE'
+
+    tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=1e-3, min=1e-9, soft_min=1e-6, precision=6,
+        subtype='DISTANCE', unit='LENGTH',
+        description="Proven bound on the distance between the Bézier curve and the "
+                    "source, both ways, in scene units")
+
+    @classmethod
+    def poll(cls, context):
+        return any(o.type == 'CURVE' for o in context.selected_objects)
+
+    def execute(self, context):
+        try:
+            summaries, warnings = convert_objects(context, list(context.selected_objects),
+                                                  self.tolerance)
+        except BezierFailure as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        for text in warnings:
+            self.report({'WARNING'}, text)
+        if not summaries:
+            self.report({'ERROR'}, "no curve could be converted")
+            return {'CANCELLED'}
+        for s in summaries:
+            self.report({'INFO'}, f"{s['result']}: {s['pieces']} cubics, bound "
+                                  f"{s['bound']:.3g} ≤ tolerance {self.tolerance:.3g}")
+        return {'FINISHED'}
+
+
+# ------------------------------------------------------------------------ CLI
+def _arguments(parser):
+    parser.add_argument("--tolerance", type=float, default=1e-3,
+                        help="proven distance bound to meet (default 1e-3)")
+    parser.add_argument("--objects", nargs="+", metavar="NAME", default=None,
+                        help="curve objects (default: every curve outside Freeform)")
+    parser.add_argument("--files", nargs="+", metavar="PATH", default=None,
+                        help=".blend files or folders of them, converted one after another")
+    parser.add_argument("--out", default=None,
+                        help="save the result .blend here (with --files: a folder, one "
+                             "<name>.blend per input; default 'out')")
+
+
+def _blend_files(items):
+    files = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise cli.CommandError(f"no such file or folder: {item!r}")
+    if not files:
+        raise cli.CommandError("no .blend files in " + ", ".join(map(repr, items)))
+    return files
+
+
+def _objects(names, where):
+    scene = bpy.context.scene
+    if names:
+        missing = [n for n in names if n not in bpy.data.objects]
+        if missing:
+            raise cli.CommandError(f"{where}: no object named {', '.join(map(repr, missing))}")
+        return [bpy.data.objects[n] for n in names]
+    freeform = results.result_collection(scene)
+    return [o for o in scene.objects if o.type == 'CURVE' and o.name not in freeform.objects]
+
+
+def _run_scene(args, where):
+    try:
+        summaries, warnings = convert_objects(bpy.context, _objects(args.objects, where),
+                                              args.tolerance)
+    except BezierFailure as error:
+        raise cli.CommandError(str(error)) from None
+    for text in warnings:
+        print(f"freeform: warning: {text}")
+    for s in summaries:
+        print(f"freeform: {s['result']}: {s['pieces']} cubics, bound {s['bound']:.3g}")
+    return summaries
+
+
+def _save(path):
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    except RuntimeError as error:
+        raise cli.CommandError(f"cannot write {str(path)!r}: {error}") from None
+    print(f"freeform: wrote {path}")
+
+
+def _command(args):
+    if not args.tolerance > 0:
+        raise cli.CommandError(f"--tolerance must be positive, got {args.tolerance}")
+    if not args.files:
+        summaries = _run_scene(args, "scene")
+        if args.out:
+            _save(Path(args.out))
+        return cli.EXIT_OK if summaries else cli.EXIT_FAILED
+    out = Path(args.out or "out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise cli.CommandError(f"cannot write to {str(out)!r}: {error.strerror or error}") from None
+    converted = 0
+    for path in _blend_files(args.files):
+        try:
+            bpy.ops.wm.open_mainfile(filepath=str(path))
+        except RuntimeError as error:
+            raise cli.CommandError(f"cannot open {str(path)!r}: {error}") from None
+        converted += len(_run_scene(args, str(path)))
+        _save(out / f"{path.stem}.blend")
+    return cli.EXIT_OK if converted else cli.EXIT_FAILED
+
+
+classes = (FREEFORM_OT_to_bezier,)
+cli_commands = (
+    cli.Command("to-bezier", "convert curves into Bézier curves within a proven tolerance",
+                _arguments, _command),
+)

@@ -1,0 +1,249 @@
+"""core.curves.cubic_approximation (Alg. 6.1): the proven bound against dense sampling
+both ways, its sharpness, C¹ joins, exactness on cubics, the circle, bad input; and the
+per-piece bound against an independent oracle (core.extrema on the symbolic difference
+built with core.algebra)."""
+import numpy as np
+import pytest
+
+from core import Spline, basis, extrema
+from core.algebra import dot, subtract
+from core.curves import CubicApproximation, cubic_approximation, fit_cubics
+
+SAMPLES = 10_000
+
+
+def random_curve(rng, order, spans, dim, rational):
+    """Clamped random curve with interior knots of random multiplicities (1 .. order-1:
+    a knot of multiplicity order-1 is a C⁰ corner)."""
+    interior = np.sort(rng.uniform(0.05, 0.95, spans - 1))
+    mults = rng.integers(1, order, size=interior.size) if order > 1 else []
+    knots = basis.clamped_knots(0.0, 1.0, order, np.repeat(interior, mults))
+    n = len(knots) - order
+    pts = rng.normal(size=(n, dim))
+    if not rational:
+        return Spline(knots, pts)
+    w = rng.uniform(0.3, 3.0, size=n)
+    return Spline(knots, np.concatenate([pts * w[:, None], w[:, None]], axis=1), rational=True)
+
+
+def cubic_points(result, t):
+    """Points of the cubics at source parameters t (global, through ``breaks``)."""
+    pieces = np.asarray(result)
+    brk = result.breaks
+    i = np.clip(np.searchsorted(brk, t, side="right") - 1, 0, len(pieces) - 1)
+    v = (t - brk[i]) / (brk[i + 1] - brk[i])
+    b = np.stack([(1 - v) ** 3, 3 * v * (1 - v) ** 2, 3 * v ** 2 * (1 - v), v ** 3], axis=1)
+    return np.einsum("mk,mkd->md", b, pieces[i])
+
+
+def nearest_distance(query, other, lo, hi, coarse=4000, fine=64):
+    """Distance from each query point (M, dim) to the curve ``other`` (a function of the
+    parameter on [lo, hi]): the nearest of ``coarse`` samples first, then point-to-segment
+    distances to ``fine`` samples around it; the value exceeds the true distance by at
+    most the chordal error of the fine polyline (tiny at these spacings)."""
+    # coarse samples equally spaced in arc length (a parameter grid would leave gaps
+    # where the curve is fast)
+    tt = np.linspace(lo, hi, 50 * coarse)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(other(tt), axis=0), axis=1))])
+    tc = np.interp(np.linspace(0.0, arc[-1], coarse), arc, tt)
+    pc = other(tc)
+    near = np.empty(len(query), dtype=int)
+    for start in range(0, len(query), 500):
+        d = np.linalg.norm(query[start:start + 500, None, :] - pc[None], axis=2)
+        near[start:start + 500] = d.argmin(axis=1)
+    a = tc[np.maximum(near - 1, 0)]
+    b = tc[np.minimum(near + 1, coarse - 1)]
+    t = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, fine)[None, :]
+    pts = other(t.ravel()).reshape(len(query), fine, -1)
+    p0, p1 = pts[:, :-1], pts[:, 1:]
+    q = query[:, None, :]
+    ab = p1 - p0
+    s = np.clip(np.einsum("mkd,mkd->mk", q - p0, ab) / np.maximum(
+        np.einsum("mkd,mkd->mk", ab, ab), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(q - (p0 + s[..., None] * ab), axis=2).min(axis=1)
+
+
+def sampled_distances(curve, result):
+    """Max distance from 10^4 samples of the curve to the cubics and back."""
+    lo, hi = curve.domain[0]
+    t = np.linspace(lo, hi, SAMPLES)
+    to_cubics = nearest_distance(curve(t), lambda x: cubic_points(result, x), lo, hi)
+    to_curve = nearest_distance(cubic_points(result, t), curve, lo, hi)
+    return float(to_cubics.max()), float(to_curve.max())
+
+
+def check_joins(result, source=None):
+    pieces = np.asarray(result)
+    np.testing.assert_array_equal(pieces[1:, 0], pieces[:-1, 3])
+    h = np.diff(result.knots)
+    assert np.all(h > 0)
+    out = 3 * (pieces[:-1, 3] - pieces[:-1, 2]) / h[:-1, None]
+    into = 3 * (pieces[1:, 1] - pieces[1:, 0]) / h[1:, None]
+    smooth = ~result.corners
+    scale = np.maximum(np.linalg.norm(out, axis=1), np.linalg.norm(into, axis=1))[:, None]
+    np.testing.assert_allclose((out - into)[smooth] / np.maximum(scale[smooth], 1e-300), 0,
+                               atol=1e-8)
+    if source is not None:  # the joins are where the source is G¹, with its tangent
+        d = source.derivative()
+        tj = result.breaks[1:-1][smooth]
+        if tj.size:
+            dl = d(tj - 1e-12 * 0)
+            cos = np.einsum("md,md->m", dl, out[smooth]) / (
+                np.linalg.norm(dl, axis=1) * np.linalg.norm(out[smooth], axis=1))
+            assert np.all(cos > 1 - 1e-8)
+
+
+def size(curve):
+    pts = curve.cartesian_coefs()
+    return float(np.linalg.norm(np.ptp(pts, axis=0)))
+
+
+CASES = [(order, rational, dim) for order in range(2, 13) for rational in (False, True)
+         for dim in (2, 3)]
+
+
+@pytest.mark.parametrize("order,rational,dim", CASES)
+def test_bound_is_proven_and_sharp_on_random_curves(order, rational, dim):
+    rng = np.random.default_rng(1000 * order + 10 * dim + rational)
+    curve = random_curve(rng, order, int(rng.integers(1, 4)), dim, rational)
+    tol = size(curve) * 10 ** rng.uniform(-3.5, -2.0)
+    result = cubic_approximation(curve, tol)
+    assert isinstance(result, CubicApproximation)
+    assert np.asarray(result).shape == (len(result), 4, dim)
+    assert 0 <= result.bound <= tol
+    forward, backward = sampled_distances(curve, result)
+    assert forward <= result.bound and backward <= result.bound
+    worst = max(forward, backward)
+    if worst > 0.05 * tol:
+        assert result.bound <= 4 * worst, (result.bound, worst)
+    np.testing.assert_allclose(result[0][0], curve(np.array([0.0]))[0], atol=1e-12 * size(curve))
+    np.testing.assert_allclose(result[-1][-1], curve(np.array([1.0]))[0], atol=1e-12 * size(curve))
+    check_joins(result, curve)
+
+
+@pytest.mark.parametrize("speeds", ["source", "optimal"])
+def test_both_speed_choices_are_proven(speeds):
+    rng = np.random.default_rng(7)
+    curve = random_curve(rng, 7, 3, 2, True)
+    tol = 1e-3 * size(curve)
+    result = cubic_approximation(curve, tol, speeds=speeds)
+    forward, backward = sampled_distances(curve, result)
+    assert max(forward, backward) <= result.bound <= tol
+    if speeds == "source":
+        np.testing.assert_array_equal(result.speeds, 1.0)
+    check_joins(result, curve)
+
+
+def test_piece_bound_matches_extrema_of_the_symbolic_difference():
+    """Independent oracle: ‖C − B‖² built with core.algebra on one piece, bounded by
+    core.extrema; our proven bound of that piece lies above its maximum and within
+    the tightness we ask for."""
+    rng = np.random.default_rng(3)
+    curve = random_curve(rng, 6, 1, 3, True)
+    result = cubic_approximation(curve, 1e-2 * size(curve), speeds="optimal")
+    assert len(result) > 1
+    worst = 0.0
+    for piece, (a, b) in zip(np.asarray(result), zip(result.breaks[:-1], result.breaks[1:])):
+        cubic = Spline(np.r_[[a] * 4, [b] * 4], piece)
+        diff = subtract(curve.subdomain(0, a, b), cubic)
+        ext = extrema(dot(diff, diff))
+        worst = max(worst, np.sqrt(ext.hi))
+    assert worst <= result.bound <= 1.1 * worst + 1e-12
+
+
+def test_cubic_source_comes_back_exact():
+    rng = np.random.default_rng(11)
+    curve = random_curve(rng, 4, 4, 3, False)
+    result = cubic_approximation(curve, 1e-6)
+    pieces, _ = curve.bezier_pieces()
+    np.testing.assert_array_equal(np.asarray(result), pieces)
+    assert result.bound == 0.0
+    t = np.linspace(0, 1, 501)
+    np.testing.assert_allclose(cubic_points(result, t), curve(t), atol=1e-14)
+
+
+def test_quadratic_source_is_raised_exactly():
+    rng = np.random.default_rng(12)
+    curve = random_curve(rng, 3, 3, 2, False)
+    result = cubic_approximation(curve, 1e-9)
+    t = np.linspace(0, 1, 501)
+    np.testing.assert_allclose(cubic_points(result, t), curve(t), atol=1e-14)
+    assert result.bound <= 1e-14
+
+
+def nurbs_circle():
+    """The 9-point rational quadratic unit circle (knots 0,0,0,¼,¼,½,½,¾,¾,1,1,1)."""
+    r = np.sqrt(0.5)
+    pts = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1],
+                    [1, 0]], float)
+    w = np.array([1, r, 1, r, 1, r, 1, r, 1])
+    knots = np.array([0, 0, 0, .25, .25, .5, .5, .75, .75, 1, 1, 1], float)
+    return Spline(knots, np.concatenate([pts * w[:, None], w[:, None]], 1), rational=True)
+
+
+def test_unit_circle_at_1e_4():
+    circle = nurbs_circle()
+    result = cubic_approximation(circle, 1e-4)
+    assert len(result) >= 5          # a 72° arc is the widest one cubic holds to 1e-4
+    print(f"unit circle, tol 1e-4: {len(result)} cubics, bound {result.bound:.3g}")
+    v = np.linspace(0, 1, 2001)
+    b = np.stack([(1 - v) ** 3, 3 * v * (1 - v) ** 2, 3 * v ** 2 * (1 - v), v ** 3], 1)
+    pts = np.einsum("mk,nkd->nmd", b, np.asarray(result))
+    radial = np.abs(np.linalg.norm(pts, axis=2) - 1).max()
+    assert radial <= result.bound <= 1e-4
+    assert not np.any(result.corners)  # the double knots of the circle are tangent-continuous
+    check_joins(result, circle)
+
+
+def test_corner_stays_a_corner():
+    knots = np.array([0, 0, 0, 0.5, 0.5, 1, 1, 1], float)
+    pts = np.array([[0, 0], [0.5, 0.3], [1, 0], [1.2, 0.6], [1.0, 1.0]], float)
+    curve = Spline(knots, pts)
+    result = cubic_approximation(curve, 1e-4, )
+    brk = list(result.breaks)
+    assert 0.5 in brk
+    k = brk.index(0.5) - 1
+    assert result.corners[k]
+    np.testing.assert_allclose(result[k][3], [1.0, 0.0])
+
+
+def test_polyline_fit_is_proven():
+    t = np.linspace(0, 2 * np.pi, 400)
+    points = np.stack([np.cos(t) * (1 + 0.3 * np.cos(3 * t)), np.sin(t), 0.2 * t], 1)
+    result = fit_cubics(points, 1e-3)
+    assert 0 < result.bound <= 1e-3
+    poly = Spline(np.r_[0, result.breaks[0], np.cumsum(np.linalg.norm(
+        np.diff(points, axis=0), axis=1)), result.breaks[-1]] * 0 + np.r_[
+        [0.0], np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0),
+                                                               axis=1))]), [0.0]][:0]
+        if False else _polyline_knots(points), points)
+    forward, backward = sampled_distances(poly, result)
+    assert max(forward, backward) <= result.bound
+    assert len(result) < 60
+    check_joins(result)
+
+
+def _polyline_knots(points):
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    return np.concatenate([[s[0]], s, [s[-1]]])
+
+
+@pytest.mark.parametrize("tol", [0.0, -1.0, np.nan, np.inf, "x"])
+def test_bad_tolerance(tol):
+    with pytest.raises(ValueError, match="tol"):
+        cubic_approximation(nurbs_circle(), tol)
+
+
+def test_bad_curves():
+    with pytest.raises(ValueError, match="degenerate"):
+        cubic_approximation(Spline(np.array([0, 0, 0, 1, 1, 1.0]), np.ones((3, 2))), 1e-3)
+    bad = Spline.trusted([np.array([0, 0, 0, 1, 1, 1.0])], np.array([[0, 0], [np.nan, 1], [1, 0]]))
+    with pytest.raises(ValueError, match="non-finite"):
+        cubic_approximation(bad, 1e-3)
+    surface = Spline([np.array([0, 0, 1, 1.0])] * 2, np.zeros((2, 2, 3)))
+    with pytest.raises(ValueError, match="one parameter"):
+        cubic_approximation(surface, 1e-3)
+    with pytest.raises(ValueError, match="points"):
+        fit_cubics(np.array([[0.0, 0.0]]), 1e-3)
+    with pytest.raises(ValueError, match="degenerate"):
+        fit_cubics(np.zeros((5, 2)), 1e-3)
