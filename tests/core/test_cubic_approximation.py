@@ -10,6 +10,7 @@ from core.algebra import dot, subtract
 from core.curves import CubicApproximation, cubic_approximation, fit_cubics
 
 SAMPLES = 10_000
+COARSE = 2000
 
 
 def random_curve(rng, order, spans, dim, rational):
@@ -36,7 +37,7 @@ def cubic_points(result, t):
     return np.einsum("mk,mkd->md", b, pieces[i])
 
 
-def nearest_distance(query, other, lo, hi, coarse=4000, fine=64):
+def nearest_distance(query, other, lo, hi, coarse=COARSE, fine=96):
     """Distance from each query point (M, dim) to the curve ``other`` (a function of the
     parameter on [lo, hi]): the nearest of ``coarse`` samples first, then point-to-segment
     distances to ``fine`` samples around it; the value exceeds the true distance by at
@@ -112,7 +113,8 @@ def test_bound_is_proven_and_sharp_on_random_curves(order, rational, dim):
     assert np.asarray(result).shape == (len(result), 4, dim)
     assert 0 <= result.bound <= tol
     forward, backward = sampled_distances(curve, result)
-    assert forward <= result.bound and backward <= result.bound
+    slack = 1e-7 * size(curve)  # the fine polylines' chordal error in the sampled distance
+    assert forward <= result.bound + slack and backward <= result.bound + slack
     worst = max(forward, backward)
     if worst > 0.05 * tol:
         assert result.bound <= 4 * worst, (result.bound, worst)
@@ -136,11 +138,12 @@ def test_both_speed_choices_are_proven(speeds):
 
 def test_piece_bound_matches_extrema_of_the_symbolic_difference():
     """Independent oracle: ‖C − B‖² built with core.algebra on one piece, bounded by
-    core.extrema; our proven bound of that piece lies above its maximum and within
-    the tightness we ask for."""
+    core.extrema; our proven bound (here on the plain parametric distance, the one this
+    oracle builds) lies above its maximum and within the tightness we ask for."""
     rng = np.random.default_rng(3)
     curve = random_curve(rng, 6, 1, 3, True)
-    result = cubic_approximation(curve, 1e-2 * size(curve), speeds="optimal")
+    result = cubic_approximation(curve, 1e-2 * size(curve), speeds="optimal",
+                                 reparametrize=False)
     assert len(result) > 1
     worst = 0.0
     for piece, (a, b) in zip(np.asarray(result), zip(result.breaks[:-1], result.breaks[1:])):
