@@ -40,7 +40,7 @@ def cubic_points(result, t):
 def nearest_distance(query, other, lo, hi, coarse=COARSE, fine=96):
     """Distance from each query point (M, dim) to the curve ``other`` (a function of the
     parameter on [lo, hi]): the nearest of ``coarse`` samples first, then point-to-segment
-    distances to ``fine`` samples around it; the value exceeds the true distance by at
+    distances to ``fine`` samples within two coarse intervals of the 4 nearest; the value exceeds the true distance by at
     most the chordal error of the fine polyline (tiny at these spacings)."""
     # coarse samples equally spaced in arc length (a parameter grid would leave gaps
     # where the curve is fast)
@@ -48,20 +48,25 @@ def nearest_distance(query, other, lo, hi, coarse=COARSE, fine=96):
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(other(tt), axis=0), axis=1))])
     tc = np.interp(np.linspace(0.0, arc[-1], coarse), arc, tt)
     pc = other(tc)
-    near = np.empty(len(query), dtype=int)
+    # the 4 nearest coarse samples: near a self-crossing the nearest may be on the
+    # other branch, at a corner on the other leg
+    near = np.empty((len(query), 4), dtype=int)
     for start in range(0, len(query), 500):
         d = np.linalg.norm(query[start:start + 500, None, :] - pc[None], axis=2)
-        near[start:start + 500] = d.argmin(axis=1)
-    a = tc[np.maximum(near - 1, 0)]
-    b = tc[np.minimum(near + 1, coarse - 1)]
-    t = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, fine)[None, :]
-    pts = other(t.ravel()).reshape(len(query), fine, -1)
-    p0, p1 = pts[:, :-1], pts[:, 1:]
-    q = query[:, None, :]
-    ab = p1 - p0
-    s = np.clip(np.einsum("mkd,mkd->mk", q - p0, ab) / np.maximum(
-        np.einsum("mkd,mkd->mk", ab, ab), 1e-300), 0.0, 1.0)
-    return np.linalg.norm(q - (p0 + s[..., None] * ab), axis=2).min(axis=1)
+        near[start:start + 500] = np.argpartition(d, 4, axis=1)[:, :4]
+    best = np.full(len(query), np.inf)
+    for j in near.T:
+        a = tc[np.maximum(j - 2, 0)]
+        b = tc[np.minimum(j + 2, coarse - 1)]
+        t = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, fine)[None, :]
+        pts = other(t.ravel()).reshape(len(query), fine, -1)
+        p0, p1 = pts[:, :-1], pts[:, 1:]
+        q = query[:, None, :]
+        ab = p1 - p0
+        s = np.clip(np.einsum("mkd,mkd->mk", q - p0, ab) / np.maximum(
+            np.einsum("mkd,mkd->mk", ab, ab), 1e-300), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(q - (p0 + s[..., None] * ab), axis=2).min(axis=1))
+    return best
 
 
 def sampled_distances(curve, result):
