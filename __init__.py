@@ -19,7 +19,7 @@ from .ui import panel, preferences
 CLI_COMMAND = "freeform"
 
 _registered_classes = []
-_cli_handle = None
+cli_handle = None
 
 
 def _register_classes(classes):
@@ -37,11 +37,11 @@ def register():
 
 
 def _register_phases():
-    global _cli_handle
+    global cli_handle
     # phase 1: always loads
     _register_classes(preferences.classes + panel.classes)
     panel.register_menus()
-    _cli_handle = bpy.utils.register_cli_command(CLI_COMMAND, cli.main)
+    cli_handle = bpy.utils.register_cli_command(CLI_COMMAND, cli.main)
     # phase 2: needs the bundled wheels
     if operators.load():
         _register_classes(operators.classes())
@@ -51,10 +51,10 @@ def _register_phases():
 
 
 def unregister():
-    global _cli_handle
-    if _cli_handle is not None:
-        bpy.utils.unregister_cli_command(_cli_handle)
-        _cli_handle = None
+    global cli_handle
+    if cli_handle is not None:
+        bpy.utils.unregister_cli_command(cli_handle)
+        cli_handle = None
     panel.unregister_menus()
     for cls in reversed(_registered_classes):
         bpy.utils.unregister_class(cls)

@@ -125,7 +125,7 @@ def product_by_interpolation(s, t):
     """Scalar product on the minimal knot vector by interpolation at its Greville nodes
     (2.1.3's suggestion): evaluate both factors at the node grid, multiply, solve one
     collocation system per axis; every knot-dependent matrix cached (inverses included)."""
-    kv = [A._product_axis(A._kb(ks), os, A._kb(kt), ot, True)[1]
+    kv = [A.product_knots(ks, os, kt, ot)
           for ks, os, kt, ot in zip(s.knots, s.orders, t.knots, t.orders)]
     orders = [os + ot - 1 for os, ot in zip(s.orders, t.orders)]
     inv, nodes = zip(*[_inverse(k.tobytes(), o) for k, o in zip(kv, orders)])
@@ -158,7 +158,7 @@ def median_ms(fn, repeat, cold=False):
     times = []
     for _ in range(repeat):
         if cold:
-            A._clear_caches()
+            A.clear_caches()
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)

@@ -20,7 +20,8 @@ import time
 import numpy as np
 
 from _common import median_ms, occt_slprops  # repository root on sys.path
-from core import colormap, properties, samples
+from core import analysis as properties
+from core import colormap, samples
 
 
 def occt_value(props, pid):

@@ -18,9 +18,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from core import Spline, basis  # noqa: E402
-from core.bounds import bernstein  # noqa: E402
-from core.contours import contours  # noqa: E402
-from core.zeros import zeros  # noqa: E402
+from core.spline.bezier import bernstein  # noqa: E402
+from core.solve import contours, zeros  # noqa: E402
 from tests.helpers.bernstein_roots import bernstein_from_roots  # noqa: E402
 
 
@@ -49,7 +48,7 @@ def lhat_surface(seed=0):
                     + [np.zeros((8, 8))], axis=-1)
     surf = Spline([k, k], grid + rng.normal(size=(8, 8, 3)) * [0.05, 0.05, 0.3])
     try:
-        from core.forms import SurfaceForms
+        from core.analysis import SurfaceForms
         return SurfaceForms(surf).Lh, "|L^| of a random 8x8 bicubic (core.forms)"
     except (ImportError, AttributeError):
         kk = basis.clamped_knots(0, 1, 15, np.repeat(np.arange(1, 5) / 5, 12))
@@ -122,7 +121,7 @@ def bench_zeros(repeat):
         n = 100_001
         ts = np.linspace(0.0, 1.0, n)
 
-        basis_matrix = bernstein(30, ts)  # the fastest exact evaluation there is
+        basis_matrix = bernstein(31, ts)  # the fastest exact evaluation there is
 
         def dense():
             v = basis_matrix @ c

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import basis
+from .spline import basis
 from .spline import Spline
 
 TEAPOT_PATH = Path(__file__).resolve().parent.parent / "samples" / "teapot.txt"

@@ -4,22 +4,23 @@ coloured mesh per source object; shared by ``freeform.analyze`` and the Live han
 This module is the entry point that the actions import (``from . import analysis_mesh as
 am``); the code lives in one module per concept, and every name is re-exported here:
 
-- ``analysis_sampling``: ``Options``, the memory bounds, parameter grids (float32
-  rounded, SPAN or SPLINE), ``SplineSample`` / ``SourceAnalysis`` and ``analyze_splines``
-  (world space: the object transform is applied before any property is built);
+- ``core.analysis.sampling`` (pure numpy): ``Options``, the memory bounds, parameter grids
+  (float32 rounded, SPAN or SPLINE), ``SplineSample`` / ``SourceAnalysis`` and
+  ``analyze_splines`` (world space: the object transform is applied before any property
+  is built);
 - ``analysis_write``: the mesh layout, its POINT attributes (``freeform_uv``,
   ``freeform_color``, ``freeform_undefined``, ``freeform_spline``, the value), the result
   object's custom properties (``freeform_range`` ...), ``create_result`` /
   ``update_result`` (Live: ``foreach_set`` only) and the shared material;
-- ``analysis_zero_sets``: zero-set functions of property splines (collapsed edges divided
-  out), their contours and sign regions in (u, v);
+- ``core.analysis.zero_sets`` (pure numpy): zero-set functions of property splines
+  (collapsed edges divided out, slope bands), their contours and sign regions in (u, v);
 - ``analysis_regions``: contours lifted onto the surface (curve results) and region meshes
   cut along them, with their surface areas.
 
 Data flows one way: sampling -> write; zero sets -> regions (which use the writer's mesh
 and attribute helpers). None of them imports a bundled wheel at import time.
 """
-from .analysis_sampling import (  # noqa: F401
+from ..core.analysis.sampling import (  # noqa: F401
     BYTES_PER_VERTEX, MAX_PER_AXIS, MAX_VERTICES, RANGE_MODES, RANGE_TOL, RESOLUTION_MODES,
     UP_AXES, AnalysisError, Options, SourceAnalysis, SplineSample, analyze_splines,
     build_samples, check_budget, compute_true_range, sample_counts, sample_parameters)
@@ -28,9 +29,9 @@ from .analysis_write import (  # noqa: F401
     analysis_material, attribute_name, attribute_values, color_range, colors, create_result,
     mesh_arrays, new_mesh, result_name, set_attribute, show_attribute_colors, stored_range,
     update_result, write_attributes, write_colors, write_positions)
-from .analysis_zero_sets import (  # noqa: F401
-    CONTOUR_TOL, _piece_array, boundary_zero_lines, contour_tolerance, level_function,
-    model_size, zero_contours, zero_regions, zero_set_function)
+from ..core.analysis.zero_sets import (  # noqa: F401
+    CONTOUR_TOL, piece_array, boundary_zero_lines, contour_tolerance, level_function,
+    model_size, slope_band_function, zero_contours, zero_regions, zero_set_function)
 from .analysis_regions import (  # noqa: F401
     AREA_ORDER, LIFT_TOL, curve_result, lift, lifted_polylines, region_cross_section,
     region_mesh, surface_area, triangle_mesh_object, triangulate)

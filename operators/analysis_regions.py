@@ -11,11 +11,11 @@ import numpy as np
 
 import bpy
 
-from ..core import basis as _basis
+from ..core.spline import basis as _basis
 from . import convert, results
 from .analysis_write import (COLOR_ATTR, SPLINE_ATTR, UV_ATTR, analysis_material, new_mesh,
                              set_attribute, write_colors)
-from .analysis_zero_sets import model_size
+from ..core.analysis.zero_sets import model_size
 
 
 # ------------------------------------------------------------------ lifted contours

@@ -29,7 +29,8 @@ import numpy as np
 
 import bpy
 
-from ..core import colormap, properties
+from ..core import colormap
+from ..core.analysis import PROPERTIES
 from . import convert, results
 
 KIND = "analysis"
@@ -157,7 +158,7 @@ def write_attributes(me, analysis, coloured, positions=None):
     values = attribute_values(analysis)
     data_type = 'INT' if values.dtype.kind == "i" else 'FLOAT'
     # a previous analysis of another property: drop its value attribute
-    for other in list(properties.PROPERTIES):
+    for other in list(PROPERTIES):
         other_name = attribute_name(other)
         if other_name != name and me.attributes.get(other_name) is not None:
             me.attributes.remove(me.attributes[other_name])

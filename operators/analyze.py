@@ -23,15 +23,15 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core import colormap, properties
-from ..core.spline import Spline
+from ..core import colormap
+from ..core.analysis import PROPERTIES, TRICHOTOMY_CLASSES, developable, region_class
 from . import analysis_mesh as am
 from . import cli, convert, live, results
 from .progress import Progress
 
 # ------------------------------------------------------------------ enum items
 PROPERTY_ITEMS = [(pid, spec.label, f"{spec.label} ({spec.unit or 'no unit'}; thesis eq. "
-                   f"{spec.equation})") for pid, spec in properties.PROPERTIES.items()]
+                   f"{spec.equation})") for pid, spec in PROPERTIES.items()]
 RESOLUTION_ITEMS = [
     ('SPAN', "Per Span", "Resolution counts sample intervals in every knot span"),
     ('SPLINE', "Per Spline", "Resolution counts samples along each whole spline direction"),
@@ -45,7 +45,7 @@ RANGE_ITEMS = [
 ]
 AXIS_ITEMS = [('X', "X", "World X axis"), ('Y', "Y", "World Y axis"), ('Z', "Z", "World Z axis")]
 
-REGION_CLASSES = ("flat", "convex", "concave", "saddle")
+REGION_CLASSES = tuple(TRICHOTOMY_CLASSES[c] for c in range(4))  # by class
 
 
 def _update_live(self, context):
@@ -171,8 +171,8 @@ def trichotomy_regions(scene, source_name, analysis):
     lines, closed = [], []
     for i, sample in enumerate(analysis.samples):
         spline, forms = sample.spline, sample.prop.forms
-        verdict = properties.developable(forms)
-        pieces, breaks = am._piece_array(forms.Lh)
+        verdict = developable(forms)
+        pieces, breaks = am.piece_array(forms.Lh)
         top = float(np.abs(pieces).max()) if pieces.size else 0.0
         if verdict.developable or top == 0.0:
             noise = np.inf  # |L̂| vanishes identically (4.2.1): the whole piece is flat
@@ -187,14 +187,7 @@ def trichotomy_regions(scene, source_name, analysis):
         closed += more_closed
         by_class = {name: [] for name in REGION_CLASSES}
         for reg in regs:
-            if reg.sign == 0:
-                name = "flat"
-            elif reg.sign < 0:
-                name = "saddle"
-            else:  # K > 0: l̂11 has one sign in the region (l̂11 l̂22 > l̂12² >= 0)
-                d11 = float(np.ravel(forms.D11(np.array([reg.point[0]]),
-                                               np.array([reg.point[1]])))[0])
-                name = "convex" if d11 < 0 else "concave"
+            name = REGION_CLASSES[region_class(forms, reg.sign, reg.point)]
             by_class[name].append(reg)
         for name, regs_ in by_class.items():
             if regs_:
@@ -218,17 +211,6 @@ def trichotomy_regions(scene, source_name, analysis):
     return summary, made
 
 
-def slope_band_function(forms, up, angle, sides=None):
-    """Zero-set function of S = angle: (N·up)² - cos²(angle) ‖N‖² (eq. 6.5 squared)."""
-    N = forms.N
-    m = Spline(N.knots, (N.coefs @ np.asarray(up, dtype=float))[..., None])
-    c2 = float(np.cos(np.radians(angle)) ** 2)
-    f = m * m - c2 * forms.nn
-    pieces, breaks = am._piece_array(f)
-    return am.zero_set_function(pieces, breaks, 1e-12 * float(np.abs(pieces).max() or 1.0),
-                                sides)
-
-
 def slope_bands(scene, source_name, analysis, angles):
     """Contours of the steepness at the given angles (degrees) as one curve object."""
     up = am.UP_AXES[analysis.options.up_axis]
@@ -238,7 +220,7 @@ def slope_bands(scene, source_name, analysis, angles):
         for sample in analysis.samples:
             # the up axis in the frame the forms were built in (Live moves rigidly)
             sides = []
-            fn = slope_band_function(sample.prop.forms,
+            fn = am.slope_band_function(sample.prop.forms,
                                      sample.prop.options.get("up", up), angle, sides)
             cont = am.zero_contours(fn, am.contour_tolerance(sample.spline))
             more, flags = am.lifted_polylines(
@@ -296,7 +278,7 @@ class AnalyzeRun:
     seconds: float = 0.0
 
     def message(self):
-        spec = properties.PROPERTIES[self.options.property]
+        spec = PROPERTIES[self.options.property]
         unit = colormap.unit_label(spec.unit)
         parts = []
         for r in self.results:
@@ -495,8 +477,8 @@ def write_outputs(context, run, base, render=True, blend=True):
     summary = {
         "file": bpy.data.filepath or None,
         "property": run.options.property,
-        "label": properties.PROPERTIES[run.options.property].label,
-        "unit": properties.PROPERTIES[run.options.property].unit,
+        "label": PROPERTIES[run.options.property].label,
+        "unit": PROPERTIES[run.options.property].unit,
         "options": json.loads(run.options.to_json()),
         "objects": {r.source: r.summary() for r in run.results},
         "warnings": list(run.warnings),
@@ -526,8 +508,8 @@ def _blend_files(items):
 
 def _analyze_arguments(parser):
     parser.add_argument("--property", default="GAUSSIAN", type=str.upper,
-                        choices=list(properties.PROPERTIES), metavar="PROPERTY",
-                        help="one of " + ", ".join(properties.PROPERTIES) + " (default GAUSSIAN)")
+                        choices=list(PROPERTIES), metavar="PROPERTY",
+                        help="one of " + ", ".join(PROPERTIES) + " (default GAUSSIAN)")
     parser.add_argument("--objects", nargs="+", metavar="NAME",
                         help="surface objects to analyse (default: every NURBS surface)")
     parser.add_argument("--files", nargs="+", metavar="PATH",

@@ -79,7 +79,7 @@ def _trim_empty_supports(knots, coefs, order, axis):
     return knots, coefs
 
 
-def _own_validity(n, order, bezier, cyclic, endpoint):
+def own_validity(n, order, bezier, cyclic, endpoint):
     """Blender's validity rule (nurbs.md "Validity"), for versions without
     ``Spline.valid_message``."""
     if n < 2:
@@ -139,7 +139,7 @@ def _nurbs_spline(sp, is_surface, label):
         if hasattr(sp, "valid_message"):
             msg = sp.valid_message(direction)
         else:
-            msg = _own_validity(n, order, bezier, cyclic, endpoint)
+            msg = own_validity(n, order, bezier, cyclic, endpoint)
         if msg:
             raise ConversionError(f"{label}: invalid in {'UV'[direction]}: {msg}")
     ctrl = _read_floats(sp.points, "co", 4)

@@ -32,14 +32,14 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from ..core import properties
+from ..core.analysis import build_property
 from . import analysis_mesh as am
 from . import convert, results
 
 IDLE_DELAY = 0.4
 _RIGID_TOL = 1e-6  # matrix_world is float32: a rotation is orthogonal to ~1e-7
 
-_busy = False
+busy = False
 _entries = {}     # source name -> _Entry
 _pending = {}     # source name -> perf_counter() of its last live update
 stats = {"updates": 0, "unchanged": 0, "moved": 0, "rebuilt": 0}
@@ -150,7 +150,7 @@ def refresh(scene, source, result, force=False):
             sample.spline = spline
             if options.property == "STEEPNESS":
                 up = delta[:3, :3].T @ np.asarray(am.UP_AXES[options.up_axis])
-                sample.prop = properties.build("STEEPNESS", sample.prop.forms, up=up)
+                sample.prop = build_property("STEEPNESS", sample.prop.forms, up=up)
                 sample.evaluate(points=False)
             sample.points = sample.positions(spline)
         am.update_result(result, analysis)
@@ -194,8 +194,8 @@ def update_sources(scene, touched):
 @bpy.app.handlers.persistent
 def on_depsgraph_update(scene, depsgraph):
     """depsgraph_update_post: cheap filter, then ``update_sources``."""
-    global _busy
-    if _busy:
+    global busy
+    if busy:
         return
     settings = getattr(scene, "freeform_analysis", None)
     if settings is None or not settings.live:
@@ -211,20 +211,20 @@ def on_depsgraph_update(scene, depsgraph):
             touched.add(("Curve", original.name))
     if not touched:
         return
-    _busy = True
+    busy = True
     try:
         update_sources(scene, touched)
     except Exception as error:  # a handler must never break the depsgraph
         print(f"freeform: live update failed: {type(error).__name__}: {error}")
     finally:
-        _busy = False
+        busy = False
 
 
 # ------------------------------------------------------------------ idle refresh
 def flush(scene=None, names=None):
     """Recompute the exact range (and the property's extras) of sources updated live;
     ``names`` limits it to those sources. Returns the names refreshed."""
-    global _busy
+    global busy
     scene = scene or bpy.context.scene
     names = list(_pending) if names is None else [n for n in names if n in _pending]
     if not names:
@@ -232,7 +232,7 @@ def flush(scene=None, names=None):
     from . import analyze
 
     found = analysis_results(scene)
-    was_busy, _busy = _busy, True
+    was_busy, busy = busy, True
     try:
         for name in names:
             _pending.pop(name, None)
@@ -244,7 +244,7 @@ def flush(scene=None, names=None):
             extras, _ = analyze.write_extras(scene, name, entry.analysis)
             analyze.set_extras_properties(result, extras)
     finally:
-        _busy = was_busy
+        busy = was_busy
     return names
 
 

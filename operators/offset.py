@@ -13,9 +13,8 @@ import numpy as np
 
 import bpy
 
-from .. import core
-from ..core.offset import OffsetError, offset as core_offset
-from ..core.offset_trim import offset_self_intersection, trimmed_offset
+from ..core.offset import OffsetError, distance_function, offset_self_intersection, trimmed_offset
+from ..core.offset import offset as core_offset
 from . import cli, convert, results
 from .progress import Progress
 
@@ -32,26 +31,6 @@ METHODS = (
 
 class OffsetFailure(ValueError):
     """One spline could not be offset; the message names the object and spline."""
-
-
-def distance_function(spline, distance, distance_end=None, ramp='NONE'):
-    """The offset distance for ``spline``: a number, or a scalar spline on the same domain
-    that is linear along the ramp axis (order 2 there, order 1 elsewhere)."""
-    if ramp == 'NONE' or distance_end is None or distance_end == distance:
-        return float(distance)
-    axis = {'U': 0, 'V': 1}[ramp]
-    if axis >= spline.nvar:
-        raise OffsetFailure(f"a ramp along {ramp} needs a surface; curves ramp along U")
-    knots, shape = [], []
-    for k, (lo, hi) in enumerate(spline.domain):
-        order = 2 if k == axis else 1
-        knots.append(np.r_[np.full(order, lo), np.full(order, hi)])
-        shape.append(order)
-    coefs = np.full(tuple(shape) + (1,), float(distance))
-    index = [0] * spline.nvar
-    index[axis] = 1
-    coefs[tuple(index)] = float(distance_end)
-    return core.Spline(knots, coefs)
 
 
 def offset_spline(spline, label, distance, tolerance, method='REFINE', trim=False):
@@ -118,7 +97,10 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
             outputs = []
             for index, spline in enumerate(splines):
                 label = f"{obj.name}, spline {index}"
-                dist = distance_function(spline, distance, distance_end, ramp)
+                try:
+                    dist = distance_function(spline, distance, distance_end, ramp)
+                except ValueError as error:
+                    raise OffsetFailure(str(error)) from None
                 pieces, bound, folds = offset_spline(spline, label, dist, tolerance, method, trim)
                 if not pieces:
                     raise OffsetFailure(f"{label}: the trimmed offset is empty (all loops)")

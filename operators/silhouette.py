@@ -15,7 +15,7 @@ to the Z axis with a warning.
 import bpy
 import numpy as np
 
-from ..core.forms import fundamental_forms
+from ..core.analysis import fundamental_forms
 from ..core.spline import Spline
 from . import analysis_mesh as am
 from . import analyze
@@ -39,7 +39,7 @@ def silhouette_function(forms, direction=None, eye=None, sides=None):
         NP = N.dot(forms.P)
         f = NP - (forms.w * Ne if forms.rational else Ne)
         scale = float(np.abs(NP.coefs).max())
-    pieces, breaks = am._piece_array(f)
+    pieces, breaks = am.piece_array(f)
     return am.zero_set_function(pieces, breaks, 1e-12 * (scale or 1.0), sides)
 
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from ..core import colormap, properties
-from ..core.forms import fundamental_forms
+from ..core import colormap
+from ..core.analysis import build_property, fundamental_forms
 from . import analysis_mesh as am
 from . import analyze
 from .progress import Progress
@@ -82,7 +82,7 @@ def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", res
     lines, closed = [], []
     for i, spline in enumerate(splines):
         forms = fundamental_forms(spline)
-        xi = properties.build("CURVATURE_BOUND", forms).exact
+        xi = build_property("CURVATURE_BOUND", forms).exact
         us, vs = am.sample_parameters(spline, resolution_mode, resolution)
         tol = am.contour_tolerance(spline)
         previous = None

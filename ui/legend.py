@@ -22,7 +22,7 @@ KIND = "analysis"
 SOURCE_KEY = "freeform_source"
 KIND_KEY = "freeform_kind"
 
-_handle = None
+draw_handle = None
 
 
 # ------------------------------------------------------------------ what to show
@@ -218,16 +218,16 @@ def draw_viewport_legend():
 
 def add_draw_handler():
     """Add the viewport overlay (never in background mode)."""
-    global _handle
-    if bpy.app.background or _handle is not None:
+    global draw_handle
+    if bpy.app.background or draw_handle is not None:
         return None
-    _handle = bpy.types.SpaceView3D.draw_handler_add(draw_viewport_legend, (), 'WINDOW',
+    draw_handle = bpy.types.SpaceView3D.draw_handler_add(draw_viewport_legend, (), 'WINDOW',
                                                      'POST_PIXEL')
-    return _handle
+    return draw_handle
 
 
 def remove_draw_handler():
-    global _handle
-    if _handle is not None:
-        bpy.types.SpaceView3D.draw_handler_remove(_handle, 'WINDOW')
-        _handle = None
+    global draw_handle
+    if draw_handle is not None:
+        bpy.types.SpaceView3D.draw_handler_remove(draw_handle, 'WINDOW')
+        draw_handle = None

@@ -581,7 +581,7 @@ def test_silhouette_view_falls_back_to_z_in_background(freeform, capsys):
 # ------------------------------------------------------------------ legend
 def test_legend_layout_and_raster(freeform):
     legend = importlib.import_module("freeform.ui.legend")
-    assert legend._handle is None  # never added in background mode
+    assert legend.draw_handle is None  # never added in background mode
     legend.draw_viewport_legend()  # a no-op headless
     make("Torus", torus_spec(R, r_TUBE))
     analyze("GAUSSIAN", resolution=2)

@@ -66,7 +66,7 @@ def test_validity_rule_matches_blender(conv):
                     sp.use_endpoint_u, sp.use_bezier_u, sp.use_cyclic_u = (
                         bool(endpoint), bool(bezier), bool(cyclic))
                     theirs = sp.valid_message(0)
-                    ours = conv._own_validity(n, sp.order_u, bezier, cyclic, endpoint)
+                    ours = conv.own_validity(n, sp.order_u, bezier, cyclic, endpoint)
                     assert (theirs is None) == (ours is None), (n, k, endpoint, bezier, cyclic)
                     assert (theirs is None) == nf.blender_valid(n, sp.order_u, bezier, cyclic,
                                                                 endpoint)

@@ -160,11 +160,11 @@ def test_live_off_does_nothing(live):
 
 def test_reentry_guard(live):
     ob, res = setup("GAUSSIAN")
-    live._busy = True
+    live.busy = True
     try:
         move_point(ob)
     finally:
-        live._busy = False
+        live.busy = False
     assert live.stats["updates"] == 0
 
 

@@ -27,11 +27,11 @@ def test_register_and_unregister_twice(freeform_package, empty_blender):
         assert hasattr(bpy.types, "FREEFORM_PT_main")
         assert hasattr(bpy.types, "FREEFORM_MT_object")
         assert hasattr(bpy.types, "FREEFORM_OT_demo")
-        assert freeform_package._cli_handle is not None
+        assert freeform_package.cli_handle is not None
         freeform_package.unregister()
         assert not hasattr(bpy.types, "FREEFORM_PT_main")
         assert not hasattr(bpy.types, "FREEFORM_OT_demo")
-        assert freeform_package._cli_handle is None
+        assert freeform_package.cli_handle is None
 
 
 def test_panel_is_in_the_sidebar_tab(freeform):
@@ -136,7 +136,7 @@ def test_staged_package_validates(tmp_path):
         path.write_bytes(b"")
         wheels.append(path)
     stage = build_tool.stage_package(tmp_path / "stage", wheels)
-    assert (stage / "__init__.py").is_file() and (stage / "core" / "spline.py").is_file()
+    assert (stage / "__init__.py").is_file() and (stage / "core" / "spline" / "spline.py").is_file()
     assert not (stage / "tests").exists() and not (stage / "run").exists()
     manifest = (stage / "blender_manifest.toml").read_text()
     assert 'wheels = ["./wheels/trimesh-4.0.0-py3-none-any.whl", ' in manifest

@@ -476,7 +476,7 @@ def test_bad_input_is_rejected_clearly():
 def test_bernstein_product_kernel_is_eq_2_14(sizes):
     """Batched surface kernel (both of its paths) against the double sum of eq. 2.14."""
     from math import comb
-    from core import bezier
+    from core.spline import bezier
     k0, k1, l0, l1 = sizes
     rng = np.random.default_rng(sum(sizes))
     P, Q = rng.normal(size=(3, k0, k1, 2)), rng.normal(size=(3, l0, l1, 3))

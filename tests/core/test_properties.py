@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 
 from core import Spline, basis
-from core import properties as P
-from core.forms import SurfaceForms
+from core import analysis as P
+from core.analysis import SurfaceForms
+from core.analysis.ranges import common_pieces, enclose
+from core.analysis.surface import BasisCache
 from tests.helpers.random_splines import random_surface
 
 S2 = math.sqrt(0.5)
@@ -143,8 +145,8 @@ def test_evaluate_grid_shapes_and_one_grid_call_per_component(pid, monkeypatch):
     prop = P.build(pid, s)
     assert prop.id == pid and prop.unit == UNITS[pid]
     calls = []
-    real = P._BasisCache.grid
-    monkeypatch.setattr(P._BasisCache, "grid",
+    real = BasisCache.grid
+    monkeypatch.setattr(BasisCache, "grid",
                         lambda self, spline, us, vs: calls.append(1) or real(self, spline, us, vs))
     us, vs = np.linspace(0, 1, 7), np.linspace(0, 1, 5)
     values, undefined = prop.evaluate_grid(us, vs)
@@ -572,8 +574,8 @@ def test_unbounded_rational_reports_inf():
     num = Spline([k, k], np.ones((3, 3)))
     den_c = np.array([0.25, -0.25, 0.25])[:, None] * np.ones((1, 3))  # (u - 1/2)²
     part = Spline([k, k], np.stack([np.ones((3, 3)), den_c], -1), True)
-    pieces, boxes, kinds = P._common_pieces([part])
-    res = P._enclose(pieces, kinds, boxes, lambda p: P.part_bounds(p[0], kinds[0]),
+    pieces, boxes, kinds = common_pieces([part])
+    res = enclose(pieces, kinds, boxes, lambda p: P.part_bounds(p[0], kinds[0]),
                      lambda c: c[0], None, 0.0, 1e-6, 0.0, 1e-3, budget=1e7)
     assert not res["bounded"] and res["hi"] == np.inf and not res["tight"]
     assert res["lo"] == pytest.approx(1.0 / 0.25) or res["lo"] <= 4.0

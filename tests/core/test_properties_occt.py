@@ -10,7 +10,7 @@ import pytest
 
 OCP = pytest.importorskip("OCP")
 from core import samples  # noqa: E402
-from core import properties as P  # noqa: E402
+from core import analysis as P  # noqa: E402
 from tests.helpers import random_splines  # noqa: E402
 from tests.helpers.occ import occ_slprops  # noqa: E402
 

@@ -1,0 +1,262 @@
+"""Exact composition f(g(t)) of a spline with a curve (thesis 6.2).
+
+Composition (6.2, ``compose``) splits the inner curve where it crosses the outer spline's
+knot lines (one batched Bernstein root isolation over all (curve piece, knot line) pairs
+of both directions, ``bezier.roots_split``) and composes the Bernstein bases of each
+patch with each curve piece (``bezier.composed_bases``: one matrix product per degree),
+contracted with the patches in two batched matrix products (``bezier.composed_patch``),
+all sub-pieces at once; the knot-dependent parts (levels, extraction blocks, reduction
+rows) are cached plans. Cubic uv-curve on the bicubic 8x8: 0.28-0.35 ms warm (was
+0.8-1.1 ms with per-step Bernstein products and ``bezier.roots``), order 19, exact to
+6e-16; cold ~1.2-1.6 ms, mostly the extraction and reduction plans.
+
+Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
+weight last when rational) and ``core.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
+``compose`` is re-exported by ``core.algebra`` and ``core``.
+"""
+from functools import lru_cache
+
+import numpy as np
+
+from ..spline import bezier as _bez
+from .checks import _check_weights, _make, _require_spline
+from .plans import (_DENSE_LIMIT, _NO_KNOT, _SNAP, _arr, _continuity, _extraction,
+                            _frozen, _kb, _knot_vector, _structure)
+from .products import _pieces_of
+
+
+# ------------------------------------------------------------- composition
+def compose(f, g, minimal=True):
+    """Exact composition f(g(t)) (6.2).
+
+    ``f``: a spline of k parameters (a surface, k = 2, or a curve, k = 1); ``g``: a curve
+    (polynomial or rational) of dimension k whose values lie in f's domain. The result is
+    a curve over g's domain, of degree d * (m_0 + ... ) for g of degree d and f of degrees
+    m_a (Table 6.1), rational when f or g is.
+
+    g is split where it crosses f's knot lines (the roots of g_a(t) - knot w(t) for all
+    pieces and knot lines of every axis in one batch, ``bezier.roots_split``: sub-interval
+    isolation and Newton, full Bernstein subdivision ``bezier.roots`` for tangencies and
+    multiple roots); on each piece the Bernstein basis of f's patch is composed with the
+    piece through the recursion B^r_i(c) = (w - c) B^{r-1}_i + c B^{r-1}_{i-1} (eq.
+    6.2/6.3 in homogeneous form, ``bezier.composed_bases``, batched over all pieces and
+    axes), then contracted with the patch's coefficients (``bezier.composed_patch``).
+    ``minimal`` reduces the knot vector to the continuity guaranteed by f and g at each
+    break (min of both); otherwise the result is in C0 Bezier form.
+    A curve that leaves f's domain raises ValueError (with the parameter where it does)."""
+    _require_spline(f, "compose")
+    _require_spline(g, "compose")
+    if g.nvar != 1:
+        raise ValueError(f"compose: the inner spline must be a curve, got {g.nvar} parameters")
+    if g.dim != f.nvar:
+        raise ValueError(f"compose: the inner curve is {g.dim}-D but the outer spline has "
+                         f"{f.nvar} parameter(s)")
+    if f.nvar > 2:
+        raise ValueError(f"compose: the outer spline must be a curve or a surface, got "
+                         f"{f.nvar} parameters")
+    _check_weights(f, "compose")
+    _check_weights(g, "compose")
+    k = f.nvar
+    go = g.orders[0]
+    d = go - 1
+    gbreaks, ext, c_g, tol_t = _compose_inner(_kb(g.knots[0]), go)
+    ghi = gbreaks[-1]
+    outer = _compose_outer(tuple(_kb(x) for x in f.knots), f.orders)
+    levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl = outer[:8]
+    widths = dhi - dlo
+    if ext.dense is not None:
+        G = ext.dense @ g.coefs
+    elif ext.index is not None:
+        G = g.coefs[ext.index]
+    else:
+        G = ext.apply(g.coefs, 0)
+    G = G.reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
+    S = G.shape[0]
+    # --- crossings of g_a(t) with the knot lines (and domain ends) of f, all axes and
+    # pieces at once: batch (piece, level) of the coefficients of g_a - level * w
+    ga = G[:, :, lev_axis]  # (S, go, L)
+    if g.rational:
+        W = G[..., -1]
+        batch = ga - lev * W[:, :, None]
+        wscale = np.max(np.abs(W))
+    else:
+        batch = ga - lev
+        wscale = 1.0
+    atol = _SNAP * widths[lev_axis] * wscale  # (L,)
+    touch = (batch.min(axis=1) <= atol) & (batch.max(axis=1) >= -atol)
+    pi, li = np.nonzero(touch)
+    owner, r = _bez.roots_split(batch[pi, :, li], atol[li])
+    # --- breaks: g's own breaks with its continuity, plus the crossings
+    piece = pi[owner]
+    t_r = gbreaks[piece] + r * (gbreaks[piece + 1] - gbreaks[piece])
+    c_r = lev_cont[li[owner]]
+    t_all = np.concatenate([gbreaks, t_r])
+    c_all = np.concatenate([c_g, c_r])
+    # stable sort by t: g's own breaks first among equal values
+    order_idx = np.argsort(t_all, kind="stable")
+    t_all, c_all = t_all[order_idx], c_all[order_idx]
+    new_group = np.empty(len(t_all), dtype=bool)
+    new_group[0] = True
+    np.greater(t_all[1:] - t_all[:-1], tol_t, out=new_group[1:])
+    breaks = t_all[new_group]  # first of each group: g's own break when there is one
+    if len(breaks) == len(t_all):
+        cont = c_all
+    else:
+        cont = np.minimum.reduceat(c_all, np.flatnonzero(new_group))
+    breaks[-1] = ghi  # the domain end stays exact
+    # --- g's pieces on the new breaks: blossoms of the original pieces (exact splits)
+    M = len(breaks) - 1
+    mids = 0.5 * (breaks[:-1] + breaks[1:])
+    src_piece = np.minimum(np.maximum(np.searchsorted(gbreaks, mids, side="right") - 1, 0),
+                           S - 1)
+    a0, a1 = gbreaks[src_piece], gbreaks[src_piece + 1]
+    s0 = (breaks[:-1] - a0) / (a1 - a0)
+    s1 = (breaks[1:] - a0) / (a1 - a0)
+    if d > 0:
+        # coefficient r of a sub-piece: the blossom at d - r arguments s0 and r at s1
+        Gs = np.matmul(_bez.split_weights(s0, s1, go), G[src_piece])
+    else:
+        Gs = G[src_piece]
+    # --- patch of f under every sub-piece (from its midpoint)
+    mid = _half_basis(go) @ Gs  # (M, Dg)
+    if g.rational:
+        Ws = Gs[..., -1]
+        mid = mid[:, :k] / mid[:, -1:]
+    tol = 1e-9 * widths
+    bad = (mid < dlo - tol) | (mid > dhi + tol)
+    if bad.any():
+        a = int(np.argmax(bad.any(axis=0)))
+        i = int(np.argmax(bad[:, a]))
+        raise ValueError(
+            f"compose: the curve leaves the outer spline's domain on axis {a}: "
+            f"g({mids[i]:.6g}) = {mid[i, a]:.6g} outside [{dlo[a]}, {dhi[a]}]")
+    spans = np.empty((k, M), dtype=int)
+    for a in range(k):
+        np.subtract(np.searchsorted(levels[a], mid[:, a], side="right"), 1, out=spans[a])
+    np.maximum(spans, 0, out=spans)
+    np.minimum(spans, (offs[1:] - offs[:-1] - 2)[:, None], out=spans)
+    blocks = outer[8]
+    if blocks is not None:
+        # only the patches under the sub-pieces: E_u[span_u] C E_v[span_v]^T
+        Df = f.coefs.shape[-1]
+        X = np.matmul(blocks[0][spans[0]], f.coefs.reshape(f.coefs.shape[0], -1))
+        if k == 2:
+            X = X.reshape(M, f.orders[0], f.coefs.shape[1], Df)
+            P = np.matmul(blocks[1][spans[1]][:, None], X)  # (M, k_0, k_1, Df)
+        else:
+            P = X
+    else:
+        F = _pieces_of(f.coefs, fpl, f.orders)  # (prod S_a, k.., Df)
+        flat = spans[0]
+        if k == 2:
+            flat = flat * (len(levels[1]) - 1) + spans[1]
+        P = F[flat]  # (M, k_0[, k_1], Df)
+    out_rational = f.rational or g.rational
+    if g.rational and not f.rational:
+        P = np.concatenate([P, np.ones(P.shape[:-1] + (1,))], axis=-1)
+    # --- composed Bernstein bases per axis, U_a (M, m_a d + 1, m_a + 1), by the recursion
+    # B^r_i = (w - c) B^{r-1}_i + c B^{r-1}_{i-1} (c = g_a mapped to [0, 1] of the patch,
+    # homogeneous); axes of equal order share the batch
+    idx = offs[:k, None] + spans
+    lo, hi = lev[idx].T, lev[idx + 1].T  # (M, k)
+    if g.rational:
+        Wk = Ws[:, :, None]
+        cbar = (Gs[:, :, :k] - lo[:, None, :] * Wk) / (hi - lo)[:, None, :]  # (M, go, k)
+    else:
+        Wk = 1.0
+        cbar = (Gs[:, :, :k] - lo[:, None, :]) / (hi - lo)[:, None, :]
+    XY = np.stack([Wk - cbar, cbar], axis=-1).transpose(2, 0, 1, 3)  # (k, M, go, 2)
+    if k == 1 or f.orders[0] == f.orders[1]:
+        B = _bez.composed_bases(XY.reshape(k * M, go, 2), f.orders[0])
+        bases = [B[a * M:(a + 1) * M] for a in range(k)]
+    else:
+        bases = [_bez.composed_bases(XY[a], f.orders[a]) for a in range(k)]
+    # --- contract with the patch coefficients: sum_ij P_ij U_i(t) V_j(t)
+    if k == 2:
+        R = _bez.composed_patch(bases[0], bases[1], P)  # (M, T, Df)
+    else:
+        R = np.matmul(bases[0], P)
+    order = R.shape[1]
+    D = order - 1
+    mults = np.minimum(np.maximum(D - cont[1:-1], 1), D + 1)
+    if not minimal:
+        mults = np.maximum(mults, max(D, 1))
+    knots, index, mat, piece, Wr = _compose_reduction(breaks.tobytes(), order,
+                                                      mults.astype(int).tobytes())
+    if index is not None:
+        coefs = R.reshape(M * order, -1)[index]
+    elif mat is not None:
+        coefs = mat @ R.reshape(M * order, -1)
+    else:
+        coefs = np.einsum("nk,nkd->nd", Wr, R[piece])
+    knots = knots.copy()
+    return _make([knots], coefs, out_rational)
+
+
+@lru_cache(maxsize=256)
+def _compose_inner(kb, order):
+    """Plan of an inner curve's knots for ``compose``: its breaks, the Bezier extraction
+    map, the continuity at each break (domain ends unlimited), the break merging
+    tolerance."""
+    lo, hi, vals, mults = _structure(kb, order)
+    breaks = np.concatenate([[lo], vals, [hi]])
+    cont = np.concatenate([[_NO_KNOT], _continuity(order, mults), [_NO_KNOT]])
+    return (_frozen(breaks), _extraction(kb, order, breaks.tobytes()), _frozen(cont),
+            _SNAP * (hi - lo))
+
+
+@lru_cache(maxsize=256)
+def _compose_outer(kbs, orders):
+    """Plan of an outer spline's knots for ``compose``: per axis its levels (domain ends
+    and interior knot values), then all levels concatenated with their continuity and
+    axis, the offsets of each axis in them, the domain ends, and the Bezier extraction
+    maps per axis."""
+    levels, conts, axes = [], [], []
+    for a, (kb, o) in enumerate(zip(kbs, orders)):
+        lo, hi, vals, mults = _structure(kb, o)
+        levels.append(_frozen(np.concatenate([[lo], vals, [hi]])))
+        conts.append(np.concatenate([[_NO_KNOT], _continuity(o, mults), [_NO_KNOT]]))
+        axes.append(np.full(len(vals) + 2, a))
+    offs = np.concatenate([[0], np.cumsum([len(x) for x in levels])])
+    dlo = np.array([x[0] for x in levels])
+    dhi = np.array([x[-1] for x in levels])
+    fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
+    # the same maps as dense blocks (spans, order, n) when small, to extract only the
+    # patches a composition needs
+    blocks = []
+    for m, o, x in zip(fpl, orders, levels):
+        if m.m * m.n > _DENSE_LIMIT:
+            blocks = None
+            break
+        dense = m.dense if m.dense is not None else m.apply(np.eye(m.n), 0)
+        blocks.append(_frozen(np.ascontiguousarray(dense).reshape(len(x) - 1, o, m.n)))
+    return (tuple(levels), _frozen(np.concatenate(levels)), _frozen(np.concatenate(conts)),
+            _frozen(np.concatenate(axes)), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
+            None if blocks is None else tuple(blocks))
+
+
+@lru_cache(maxsize=16)
+def _half_basis(go):
+    """Bernstein basis of order go at 1/2."""
+    return _frozen(_bez.bernstein(go, [0.5])[0])
+
+
+@lru_cache(maxsize=64)  # dense matrices up to _DENSE_LIMIT entries: <= 32 MB
+def _compose_reduction(breaks_b, order, mults_b):
+    """Knot vector and dual-functional rows (``bezier.reduction_rows``) of a composed
+    curve, cached by its breaks and multiplicities (a knot plan, as in the products):
+    (knots, index, matrix, piece, W): a gather ``index`` into the stacked pieces when
+    every row is a copy, else the dense matrix when small, else the rows."""
+    breaks = _arr(breaks_b)
+    knots = _knot_vector(breaks, np.frombuffer(mults_b, dtype=int), order)
+    piece, W = _bez.reduction_rows(breaks, knots, order)
+    n = W.shape[0]
+    cols = piece[:, None] * order + np.arange(order)[None, :]
+    index = mat = None
+    if np.all((W == 0.0) | (W == 1.0)) and np.all(np.count_nonzero(W, axis=1) == 1):
+        index = _frozen(cols[np.arange(n), np.argmax(W, axis=1)])
+    elif n * (len(breaks) - 1) * order <= _DENSE_LIMIT:
+        mat = np.zeros((n, (len(breaks) - 1) * order))
+        np.put_along_axis(mat, cols, W, axis=1)
+        mat = _frozen(mat)
+    return _frozen(knots), index, mat, _frozen(piece), _frozen(W)

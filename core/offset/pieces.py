@@ -1,0 +1,216 @@
+"""One knot configuration of the spline being offset, in Bézier form (thesis 2.1, 3.1).
+
+The offset iterations (Alg. 3.1, 3.2) evaluate the working spline at its node values,
+rebuild its Bézier pieces after every perturbation step and insert knots where the
+error bound is too large. Everything that depends on the knots alone is computed once
+per configuration in :class:`_KnotConfiguration`; the operators are banded (local extraction,
+Oslo knot insertion), so memory stays linear in the number of coefficients.
+
+Shapes: a coefficient array is ``(n_0[, n_1], D)``; per axis a local extraction
+operator is ``loc`` (S, k, k) with ``first`` (S,), the first coefficient under each of
+the S pieces; flattened Bézier pieces are ``(P, k_0[, k_1], D)``, one row per piece
+(patch), P = S_0 [* S_1], with ``box`` (P, nvar, 2) their parameter boxes and ``span``
+(P, nvar) their indices into the per-axis ``breaks``.
+"""
+import numpy as np
+
+from ..spline import basis as _basis
+from ..spline import bezier as _bez
+
+
+def _span_blossoms(knots, mu, args):
+    """Blossoms on knot spans: weights (m, J, p + 1) with which the polynomial on span
+    ``mu[i]`` of a degree-p spline evaluates its blossom at ``args[i, j]`` (p values) as
+    weights @ coefs[mu[i] - p : mu[i] + 1].
+
+    The row vector R_1(x_1) ... R_p(x_p) of the B-spline matrix form (the Oslo
+    recursion of ``basis.refinement_matrix``), vectorised over spans and argument sets;
+    loops over the degree only. Knot intervals of zero length get weight 0 (they only
+    occur for parameters outside the span)."""
+    m, J, p = args.shape
+    alpha = np.ones((m, J, 1))
+    for r in range(1, p + 1):
+        i = np.arange(1, r + 1)
+        hi = knots[mu[:, None] + i][:, None, :]                         # (m, 1, r)
+        lo = knots[mu[:, None] + i - r][:, None, :]
+        width = hi - lo
+        w = args[:, :, r - 1:r] - lo                                    # (m, J, r)
+        if (width > 0).all():
+            w = w / width
+        else:
+            w = np.where(width > 0, w / np.where(width > 0, width, 1.0), 0.0)
+        new = np.zeros((m, J, r + 1))
+        new[..., :r] += alpha * (1.0 - w)
+        new[..., 1:] += alpha * w
+        alpha = new
+    return alpha
+
+
+def _local_extraction(knots, order, breaks):
+    """Local Bézier extraction of one knot vector onto ``breaks`` (its breakpoints, or a
+    refinement of them): ``(loc (S, k, k), first (S,))`` with piece e's Bernstein
+    coefficients loc[e] @ coefs[first[e] : first[e] + k].
+
+    Coefficient j of the piece on [a, b] is the blossom f(a^(k-1-j), b^j) of the
+    polynomial on the knot span holding [a, b] (``_span_blossoms``)."""
+    p = order - 1
+    a, b = breaks[:-1], breaks[1:]
+    mu = _basis.find_spans(knots, order, a)
+    j = np.arange(order)[:, None]
+    r = np.arange(1, p + 1)[None, :]
+    args = np.where(r <= p - j, a[:, None, None], b[:, None, None])     # (S, k, p)
+    return _span_blossoms(knots, mu, args), mu - p
+
+
+def _gather(coefs, first, k, axis):
+    """coefs[first[e] : first[e] + k] along ``axis`` for every e: axis -> (S, k)."""
+    index = first[:, None] + np.arange(k)
+    return np.take(coefs, index, axis=axis)
+
+
+def _insert_banded(knots, order, coefs, axis, values):
+    """Knot insertion (Oslo algorithm, the banded form of ``basis.refinement_matrix``):
+    ``(new_knots, new_coefs)``; new coefficient j is the blossom at t_{j+1} ... t_{j+p}
+    of the new knots t (``_span_blossoms``); memory linear in the number of
+    coefficients."""
+    t = _basis.merge_knots(knots, values)
+    n_new = len(t) - order
+    p = order - 1
+    j = np.arange(n_new)
+    mu = _basis.find_spans(knots, order, t[j])
+    args = t[j[:, None] + np.arange(1, p + 1)][:, None, :]                # (n_new, 1, p)
+    alpha = _span_blossoms(knots, mu, args)[:, 0]
+    moved = np.moveaxis(coefs, axis, 0)
+    local = _gather(moved, mu - p, order, 0)            # (n_new, k, ...)
+    out = np.einsum("jl,jl...->j...", alpha, local)
+    return t, np.moveaxis(out, 0, axis)
+
+
+def _extract(coefs, locs, firsts):
+    """Flattened Bézier pieces (P, k..., D) of a coefficient array (n_0[, n_1], D) from
+    per-axis local extraction operators."""
+    if len(locs) == 1:
+        local = _gather(coefs, firsts[0], locs[0].shape[2], 0)      # (S, k_local, D)
+        return np.einsum("sjl,sld->sjd", locs[0], local)
+    (lu, lv), (fu, fv) = locs, firsts
+    local = _gather(coefs, fu, lu.shape[2], 0)                      # (Su, k, nv, D)
+    out = np.einsum("sjl,slnd->sjnd", lu, local)                    # (Su, ku, nv, D)
+    local = _gather(out, fv, lv.shape[2], 2)                        # (Su, ku, Sv, k, D)
+    out = np.einsum("tjl,sktld->stkjd", lv, local)                  # (Su, Sv, ku, kv, D)
+    return out.reshape((-1,) + out.shape[2:])
+
+
+def _piece_boxes(breaks):
+    """Boxes (P, nvar, 2) and span indices (P, nvar) of the tensor grid of pieces over
+    per-axis ``breaks``, u-major (the order of ``_extract``)."""
+    nvar = len(breaks)
+    counts = [len(b) - 1 for b in breaks]
+    idx = np.stack(np.meshgrid(*[np.arange(c) for c in counts], indexing="ij"),
+                   axis=-1).reshape(-1, nvar)
+    box = np.stack([np.stack([breaks[a][idx[:, a]], breaks[a][idx[:, a] + 1]], axis=-1)
+                    for a in range(nvar)], axis=1)
+    return box, idx
+
+
+def _pieces(spline):
+    """Flattened Bézier pieces of ``spline``: ``(pieces (P, k..., D), breaks, box, span)``
+    (local extraction, memory linear in the number of coefficients)."""
+    breaks = [_basis.breakpoints(k, o) for k, o in zip(spline.knots, spline.orders)]
+    locs, firsts = zip(*[_local_extraction(k, o, b)
+                         for k, o, b in zip(spline.knots, spline.orders, breaks)])
+    box, span = _piece_boxes(breaks)
+    return _extract(spline.coefs, locs, firsts), breaks, box, span
+
+
+def _knot_difference(refined, knots):
+    """The knot values (with multiplicity) that ``refined`` has beyond ``knots``."""
+    values, counts = np.unique(refined, return_counts=True)
+    have = np.array([np.count_nonzero(knots == v) for v in values]) if len(values) < 64 \
+        else np.searchsorted(knots, values, side="right") - np.searchsorted(knots, values)
+    return np.repeat(values, counts - have)
+
+
+class _KnotConfiguration:
+    """Everything about one knot configuration of ``work`` that the iterations reuse:
+    the local Bézier extraction operators per axis (``loc`` (S_a, k_a, k_a), ``first``
+    (S_a,)), the pieces' boxes and spans, the node values, the local basis weights at the
+    nodes, and the distance's pieces on the same breaks."""
+
+    def __init__(self, work, dist):
+        self.nvar = work.nvar
+        self.loc, self.first, self.orders, self.breaks = [], [], [], []
+        self.dloc, self.dfirst = [], []
+        for axis in range(self.nvar):
+            k, o = work.knots[axis], work.orders[axis]
+            brk = _basis.breakpoints(k, o)
+            if dist.spline is not None:
+                dk, do = dist.spline.knots[axis], dist.spline.orders[axis]
+                brk = np.union1d(brk, _basis.breakpoints(dk, do))
+                loc, first = _local_extraction(dk, do, brk)
+                self.dloc.append(loc)
+                self.dfirst.append(first)
+            loc, first = _local_extraction(k, o, brk)
+            self.loc.append(loc)
+            self.first.append(first)
+            self.orders.append(o)
+            self.breaks.append(brk)
+        self.counts = [len(b) - 1 for b in self.breaks]
+        self.box, self.span = _piece_boxes(self.breaks)
+        self.nodes = tuple(work.greville(a) for a in range(self.nvar))
+        self.node_basis = [self.basis(a, t) for a, t in enumerate(self.nodes)]
+        self.count = int(np.prod(self.counts))
+        if dist.spline is None:
+            one = np.ones((self.count,) + (1,) * self.nvar)
+            self.dn, self.dw = one * dist.value, one
+        else:
+            flat = _extract(dist.spline.coefs, self.dloc, self.dfirst)
+            self.dn = flat[..., 0]
+            self.dw = flat[..., 1] if dist.spline.rational else np.ones_like(flat[..., 0])
+
+    def basis(self, axis, t, deriv=0):
+        """Local B-spline basis weights (or their first derivatives) of ``axis`` at
+        parameters ``t``: ``(weights (m, k), first (m,))``, through the Bernstein bases
+        of the pieces holding the parameters (derivatives by eq. 2.1)."""
+        t = np.asarray(t, float)
+        brk = self.breaks[axis]
+        k = self.orders[axis]
+        piece = np.clip(np.searchsorted(brk, t, side="right") - 1, 0, len(brk) - 2)
+        a, b = brk[piece], brk[piece + 1]
+        s = (t - a) / (b - a)
+        if deriv == 0:
+            bern = _bez.bernstein(k, s)
+        else:
+            low = _bez.bernstein(k - 1, s) if k > 1 else np.zeros((len(t), 0))
+            bern = np.zeros((len(t), k))
+            bern[:, 1:] += low
+            bern[:, :-1] -= low
+            bern *= ((k - 1) / (b - a))[:, None]
+        return np.einsum("mj,mjl->ml", bern, self.loc[axis][piece]), self.first[axis][piece]
+
+    def grid(self, coefs, params, derivs=None):
+        """Tensor-grid values of a coefficient array (n_0[, n_1], D) at per-axis
+        parameters, with optional per-axis derivative orders (0 or 1)."""
+        derivs = derivs or (0,) * self.nvar
+        val = coefs
+        if self.nvar == 1:
+            t, der = params[0], derivs[0]
+            weights, first = self.node_basis[0] if (der == 0 and t is self.nodes[0]) \
+                else self.basis(0, t, der)
+            local = _gather(val, first, self.orders[0], 0)               # (m, k, D)
+            return np.einsum("mk,mkd->md", weights, local)
+        for axis, (t, der) in enumerate(zip(params, derivs)):
+            weights, first = self.node_basis[axis] if (der == 0 and t is self.nodes[axis]) \
+                else self.basis(axis, t, der)
+            local = _gather(val, first, self.orders[axis], axis)   # axis -> (m, k)
+            local = np.moveaxis(local, (axis, axis + 1), (0, 1))
+            val = np.moveaxis(np.einsum("mk,mk...->m...", weights, local), 0, axis)
+        return val
+
+    def pieces(self, coefs):
+        """Flattened Bézier pieces of a coefficient array (n_0[, n_1], D): (P, k..., D)."""
+        return _extract(coefs, self.loc, self.first)
+
+    def at_nodes(self, coefs):
+        """Values of a coefficient array (n_0[, n_1], ...) at the node grid."""
+        return self.grid(coefs, self.nodes)
+

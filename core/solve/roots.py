@@ -1,0 +1,484 @@
+"""Zero sets of scalar curves (Alg. 2.2, eq. 2.16), and the 1-D engine under every solver.
+
+A scalar Bezier row (N, k) is cut by batched subdivision into *parts* on which it is either
+of one sign or monotone (the derivative's coefficients have one sign), so each part holds at
+most one crossing, found by bracketed Newton. Two shortcuts keep the depth small:
+
+- a row whose derivative coefficients change sign once has exactly one interior extremum
+  (Descartes' rule for Bernstein coefficients); it is cut there, into two monotone parts;
+- a row whose coefficients are all below the rounding noise of the subdivision is a
+  *noise* part: numerically identical to the level, it is not cut further.
+
+Adjacent parts share their end values bit for bit, so "which parts change sign" is a
+consistent reading of one function: the count of crossings always has the parity the end
+values demand. ``crossings`` reads the partition with the sign rule of the contouring
+code (values <= 0 count as below); ``zeros`` reads it as roots, adding tangential roots
+at the extrema that touch the level.
+"""
+import numpy as np
+
+from ..spline.bezier import bernstein, binomials, sign_changes, split_uniform
+from .enclosure import EPS, scalar_pieces
+
+MAX_DEPTH = 60
+
+
+# ---------------------------------------------------------------- bracketed Newton
+def solve_bracketed(coefs, lo, hi, pos_lo, start=None, iters=100):
+    """For each row of ``coefs`` (N, k), the point of [lo, hi] where ``f > 0`` switches
+    from ``pos_lo`` to its negation (f is assumed to switch once in the bracket).
+
+    Newton steps from ``start`` (default: the middle), replaced by bisection whenever a
+    step leaves the current bracket; the bracket shrinks at every step, so the iteration
+    always converges. f and f' come together from the last de Casteljau level: with b0,
+    b1 the degree p-1 values of the first and last p coefficients, f = b0 + t (b1 - b0)
+    and f' = p (b1 - b0)."""
+    coefs = np.asarray(coefs, dtype=float)
+    n, k = coefs.shape
+    lo = np.array(lo, dtype=float, copy=True)
+    hi = np.array(hi, dtype=float, copy=True)
+    x = 0.5 * (lo + hi) if start is None else np.clip(np.asarray(start, dtype=float), lo, hi)
+    if n == 0 or k == 1:
+        return x
+    p = k - 1
+    pair = np.stack([coefs[:, :-1], coefs[:, 1:]], axis=1) * binomials(p - 1)  # (n, 2, p)
+    powers = np.arange(p)
+    rpowers = powers[::-1].copy()
+    pos_lo = np.asarray(pos_lo, dtype=bool)
+    frozen = np.zeros(n, bool)
+    with np.errstate(all="ignore"):
+        for _ in range(iters):
+            xc = x[:, None]
+            b = np.einsum("njk,nk->jn", pair, xc ** powers * (1.0 - xc) ** rpowers)
+            slope = b[1] - b[0]
+            f = b[0] + x * slope
+            same = (f > 0) == pos_lo
+            lo = np.where(same, x, lo)
+            hi = np.where(same, hi, x)
+            zero = f == 0
+            xn = np.where(zero, x, x - f / (p * slope))
+            # a Newton step is taken when it stays strictly inside the bracket (a step
+            # out of it may head for a root beyond the bracket's end), or when it is
+            # tiny and points towards the switch (from the low side up, from the high
+            # side down); an exact zero is the switch itself (every caller's bracket
+            # holds one simple switch)
+            move = xn - x
+            tiny = np.abs(move) <= 1e-11
+            ok = ((xn > lo) & (xn < hi)) | zero | (tiny & (((move > 0) == same) | (move == 0)))
+            xn = np.where(ok, xn, 0.5 * (lo + hi))
+            done = (ok & tiny) | (hi - lo <= 4 * EPS)
+            x = np.where(frozen, x, xn)
+            frozen |= done
+            if frozen.all():
+                break
+    return x
+
+
+def polygon_start(coefs, pos_lo):
+    """Where each row's control polygon first switches side (under the rule that values
+    <= 0 are below): a starting point within O(h^2) of the root for a piece of width h."""
+    n, k = coefs.shape
+    if k == 1:
+        return np.full(n, 0.5)
+    other = (coefs > 0) != np.asarray(pos_lo, dtype=bool)[:, None]
+    j = np.clip(np.argmax(other[:, 1:], axis=1), 0, k - 2)  # edge j .. j+1 switches
+    c0 = np.take_along_axis(coefs, j[:, None], axis=1)[:, 0]
+    c1 = np.take_along_axis(coefs, j[:, None] + 1, axis=1)[:, 0]
+    with np.errstate(all="ignore"):
+        frac = np.where(c0 != c1, c0 / (c0 - c1), 0.5)
+    return np.clip((j + np.clip(frac, 0.0, 1.0)) / (k - 1), 0.0, 1.0)
+
+
+# ------------------------------------------------------------------- the partition
+class Partition:
+    """Monotone partition of N scalar Bernstein rows on [0, 1] (see the module docstring).
+
+    Items are the pieces the subdivision stopped at: ``coefs`` (M, k), ``row``, row-local
+    span ``ia``..``ib``, ``kind`` (0: one sign or monotone, 1: noise, 2: one interior
+    extremum, cut there into two parts).
+    Parts (P of them, unsorted): ``item``, item-local interval ``sa``..``sb``, end values
+    ``fa``, ``fb``, ``crit`` (index of the extremum bounding the part, or -1).
+    Extrema: ``crit_t`` (row-local), ``crit_row``, ``crit_value``, ``crit_noise`` (bound of
+    the rounding error of that value).
+    ``depth_limited``: True when some row hit the depth bound (its items count as noise)."""
+
+    def crossing_parts(self, strict):
+        """Parts holding one crossing: f changes sign between the part ends (strictly, or
+        by the contouring rule: > 0 versus <= 0)."""
+        if strict:
+            return np.flatnonzero(self.fa * self.fb < 0)
+        return np.flatnonzero((self.fa > 0) != (self.fb > 0))
+
+    def solve(self, parts):
+        """Row-local crossing parameter in each part of ``parts``."""
+        fa, fb = self.fa[parts], self.fb[parts]
+        sa, sb = self.sa[parts], self.sb[parts]
+        item = self.item[parts]
+        c = self.coefs[item]
+        whole = (sa == 0) & (sb == 1)
+        with np.errstate(all="ignore"):
+            start = sa + (sb - sa) * np.clip(fa / (fa - fb), 0.0, 1.0)  # secant
+        start = np.where(whole, polygon_start(c, fa > 0), start)
+        start = np.where(np.isfinite(start), start, 0.5 * (sa + sb))
+        # a part with an exact zero at one end and the other end above switches exactly
+        # there (it is monotone or half of a single-extremum piece: no flat stretch)
+        at_a, at_b = fa == 0, fb == 0
+        live = np.flatnonzero(~(at_a | at_b))
+        s = np.where(at_a, sa, sb)
+        s[live] = solve_bracketed(c[live], sa[live], sb[live], fa[live] > 0, start[live])
+        return self.to_row(item, s)
+
+    def to_row(self, item, s):
+        return self.ia[item] * (1.0 - s) + self.ib[item] * s
+
+    def part_ends(self):
+        """Row-local ends (a, b) and row of every part."""
+        item = self.item
+        return self.to_row(item, self.sa), self.to_row(item, self.sb), self.row[item]
+
+
+def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
+    """Partition scalar rows ``coefs`` (N, k), each on [0, 1], into parts of one sign,
+    with one Descartes sign change (exactly one root, nonzero ends), or monotone;
+    ``err`` (N,) bounds the absolute error of the coefficients. Unresolved items are cut
+    into ``ways`` equal parts at once (one matrix product), so few levels are needed."""
+    c = np.asarray(coefs, dtype=float)
+    n, k = c.shape
+    rows = np.arange(n)
+    ia, ib = np.zeros(n), np.ones(n)
+    e = np.broadcast_to(np.asarray(err, dtype=float), (n,)).copy()
+    blocks = []
+    depth_limited = False
+    depth = 0.0
+    step = np.log2(ways)
+    frac = np.arange(ways + 1) / ways
+    while True:
+        last = depth + step > max_depth
+        sg = np.sign(c)
+        nonzero = sg.all(axis=1)
+        if nonzero.all():
+            changes = np.count_nonzero(sg[:, 1:] != sg[:, :-1], axis=1)
+        else:
+            changes = sign_changes(c)
+        if k == 1:
+            kind = np.zeros(len(c), int)
+        else:
+            d = c[:, 1:] - c[:, :-1]
+            dchanges = _sign_change_count(d)
+            one_root = (changes == 1) & (c[:, 0] != 0) & (c[:, -1] != 0)
+            simple = ((changes == 0) & nonzero) | one_root | (dchanges == 0)
+            kind = np.where(simple, 0, np.where(dchanges == 1, 2, 3))
+        rest = np.flatnonzero(kind == 3)
+        if rest.size:
+            cr = c[rest]
+            noise = np.maximum(-cr.min(axis=1), cr.max(axis=1)) <= 4 * e[rest]
+            if last:
+                depth_limited = bool(np.any(~noise))
+                noise[:] = True
+            kind[rest[noise]] = 1
+        split = kind == 3
+        if not split.any():
+            blocks.append((c, rows, ia, ib, e, kind))
+            break
+        fin = ~split
+        blocks.append((c[fin], rows[fin], ia[fin], ib[fin], e[fin], kind[fin]))
+        cs = c[split]
+        grow = e[split] + 4 * EPS * np.abs(cs).max(axis=1)
+        c = split_uniform(cs, ways).reshape(-1, k)
+        lo, hi = ia[split], ib[split]
+        cuts = lo[:, None] * (1.0 - frac) + hi[:, None] * frac
+        ia = cuts[:, :-1].ravel()
+        ib = cuts[:, 1:].ravel()
+        rows = np.repeat(rows[split], ways)
+        e = np.repeat(grow, ways)
+        depth += step
+
+    part = Partition()
+    part.depth_limited = depth_limited
+    if len(blocks) == 1:
+        part.coefs, part.row, part.ia, part.ib, e, part.kind = blocks[0]
+        part.err = e
+    else:
+        part.coefs, part.row, part.ia, part.ib, e, part.kind = (
+            np.concatenate(x) for x in zip(*blocks))
+    part.err = e
+    coefs = part.coefs
+    one = np.flatnonzero(part.kind != 2)
+    uni = np.flatnonzero(part.kind == 2)
+    if uni.size:
+        cu = coefs[uni]
+        d = cu[:, 1:] - cu[:, :-1]
+        first = np.take_along_axis(d, np.argmax(d != 0, axis=1)[:, None], axis=1)[:, 0]
+        start = polygon_start(d, first > 0)
+        s = solve_bracketed(d, np.zeros(uni.size), np.ones(uni.size), first > 0, start)
+        basis = bernstein(k, s)
+        fs = np.einsum("nk,nk->n", cu, basis)
+        part.crit_noise = e[uni] + 2 * k * EPS * np.einsum("nk,nk->n", np.abs(cu), basis)
+        part.crit_value = fs
+        part.crit_t = part.to_row(uni, s)
+        part.crit_row = part.row[uni]
+        nu = np.arange(uni.size)
+        part.item = np.concatenate([one, uni, uni])
+        part.sa = np.concatenate([np.zeros(one.size), np.zeros(uni.size), s])
+        part.sb = np.concatenate([np.ones(one.size), s, np.ones(uni.size)])
+        part.fa = np.concatenate([coefs[one, 0], cu[:, 0], fs])
+        part.fb = np.concatenate([coefs[one, -1], fs, cu[:, -1]])
+        part.crit = np.concatenate([np.full(one.size, -1), nu, nu])
+    else:
+        part.crit_t = part.crit_value = part.crit_noise = np.zeros(0)
+        part.crit_row = np.zeros(0, int)
+        part.item = one
+        part.sa, part.sb = np.zeros(one.size), np.ones(one.size)
+        part.fa, part.fb = coefs[:, 0], coefs[:, -1]
+        part.crit = np.full(one.size, -1)
+    return part
+
+
+def _sign_change_count(d):
+    """Strict sign changes per row of ``d`` (zeros ignored)."""
+    s = np.sign(d)
+    if s.all():
+        return np.count_nonzero(s[:, 1:] != s[:, :-1], axis=1)
+    return sign_changes(d)
+
+
+def crossings(coefs, touch=None, max_depth=MAX_DEPTH):
+    """Crossings of scalar rows ``coefs`` (N, k) on [0, 1] under the contouring rule (a
+    value <= 0 counts as below): returns ``(rows, t)``. The count per row always has the
+    parity of ``(c_0 > 0) != (c_last > 0)``. With ``touch`` (a threshold), also returns
+    ``(rows, t)`` of the interior extrema and interior part ends with |value| <= touch
+    (where a row may touch the level): ``(rows, t, touch_rows, touch_t)``."""
+    coefs = np.asarray(coefs, dtype=float)
+    if coefs.size == 0:
+        z = (np.zeros(0, int), np.zeros(0))
+        return z + z if touch is not None else z
+    scale = np.abs(coefs).max(axis=1)
+    part = partition(coefs, coefs.shape[1] * EPS * scale, max_depth)
+    idx = part.crossing_parts(strict=False)
+    found = (part.row[part.item[idx]], part.solve(idx))
+    if touch is None:
+        return found
+    near = np.abs(part.crit_value) <= touch
+    cut = np.flatnonzero((np.abs(part.fb) <= touch) & (part.to_row(part.item, part.sb) < 1))
+    return found + (np.r_[part.crit_row[near], part.row[part.item[cut]]],
+                    np.r_[part.crit_t[near], part.to_row(part.item[cut], part.sb[cut])])
+
+
+# ------------------------------------------------------------------------ zeros
+class Zeros:
+    """Zero set of a scalar curve: ``roots`` (sorted parameters, 1-D array), ``intervals``
+    (list of (a, b) parameter intervals on which the curve equals the level identically),
+    ``tangential`` (bool per root: the curve touches the level there without a reliable
+    sign change: a double root, or an extremum within ``tol`` of the level) and
+    ``depth_limited`` (True when the subdivision depth bound was hit somewhere: the roots
+    reported there are the middles of pieces still unresolved at that depth)."""
+
+    def __init__(self, roots, tangential, intervals, depth_limited):
+        self.roots = roots
+        self.tangential = tangential
+        self.intervals = intervals
+        self.depth_limited = depth_limited
+
+    def __len__(self):
+        return len(self.roots)
+
+    def __repr__(self):
+        extra = f", intervals={self.intervals}" if self.intervals else ""
+        return f"Zeros(roots={np.array2string(self.roots, precision=12)}{extra})"
+
+
+def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
+    """All parameters where the scalar ``curve`` equals ``level`` (Alg. 2.2 with eq. 2.16).
+
+    Rational curves are solved on the numerator x - level * w (eq. 2.15; the weights must
+    be positive). Method: Bezier pieces, batched subdivision pruned by coefficient signs
+    into monotone parts (see ``partition``), bracketed Newton in each part with a sign
+    change, polished to machine precision in the parameter. At an interior extremum of a
+    part the curve is reported as touching the level (a tangential root, flagged in
+    ``Zeros.tangential``) when ``|f - level| <= tol`` there without crossing, or when the
+    two crossings around it are closer to the level than the rounding error bound of the
+    evaluation (a double root blurred by rounding). Pieces equal to the level identically
+    (coefficients within rounding noise of it) come back as ``Zeros.intervals``.
+
+    ``tol`` is absolute, in the units of the curve. Discontinuous curves (knots of full
+    multiplicity) are solved piece by piece: a jump across the level is not a root."""
+    coefs, breaks = scalar_pieces(curve, level, 1, "curve")
+    brk = np.asarray(breaks[0], dtype=float)
+    k = coefs.shape[-1]
+    err0 = k * EPS * float(np.abs(coefs).max())
+    flat = np.abs(coefs).max(axis=1) <= 4 * err0
+    intervals = _runs(flat, brk) if flat.any() else []
+    live = np.flatnonzero(~flat)
+    if live.size == 0:
+        return Zeros(np.zeros(0), np.zeros(0, bool), intervals, False)
+    part = partition(coefs[live], np.full(live.size, err0), max_depth)
+
+    roots, tang = [], []
+    idx = part.crossing_parts(strict=True)
+    keep = np.ones(idx.size, bool)
+    if part.crit_t.size:
+        # pairs of crossings around an extremum closer to the level than the rounding
+        # error collapse onto it; extrema touching the level within tol are roots
+        crit = part.crit[idx]
+        hits = np.bincount(crit[crit >= 0], minlength=part.crit_t.size)
+        near = np.abs(part.crit_value) <= part.crit_noise
+        tol_w = float(tol) * _weight_at(curve, part, live, brk)
+        blurred = (hits == 2) & near
+        keep = ~((crit >= 0) & blurred[np.maximum(crit, 0)])
+        touch = (hits == 0) & ((np.abs(part.crit_value) <= tol_w) | near)
+        sel = (blurred | touch) & (part.crit_value != 0)  # exact zeros: picked up below
+        roots.append((part.crit_row[sel], part.crit_t[sel]))
+        tang.append(np.ones(int(sel.sum()), bool))
+    roots.append((part.row[part.item[idx[keep]]], part.solve(idx[keep])))
+    tang.append(np.zeros(int(keep.sum()), bool))
+    za, zb = part.fa == 0, part.fb == 0
+    thr = np.maximum(4 * part.err[part.item], float(tol) * _max_weight(curve))
+    touchy = np.abs(part.fb) <= thr
+    spans, blurs = None, []
+    if za.any() or zb.any() or part.kind.max(initial=0) == 1 or touchy.any():
+        more, spans, blurs = _exact_and_noise_roots(part, za, zb, tang, thr)
+        roots += more
+    # roots were carried as (row, row-local parameter): map to the curve's parameter
+    row = np.concatenate([r for r, _ in roots]).astype(int)
+    local = np.concatenate([t for _, t in roots])
+    tg = np.concatenate(tang)
+    piece = live[row]
+    r = brk[piece] * (1.0 - local) + brk[piece + 1] * local
+    order = np.argsort(r, kind="stable")
+    r, tg = r[order], tg[order]
+    for brow, bt, bw in blurs:
+        piece_b = live[brow]
+        centre = brk[piece_b] * (1.0 - bt) + brk[piece_b + 1] * bt
+        half = bw * (brk[piece_b + 1] - brk[piece_b])
+        for cpos, hw in zip(centre, half):
+            r_drop = (np.abs(r - cpos) <= hw) & ~tg
+            r, tg = r[~r_drop], tg[~r_drop]
+    if r.size > 1:
+        dup = np.diff(r) <= 4 * EPS * max(float(np.abs(brk).max()), brk[-1] - brk[0])
+        if dup.any():
+            first = np.flatnonzero(np.r_[True, ~dup])
+            tg = np.logical_or.reduceat(tg, first)  # a duplicate keeps a tangential flag
+            r = r[first]
+    if spans is not None and spans[0].size:
+        # a crossing just beside a noise run is the same (multiple) root: keep the run's
+        sr, sa, sb = spans
+        ga = brk[live[sr]] * (1.0 - sa) + brk[live[sr] + 1] * sa
+        gb = brk[live[sr]] * (1.0 - sb) + brk[live[sr] + 1] * sb
+        w = gb - ga
+        mids = 0.5 * (ga + gb)
+        drop = np.zeros(r.size, bool)
+        for lo, hi, m in zip(ga - w, gb + w, mids):
+            drop |= (r >= lo) & (r <= hi) & (r != m)
+        r, tg = r[~drop], tg[~drop]
+    if intervals:
+        inside = np.zeros(r.size, bool)
+        for a, b in intervals:
+            inside |= (r >= a) & (r <= b)
+        r, tg = r[~inside], tg[~inside]
+    return Zeros(r, tg, intervals, part.depth_limited)
+
+
+def _exact_and_noise_roots(part, za, zb, tang, thr):
+    """Roots at part ends (the cuts of the subdivision), which the crossing solve does not
+    see: exact zeros (tangential when the slope there is at rounding level), and cuts that
+    are themselves critical points within ``thr`` of the level (a double root blurred by
+    rounding, or a touch); and one root in the middle of each run of adjacent noise items.
+    Returns a list of (rows, row-local parameters), their flags appended to ``tang``, the
+    noise runs as (rows, a, b), and the blur around blurred double roots as
+    [(rows, t, half-width)] (crossings inside it are the same root)."""
+    a, b, row = part.part_ends()
+    order = np.lexsort((a, row))
+    a, b, row = a[order], b[order], row[order]
+    fa, fb, thr = part.fa[order], part.fb[order], thr[order]
+    za, zb = za[order], zb[order]
+    item, sa, sb = part.item[order], part.sa[order], part.sb[order]
+    # slope at exact zeros, from the item's coefficients: zero slope = multiple root
+    roots = []
+    for z, s in ((za, sa), (zb, sb)):
+        idx = np.flatnonzero(z)
+        if idx.size:
+            c = part.coefs[item[idx]]
+            k = c.shape[1]
+            d = np.diff(c, axis=1) if k > 1 else np.zeros((idx.size, 1))
+            slope = np.einsum("nk,nk->n", d, bernstein(max(k - 1, 1), s[idx]))
+            roots.append((row[idx], np.where(z is za, a, b)[idx]))
+            tang.append(np.abs(slope) <= thr[idx] + 4 * part.err[item[idx]])
+    # a cut P of the subdivision that is itself a critical point (slope at rounding
+    # level) near the level: a double root blurred by rounding (|f(P)| at rounding
+    # level), or a touch within thr (|f| has a minimum there: sign(f) f'' > 0)
+    nxt = np.r_[np.arange(1, a.size), a.size - 1]
+    joined = (row[nxt] == row) & (a[nxt] == b) & (nxt != np.arange(a.size))
+    joined &= ~((part.crit[order] >= 0) & (sb < 1))
+    cand = np.flatnonzero(joined & (fb != 0) & (np.abs(fb) <= thr))
+    drop = []
+    k = part.coefs.shape[1]
+    if cand.size and k > 2:
+        c = part.coefs[item[cand]]
+        d = (k - 1) * np.diff(c, axis=1)
+        slope = np.einsum("nk,nk->n", d, bernstein(k - 1, sb[cand]))
+        curv = (k - 2) * np.einsum("nk,nk->n", np.diff(d, axis=1), bernstein(k - 2, sb[cand]))
+        v = fb[cand]
+        noise = 4 * part.err[item[cand]]
+        critical = np.abs(slope) <= 4 * k * noise
+        # between two monotone parts going the same way P is no extremum (a root of odd
+        # multiplicity flattens the slope too)
+        cn = part.coefs[item[nxt[cand]]]
+        mono_l = _monotone(c, 2 * part.err[item[cand]])
+        mono_r = _monotone(cn, 2 * part.err[item[nxt[cand]]])
+        rise_l = np.sign(fb[cand] - fa[cand])
+        rise_r = np.sign(fb[nxt[cand]] - fb[cand])
+        same_way = mono_l & mono_r & (rise_l == rise_r)
+        critical &= ~same_way
+        blurred = critical & (np.abs(v) <= noise)
+        touch = blurred | (critical & (np.sign(v) * curv > 0))
+        cand, curv, noise, blurred = cand[touch], curv[touch], noise[touch], blurred[touch]
+        # crossings closer than the rounding blur of the double root belong to it
+        width = (part.ib - part.ia)[item[cand]]
+        blur = 2 * np.sqrt(2 * noise / np.maximum(np.abs(curv), 1e-300)) * width
+        drop = [(row[cand][blurred], b[cand][blurred], blur[blurred])]
+    elif cand.size:
+        cand = cand[:0]
+    roots.append((row[cand], b[cand]))
+    tang.append(np.ones(cand.size, bool))
+    noise = part.kind[item] == 1
+    spans = (np.zeros(0, int), np.zeros(0), np.zeros(0))
+    if noise.any():
+        nz = np.flatnonzero(noise)
+        start = np.r_[True, (row[nz[1:]] != row[nz[:-1]]) | (a[nz[1:]] != b[nz[:-1]])]
+        first = nz[start]
+        last = nz[np.r_[np.flatnonzero(start)[1:] - 1, nz.size - 1]]
+        roots.append((row[first], 0.5 * (a[first] + b[last])))
+        tang.append(np.ones(first.size, bool))
+        spans = (row[first], a[first], b[last])
+    return roots, spans, drop
+
+
+def _monotone(c, slack):
+    """Rows whose coefficients are monotone up to ``slack`` (rounding)."""
+    d = np.diff(c, axis=1)
+    return np.all(d >= -slack[:, None], axis=1) | np.all(d <= slack[:, None], axis=1)
+
+
+def _max_weight(curve):
+    """Largest weight (1 for polynomial curves): |x/w - level| <= tol holds where
+    |numerator| <= tol * w, so tol * max(w) is the loosest numerator threshold."""
+    return float(curve.coefs[..., -1].max()) if curve.rational else 1.0
+
+
+def _weight_at(curve, part, live, brk):
+    """Weight at each extremum (1 for polynomial curves): converts the value tolerance
+    of x / w into one on the numerator."""
+    if not curve.rational or part.crit_t.size == 0:
+        return np.ones(part.crit_t.size)
+    piece = live[part.crit_row]
+    t = brk[piece] * (1.0 - part.crit_t) + brk[piece + 1] * part.crit_t
+    return curve.evaluate_homogeneous(t)[:, -1]
+
+
+def _runs(mask, brk):
+    """(a, b) parameter intervals of the runs of True in a per-piece mask."""
+    if not np.any(mask):
+        return []
+    edges = np.diff(np.r_[0, mask.astype(int), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(float(brk[a]), float(brk[b])) for a, b in zip(starts, stops)]
