@@ -7,7 +7,22 @@ Every action module named in ``ACTION_MODULES`` exposes
 - ``classes``: the bpy classes it registers, in registration order (operators, their
   property groups, sub-panels with ``bl_parent_id = "FREEFORM_PT_main"``, ...);
 - optionally ``cli_commands``: :class:`operators.cli.Command` entries, the subcommands of
-  ``blender --command freeform``.
+  ``blender --command freeform``;
+- optionally ``demo_steps``: functions ``step(run)`` the demo runs, in registry order
+  (``demo.py``; ``demo_scene.DemoRun`` is what a step gets).
+
+Action modules import helpers, never each other. The helpers, one role each:
+
+- reading and choosing: ``convert`` (Blender data <-> core splines), ``selection``
+  (selected objects as surfaces, number fields), ``settings`` (the panel's scene
+  settings and shared enum items);
+- result writing: ``results`` (the "Freeform" collection, results by source and kind),
+  ``analysis_mesh`` (analysis meshes: sampling from ``core.analysis``, ``analysis_write``,
+  ``region_meshes``), ``analysis_extras`` (trichotomy regions, slope bands), ``live``
+  (the Live update handler);
+- rendering: ``rendering`` (Workbench set-up, camera, renders, legends), ``demo_scene``
+  (the demo run's state and collections);
+- running: ``cli`` (subcommands), ``progress`` (progress reports).
 
 Operators among ``classes`` appear in the Freeform sidebar panel and in Object > Freeform,
 in the order listed, unless ``'INTERNAL'`` is in their ``bl_options``; an optional class

@@ -14,7 +14,7 @@ am``); the code lives in one module per concept, and every name is re-exported h
   ``update_result`` (Live: ``foreach_set`` only) and the shared material;
 - ``core.analysis.zero_sets`` (pure numpy): zero-set functions of property splines
   (collapsed edges divided out, slope bands), their contours and sign regions in (u, v);
-- ``analysis_regions``: contours lifted onto the surface (curve results) and region meshes
+- ``region_meshes``: contours lifted onto the surface (curve results) and region meshes
   cut along them, with their surface areas.
 
 Data flows one way: sampling -> write; zero sets -> regions (which use the writer's mesh
@@ -32,7 +32,7 @@ from .analysis_write import (  # noqa: F401
 from ..core.analysis.zero_sets import (  # noqa: F401
     CONTOUR_TOL, piece_array, boundary_zero_lines, contour_tolerance, level_function,
     model_size, slope_band_function, zero_contours, zero_regions, zero_set_function)
-from .analysis_regions import (  # noqa: F401
+from .region_meshes import (  # noqa: F401
     AREA_ORDER, LIFT_TOL, curve_result, lift, lifted_polylines, region_cross_section,
     region_mesh, surface_area, triangle_mesh_object, triangulate)
 from .results import remove_results  # noqa: F401  (analysis code calls am.remove_results)

@@ -12,8 +12,9 @@ attributes and custom properties). Extras per property:
   ("<source> slope bands");
 - DEVELOPABILITY: the verdict of 4.2.1 ("developable within tolerance").
 
-The scene settings ``scene.freeform_analysis`` hold the panel's choices (also used by
-Live and the legend); ``invoke`` copies them into the operator's unset properties.
+The scene settings ``scene.freeform_analysis`` (``settings.py``) hold the panel's choices
+(also used by Live and the legend); ``invoke`` copies them into the operator's unset
+properties. Extras are written by ``analysis_extras``, renders by ``rendering``.
 """
 import json
 import time
@@ -24,217 +25,17 @@ import bpy
 import numpy as np
 
 from ..core import colormap
-from ..core.analysis import PROPERTIES, TRICHOTOMY_CLASSES, developable, region_class
+from ..core.analysis import PROPERTIES
+from ..ui import legend
 from . import analysis_mesh as am
-from . import cli, convert, live, results
+from . import cli, convert, live
+from .analysis_extras import set_extras_properties, write_extras
+from .demo_scene import fresh_collection, hide_in_viewport
 from .progress import Progress
-
-# ------------------------------------------------------------------ enum items
-PROPERTY_ITEMS = [(pid, spec.label, f"{spec.label} ({spec.unit or 'no unit'}; thesis eq. "
-                   f"{spec.equation})") for pid, spec in PROPERTIES.items()]
-RESOLUTION_ITEMS = [
-    ('SPAN', "Per Span", "Resolution counts sample intervals in every knot span"),
-    ('SPLINE', "Per Spline", "Resolution counts samples along each whole spline direction"),
-]
-RANGE_ITEMS = [
-    ('AUTO', "Auto", "Robust range of the samples (2nd to 98th percentile; symmetric for "
-                     "signed properties)"),
-    ('USER', "User", "Your minimum and maximum; values beyond are clamped to the end colours"),
-    ('TRUE', "True", "The guaranteed range over the whole surface, from the exact property "
-                     "spline"),
-]
-AXIS_ITEMS = [('X', "X", "World X axis"), ('Y', "Y", "World Y axis"), ('Z', "Z", "World Z axis")]
-
-REGION_CLASSES = tuple(TRICHOTOMY_CLASSES[c] for c in range(4))  # by class
-
-
-def _update_live(self, context):
-    if self.live:
-        live.prime(context.scene)
-
-
-class FreeformAnalysisSettings(bpy.types.PropertyGroup):
-    """Scene settings of the analysis panel (``scene.freeform_analysis``)."""
-    property: bpy.props.EnumProperty(name="Property", items=PROPERTY_ITEMS, default='GAUSSIAN')
-    resolution_mode: bpy.props.EnumProperty(name="Resolution", items=RESOLUTION_ITEMS,
-                                            default='SPAN')
-    resolution: bpy.props.IntProperty(name="Samples", default=12, min=1, soft_max=128,
-                                      max=am.MAX_PER_AXIS,
-                                      description="Samples per knot span or per spline")
-    range_mode: bpy.props.EnumProperty(name="Range", items=RANGE_ITEMS, default='AUTO')
-    range_min: bpy.props.FloatProperty(name="Min", default=-1.0)
-    range_max: bpy.props.FloatProperty(name="Max", default=1.0)
-    up_axis: bpy.props.EnumProperty(name="Up", items=AXIS_ITEMS, default='Z',
-                                    description="Up direction of the steepness")
-    slope_angles: bpy.props.StringProperty(
-        name="Slope Bands", default="",
-        description="Steepness: slope angles in degrees to contour, e.g. '30 45 60'")
-    regions: bpy.props.BoolProperty(
-        name="Regions", default=True,
-        description="Trichotomy: parabolic lines and convex/concave/saddle meshes")
-    live: bpy.props.BoolProperty(
-        name="Live", default=False, update=_update_live,
-        description="Re-analyse a source when its control points or transform change")
-    show_legend: bpy.props.BoolProperty(name="Legend", default=True,
-                                        description="Draw the colour legend in the viewport")
-    tool_radii: bpy.props.StringProperty(
-        name="Tool Radii", default="",
-        description="Ball-end radii in scene units, e.g. '2 1 0.5'")
-    silhouette_axis: bpy.props.EnumProperty(
-        name="View", default='VIEW',
-        items=[('VIEW', "View", "The active 3D view's direction (Z in background)")] + AXIS_ITEMS)
-
-    @classmethod
-    def register(cls):
-        bpy.types.Scene.freeform_analysis = bpy.props.PointerProperty(type=cls)
-        live.register_handler()
-        from ..ui import legend
-        legend.add_draw_handler()
-
-    @classmethod
-    def unregister(cls):
-        from ..ui import legend
-        legend.remove_draw_handler()
-        live.unregister_handler()
-        del bpy.types.Scene.freeform_analysis
-
-
-def scene_settings(context):
-    return getattr(context.scene, "freeform_analysis", None)
-
-
-def defaults_from_settings(operator, settings, keys):
-    """Copy each of ``keys`` from the scene settings into ``operator`` unless the caller
-    set it (operator invoke: the panel's values are the defaults)."""
-    for key in keys:
-        if not operator.properties.is_property_set(key):
-            setattr(operator, key, getattr(settings, key))
-
-
-def selected_or_active(context):
-    """The selected objects, or the active object alone when nothing is selected."""
-    objects = list(context.selected_objects)
-    if not objects and context.active_object is not None:
-        objects = [context.active_object]
-    return objects
-
-
-# ------------------------------------------------------------------ reading
-def read_surfaces(objects):
-    """``(list of (obj, [bivariate world-space Spline]), warnings)``: non-surface objects
-    and invalid or single-row splines are skipped with a warning naming them (invalid
-    splines with Blender's own message)."""
-    surfaces, warnings = [], []
-    seen = set()
-    for obj in objects:
-        if obj is None or obj.name in seen:
-            continue
-        seen.add(obj.name)
-        if obj.type != 'SURFACE':
-            what = "a Freeform result" if obj.get(results.SOURCE_KEY) is not None else obj.type
-            warnings.append(f"object {obj.name!r}: not a NURBS surface ({what}), skipped")
-            continue
-        surfaces.append(obj)
-    found, more = convert.collect_splines(surfaces, world=True)
-    warnings += more
-    pairs = []
-    for obj, splines in found:
-        good = [s for s in splines if s.nvar == 2]
-        if len(good) < len(splines):
-            warnings.append(f"object {obj.name!r}: {len(splines) - len(good)} single-row "
-                            "spline(s) skipped (a surface needs two directions)")
-        if good:
-            pairs.append((obj, good))
-    return pairs, warnings
-
-
-def parse_numbers(text, what):
-    """'2 1, 0.5' -> [2.0, 1.0, 0.5]."""
-    out = []
-    for token in str(text).replace(",", " ").split():
-        try:
-            out.append(float(token))
-        except ValueError:
-            raise am.AnalysisError(f"{what}: {token!r} is not a number") from None
-    return out
-
-
-# ------------------------------------------------------------------ extras
-def _class_color(cls):
-    return colormap.map_values(np.array([cls]), kind="categorical").rgba[0]
-
-
-def trichotomy_regions(scene, source_name, analysis):
-    """Parabolic lines and convex/concave/saddle/flat meshes of a TRICHOTOMY analysis.
-    Returns {class: {"area": surface area, "share": fraction}} and the created objects."""
-    parts = {name: [] for name in REGION_CLASSES}
-    lines, closed = [], []
-    for i, sample in enumerate(analysis.samples):
-        spline, forms = sample.spline, sample.prop.forms
-        verdict = developable(forms)
-        pieces, breaks = am.piece_array(forms.Lh)
-        top = float(np.abs(pieces).max()) if pieces.size else 0.0
-        if verdict.developable or top == 0.0:
-            noise = np.inf  # |L̂| vanishes identically (4.2.1): the whole piece is flat
-        else:
-            noise = 1e-10 * top / verdict.residual  # 1e-10 of the scale² of the verdict
-        sides = []
-        fn = am.zero_set_function(pieces, breaks, noise, sides)
-        regs = am.zero_regions(fn, am.contour_tolerance(spline))
-        edges = am.boundary_zero_lines(spline, sides) if np.isfinite(noise) else []
-        more_lines, more_closed = am.lifted_polylines(spline, regs.contours, extra=edges)
-        lines += more_lines
-        closed += more_closed
-        by_class = {name: [] for name in REGION_CLASSES}
-        for reg in regs:
-            name = REGION_CLASSES[region_class(forms, reg.sign, reg.point)]
-            by_class[name].append(reg)
-        for name, regs_ in by_class.items():
-            if regs_:
-                parts[name].append((i, spline, forms, am.region_cross_section(regs_),
-                                    sample.us, sample.vs))
-    made, areas = [], {}
-    for cls, name in enumerate(REGION_CLASSES):
-        ob, areas[name] = am.region_mesh(scene, f"{source_name} {name}", parts[name],
-                                         _class_color(cls), source_name, name)
-        if ob is not None:
-            made.append(ob)
-    total = sum(areas.values())
-    for ob in made:
-        ob["freeform_area_share"] = ob["freeform_area"] / total if total > 0 else 0.0
-    curve = am.curve_result(scene, f"{source_name} parabolic", lines, closed, source_name,
-                            "parabolic")
-    if curve is not None:
-        made.append(curve)
-    summary = {name: {"area": areas[name], "share": areas[name] / total if total > 0 else 0.0}
-               for name in REGION_CLASSES}
-    return summary, made
-
-
-def slope_bands(scene, source_name, analysis, angles):
-    """Contours of the steepness at the given angles (degrees) as one curve object."""
-    up = am.UP_AXES[analysis.options.up_axis]
-    lines, closed, counts = [], [], {}
-    for angle in angles:
-        n = 0
-        for sample in analysis.samples:
-            # the up axis in the frame the forms were built in (Live moves rigidly)
-            sides = []
-            fn = am.slope_band_function(sample.prop.forms,
-                                     sample.prop.options.get("up", up), angle, sides)
-            cont = am.zero_contours(fn, am.contour_tolerance(sample.spline))
-            more, flags = am.lifted_polylines(
-                sample.spline, cont, extra=am.boundary_zero_lines(sample.spline, sides))
-            lines += more
-            closed += flags
-            n += len(more)
-        counts[f"{angle:g}"] = n
-    ob = am.curve_result(scene, f"{source_name} slope bands", lines, closed, source_name,
-                         "slope bands")
-    if ob is not None:
-        ob["freeform_angles"] = [float(a) for a in angles]
-    return counts, ob
-
+from .rendering import legend_after, render_png
+from .selection import parse_numbers, read_surfaces, selected_or_active
+from .settings import (AXIS_ITEMS, PROPERTY_ITEMS, RANGE_ITEMS, RESOLUTION_ITEMS,
+                       FreeformAnalysisSettings, defaults_from_settings, scene_settings)
 
 # ------------------------------------------------------------------ the run
 @dataclass
@@ -300,36 +101,6 @@ class AnalyzeRun:
                 text += " (" + ", ".join(shares) + ")"
             parts.append(text)
         return f"{spec.label}: " + "; ".join(parts)
-
-
-def write_extras(scene, source_name, analysis):
-    """The property's extras (see the module docstring) for one analysed source; removes
-    extras of an earlier analysis that this one does not make. Returns (summary dict,
-    created objects)."""
-    options = analysis.options
-    extras, made = {}, []
-    if options.property == "TRICHOTOMY" and options.regions:
-        summary, objs = trichotomy_regions(scene, source_name, analysis)
-        extras["regions"] = summary
-        made += objs
-    else:
-        for name in REGION_CLASSES + ("parabolic",):
-            am.remove_results(scene, source_name, name)
-    if options.property == "STEEPNESS" and options.slope_angles:
-        counts, curve = slope_bands(scene, source_name, analysis, options.slope_angles)
-        extras["slope_bands"] = counts
-        if curve is not None:
-            made.append(curve)
-    else:
-        am.remove_results(scene, source_name, "slope bands")
-    return extras, made
-
-
-def set_extras_properties(ob, extras):
-    if "regions" in extras:
-        ob["freeform_region_areas"] = {k: v["area"] for k, v in extras["regions"].items()}
-    elif "freeform_region_areas" in ob:
-        del ob["freeform_region_areas"]
 
 
 def run_analysis(context, objects, options, progress=None):
@@ -429,33 +200,8 @@ class FREEFORM_OT_analyze(bpy.types.Operator):
 
 
 # ------------------------------------------------------------------ batch output
-def render_png(context, objects, path):
-    """Workbench render of ``objects`` (everything else hidden) into ``path`` (the
-    demo's camera and light set-up)."""
-    from . import demo
-
-    scene = context.scene
-    demo.setup_workbench(scene)
-    camera = demo.demo_camera(scene)
-    aspect = demo.RENDER_SIZE[0] / demo.RENDER_SIZE[1]
-    hidden = {ob.name: ob.hide_render for ob in scene.objects}
-    shown = {ob.name for ob in objects}
-    try:
-        for ob in scene.objects:
-            ob.hide_render = ob.name not in shown and ob != camera
-        demo.frame_camera(camera, objects, demo.VIEW_DIRECTION, aspect)
-        scene.render.filepath = str(path)
-        bpy.ops.render.render(write_still=True)
-    finally:
-        for ob in scene.objects:
-            ob.hide_render = hidden.get(ob.name, False)
-    return Path(path)
-
-
 def write_outputs(context, run, base, render=True, blend=True):
     """``base``.blend / .png (legend composited) / _legend.png / .json for one run."""
-    from ..ui import legend
-
     base = Path(base)
     written = []
     am.show_attribute_colors(bpy.data.screens)
@@ -605,31 +351,12 @@ DEMO_ANALYSES = (  # (property, view name, copy name, extra options)
 )
 
 
-def _legend_after(result_name):
-    """demo.View.after: write the legend beside the render and composite it in."""
-    from ..ui import legend
-
-    def after(path):
-        spec = legend.legend_spec(bpy.data.objects.get(result_name))
-        if spec is None:
-            return []
-        raster = legend.legend_raster(spec)
-        legend_path = path.with_name(path.stem + "_legend.png")
-        colormap.write_png(legend_path, raster)
-        legend.composite_png(path, raster)
-        return [legend_path]
-
-    return after
-
-
 def demo_teapot_analyses(run):
     """The teapot's trichotomy (with its parabolic lines), curvature bound ξ (exact range)
     and steepness (with slope bands at 30° and 60°): three linked copies of the sample
     teapot side by side in "Analysis Samples", one render with its legend each."""
-    from . import demo
-
     teapot = run.sources["Teapot"][0]
-    collection = demo.fresh_collection(run.scene, DEMO_COLLECTION)
+    collection = fresh_collection(run.scene, DEMO_COLLECTION)
     summary = run.summary.setdefault("analysis", {})
     for k, (prop, view, name, extra) in enumerate(DEMO_ANALYSES):
         copy = teapot.copy()  # shares the curve data: the sample itself is not touched
@@ -646,12 +373,12 @@ def demo_teapot_analyses(run):
             if ob.type == 'CURVE':
                 ob.data.bevel_depth = 0.015  # visible in the render
                 shown.append(ob)
-        run.add_view(view, shown, after=_legend_after(source.object.name))
+        run.add_view(view, shown, after=legend_after(source.object.name))
         summary[view] = source.summary()
-    demo.hide_in_viewport(run.context, collection)
+    hide_in_viewport(run.context, collection)
 
 
-DEMO_STEPS = [demo_teapot_analyses]
+demo_steps = (demo_teapot_analyses,)
 
 classes = (FreeformAnalysisSettings, FREEFORM_OT_analyze)
 cli_commands = (

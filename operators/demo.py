@@ -1,104 +1,42 @@
 """Demo scene: the bundled samples as editable NURBS surfaces, read back exactly, shown
 as coloured analysis meshes, rendered with Workbench and saved.
 
-A run is a list of steps, ``DEMO_STEPS``: functions ``step(run: DemoRun)`` executed in
-order. Each may add objects, record numbers in ``run.summary`` and ask for renders with
-``run.add_view``. Later capabilities append their own steps (e.g. curvature on the wavy
-surface). After the steps, ``run_demo`` renders every view (unless told not to) and
-saves ``freeform_demo.blend`` plus ``freeform_demo.json`` (the summary) in its folder.
+A run is a list of steps, functions ``step(run: DemoRun)`` executed in order: the
+``demo_steps`` of every action module in ``ACTION_MODULES`` order (this module's own two
+first: the samples and their read-back meshes; ``demo_scene`` holds what steps share).
+Each may add objects, record numbers in ``run.summary`` and ask for renders with
+``run.add_view``; a new action adds its steps by exposing ``demo_steps``. After the
+steps, ``run_demo`` renders every view (unless told not to) and saves
+``freeform_demo.blend`` plus ``freeform_demo.json`` (the summary) in its folder.
 
 Sources go into the "Samples" collection, results into the "Freeform" collection
 (``operators/results.py``); rerunning the demo replaces both.
 """
 import colorsys
+import importlib
 import json
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
 import numpy as np
-from mathutils import Vector
 
-from ..core import basis, colormap, samples
+from ..core import colormap, samples
 from ..core.colormap import srgb_to_linear
+from ..core.spline import basis
 from ..ui import legend, preferences
-from . import analyze, cli, convert, demo_offset
+from . import cli, convert
+from .demo_scene import SAMPLES_COLLECTION, DemoRun, fresh_collection, hide_in_viewport
 from .progress import Progress
+from . import ACTION_MODULES
+from .rendering import (HIGH_VIEW_DIRECTION, RENDER_SIZE, VIEW_DIRECTION, demo_camera,
+                        frame_camera, setup_workbench, style_view)
 
-SAMPLES_COLLECTION = "Samples"
-CAMERA_NAME = "Freeform Demo Camera"
-WORLD_NAME = "Freeform Demo World"
 BLEND_NAME = "freeform_demo.blend"
 SUMMARY_NAME = "freeform_demo.json"
-RENDER_SIZE = (960, 720)
-VIEW_DIRECTION = Vector((1.0, -1.35, 0.95)).normalized()  # from the target towards the camera
-HIGH_VIEW_DIRECTION = Vector((0.8, -1.0, 1.6)).normalized()  # for flat-ish surfaces
-
-
-@dataclass
-class View:
-    """One render: the objects it shows, written to ``<name>.png``; ``after(path)``, when
-    given, runs once the PNG is written (e.g. to composite a legend) and may return more
-    paths it wrote.
-
-    ``colors`` (object name -> sRGB (3,)) renders those objects in flat object colours
-    instead of their colour attributes (curves and NURBS results have none); ``key``
-    ((label, sRGB) pairs) is composited into the corner so the render says what is what;
-    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset)."""
-    name: str
-    objects: list
-    direction: Vector = VIEW_DIRECTION
-    after: object = None
-    colors: dict = None
-    key: list = None
-    title: str = ""
-    xray: float = None
-
-
-@dataclass
-class DemoRun:
-    """State shared by the demo steps."""
-    context: object
-    samples_per_span: int
-    sources: dict = field(default_factory=dict)    # name -> (source object, list[Spline] written)
-    views: list = field(default_factory=list)
-    summary: dict = field(default_factory=dict)
-
-    @property
-    def scene(self):
-        return self.context.scene
-
-    def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None, **style):
-        """Ask for a render; ``style`` takes View's colors, key, title and xray."""
-        self.views.append(View(name, list(objects), direction, after, **style))
 
 
 # ------------------------------------------------------------------- helpers
-def fresh_collection(scene, name):
-    """The collection ``name`` linked to the scene, emptied of a previous run's objects
-    (and their data)."""
-    collection = bpy.data.collections.get(name)
-    if collection is None:
-        collection = bpy.data.collections.new(name)
-    if collection.name not in scene.collection.children:
-        scene.collection.children.link(collection)
-    for obj in list(collection.objects):
-        data = obj.data
-        bpy.data.objects.remove(obj, do_unlink=True)
-        if isinstance(data, bpy.types.Curve) and data.users == 0:
-            bpy.data.curves.remove(data)
-    return collection
-
-
-def hide_in_viewport(context, collection):
-    """Hide a collection in the view layer (the eye icon), e.g. sources under their
-    analysis meshes; the objects themselves are left as they are."""
-    for layer_collection in context.view_layer.layer_collection.children:
-        if layer_collection.collection == collection:
-            layer_collection.hide_viewport = True
-
-
 def span_samples(knots, order, per_span):
     """Parameters with ``per_span`` intervals in every non-empty knot span, ends included."""
     breaks = basis.breakpoints(knots, order)
@@ -195,77 +133,16 @@ def add_converted_meshes(run):
     hide_in_viewport(run.context, bpy.data.collections[SAMPLES_COLLECTION])
 
 
-DEMO_STEPS = [
-    add_sample_surfaces,
-    add_converted_meshes,
-    *demo_offset.DEMO_STEPS,
-    *analyze.DEMO_STEPS,
-]
+demo_steps = (add_sample_surfaces, add_converted_meshes)
 
 
-# ------------------------------------------------------------------- rendering
-def setup_workbench(scene):
-    """Workbench, studio light, objects coloured by their colour attribute."""
-    scene.render.engine = 'BLENDER_WORKBENCH'
-    scene.render.resolution_x, scene.render.resolution_y = RENDER_SIZE
-    scene.render.resolution_percentage = 100
-    scene.render.image_settings.file_format = 'PNG'
-    scene.render.image_settings.color_mode = 'RGB'
-    scene.view_settings.view_transform = 'Standard'  # attribute colours as they are
-    shading = scene.display.shading
-    shading.light = 'STUDIO'
-    shading.color_type = 'VERTEX'  # "Attribute" in the UI
-    shading.show_cavity = False
-    world = bpy.data.worlds.get(WORLD_NAME) or bpy.data.worlds.new(WORLD_NAME)
-    world.color = (0.18, 0.19, 0.21)
-    scene.world = world
-
-
-def demo_camera(scene):
-    camera = bpy.data.objects.get(CAMERA_NAME)
-    if camera is None:
-        camera = bpy.data.objects.new(CAMERA_NAME, bpy.data.cameras.new(CAMERA_NAME))
-    if camera.name not in scene.collection.objects:
-        scene.collection.objects.link(camera)
-    camera.data.type = 'ORTHO'
-    scene.camera = camera
-    return camera
-
-
-def world_corners(objects):
-    corners = [obj.matrix_world @ Vector(corner) for obj in objects for corner in obj.bound_box]
-    return np.array([tuple(c) for c in corners])
-
-
-def frame_camera(camera, objects, direction, aspect):
-    """Point the orthographic camera along -direction at the objects and fit them."""
-    corners = world_corners(objects)
-    centre = Vector(corners.mean(axis=0))
-    radius = float(np.linalg.norm(corners - np.array(centre), axis=1).max())
-    camera.rotation_mode = 'QUATERNION'
-    camera.rotation_quaternion = (-direction).to_track_quat('-Z', 'Y')
-    camera.location = centre + direction * (3.0 * radius + 1.0)
-    bpy.context.view_layer.update()
-    to_camera = np.array(camera.matrix_world.inverted())
-    local = (to_camera[:3, :3] @ corners.T).T + to_camera[:3, 3]
-    lo, hi = local[:, :2].min(axis=0), local[:, :2].max(axis=0)
-    mid = (lo + hi) / 2
-    camera.location = camera.matrix_world @ Vector((mid[0], mid[1], 0.0))
-    width, height = hi - lo
-    camera.data.ortho_scale = 1.08 * max(width, height * aspect)
-    camera.data.clip_end = 8.0 * radius + 10.0
-
-
-def _style_view(scene, view):
-    """Workbench colour source and X-ray for one view (see ``View``)."""
-    shading = scene.display.shading
-    shading.color_type = 'OBJECT' if view.colors else 'VERTEX'
-    for obj in view.objects:
-        if view.colors and obj.name in view.colors:
-            obj.color = (*srgb_to_linear(view.colors[obj.name]), 1.0)
-    shading.show_xray = view.xray is not None
-    if view.xray is not None:
-        shading.xray_alpha = view.xray
+def demo_steps_of_actions():
+    """Every demo step, in order: the ``demo_steps`` of each registered action module in
+    ``ACTION_MODULES`` order (this module's first). Imports the action modules by name,
+    as the registry does, so no action module imports another."""
+    package = __name__.rpartition(".")[0]
+    modules = [importlib.import_module(f"{package}.{name}") for name in ACTION_MODULES]
+    return [step for module in modules for step in getattr(module, "demo_steps", ())]
 
 
 def render_views(run, out_dir, progress):
@@ -281,7 +158,7 @@ def render_views(run, out_dir, progress):
             shown = {obj.name for obj in view.objects}
             for obj in scene.objects:
                 obj.hide_render = obj.name not in shown and obj != camera
-            _style_view(scene, view)
+            style_view(scene, view)
             frame_camera(camera, view.objects, view.direction, aspect)
             path = out_dir / f"{view.name}.png"
             scene.render.filepath = str(path)
@@ -302,9 +179,9 @@ def render_views(run, out_dir, progress):
 
 # ------------------------------------------------------------------- entry points
 def build_demo(context, progress=None):
-    """Run ``DEMO_STEPS`` in the context's scene; returns the :class:`DemoRun`."""
+    """Run every action's demo steps in the context's scene; returns the :class:`DemoRun`."""
     run = DemoRun(context=context, samples_per_span=preferences.get(context).samples_per_span)
-    for step in DEMO_STEPS:
+    for step in demo_steps_of_actions():
         started = time.perf_counter()
         step(run)
         run.summary.setdefault("step_seconds", {})[step.__name__] = round(time.perf_counter() - started, 3)
@@ -321,7 +198,7 @@ def run_demo(out_dir, context=None, render=True):
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     # steps, then one render per view (known only after the steps), then the save
-    with Progress("demo", total=len(DEMO_STEPS) + 1, context=context) as progress:
+    with Progress("demo", total=len(demo_steps_of_actions()) + 1, context=context) as progress:
         run = build_demo(context, progress)
         progress.add_steps(len(run.views) if render else 0)
         written = render_views(run, out_dir, progress) if render else []

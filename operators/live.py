@@ -1,7 +1,7 @@
 """Live analysis: re-analyse a source when its control points or transform change.
 
 A ``depsgraph_update_post`` handler (registered with the scene settings in
-``analyze.FreeformAnalysisSettings``, removed on unregister; persistent across file
+``settings.FreeformAnalysisSettings``, removed on unregister; persistent across file
 loads) looks at the ids the depsgraph updated and, when ``scene.freeform_analysis.live``
 is on, refreshes every analysis result whose source is among them. It is guarded
 against re-entry (its own writes cause further updates) and cheap when nothing changed:
@@ -35,6 +35,7 @@ import numpy as np
 from ..core.analysis import build_property
 from . import analysis_mesh as am
 from . import convert, results
+from .analysis_extras import set_extras_properties, write_extras
 
 IDLE_DELAY = 0.4
 _RIGID_TOL = 1e-6  # matrix_world is float32: a rotation is orthogonal to ~1e-7
@@ -229,8 +230,6 @@ def flush(scene=None, names=None):
     names = list(_pending) if names is None else [n for n in names if n in _pending]
     if not names:
         return []
-    from . import analyze
-
     found = analysis_results(scene)
     was_busy, busy = busy, True
     try:
@@ -241,8 +240,8 @@ def flush(scene=None, names=None):
                 continue
             am.compute_true_range(entry.analysis)
             am.update_result(result, entry.analysis, positions=False)
-            extras, _ = analyze.write_extras(scene, name, entry.analysis)
-            analyze.set_extras_properties(result, extras)
+            extras, _ = write_extras(scene, name, entry.analysis)
+            set_extras_properties(result, extras)
     finally:
         busy = was_busy
     return names

@@ -18,7 +18,7 @@ import numpy as np
 from ..core.analysis import fundamental_forms
 from ..core.spline import Spline
 from . import analysis_mesh as am
-from . import analyze
+from . import selection, settings
 from .progress import Progress
 
 KIND = "silhouette"
@@ -103,17 +103,17 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
     direction: bpy.props.EnumProperty(
         name="View", default='VIEW',
         items=[('VIEW', "View", "The active 3D view's direction (Z in background)")]
-        + analyze.AXIS_ITEMS)
+        + settings.AXIS_ITEMS)
 
     def invoke(self, context, event):
-        settings = analyze.scene_settings(context)
+        settings = settings.scene_settings(context)
         if settings is not None and not self.properties.is_property_set("direction"):
             self.direction = settings.silhouette_axis
         return self.execute(context)
 
     def execute(self, context):
-        objects = analyze.selected_or_active(context)
-        pairs, warnings = analyze.read_surfaces(objects)
+        objects = selection.selected_or_active(context)
+        pairs, warnings = selection.read_surfaces(objects)
         if not pairs:
             self.report({'ERROR'}, "no NURBS surface selected"
                         + (f"; {warnings[0]}" if warnings else ""))

@@ -27,7 +27,7 @@ import numpy as np
 from ..core import colormap
 from ..core.analysis import build_property, fundamental_forms
 from . import analysis_mesh as am
-from . import analyze
+from . import selection, settings
 from .progress import Progress
 
 KIND_PREFIX = "tool region"
@@ -143,28 +143,28 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
 
     radii: bpy.props.StringProperty(name="Radii", default="",
                                     description="Ball-end radii in scene units, e.g. '2 1 0.5'")
-    resolution_mode: bpy.props.EnumProperty(name="Resolution", items=analyze.RESOLUTION_ITEMS,
+    resolution_mode: bpy.props.EnumProperty(name="Resolution", items=settings.RESOLUTION_ITEMS,
                                             default='SPAN')
     resolution: bpy.props.IntProperty(name="Samples", default=12, min=1, soft_max=128,
                                       max=am.MAX_PER_AXIS)
 
     def invoke(self, context, event):
-        settings = analyze.scene_settings(context)
+        settings = settings.scene_settings(context)
         if settings is not None:
             if not self.properties.is_property_set("radii"):
                 self.radii = settings.tool_radii
-            analyze.defaults_from_settings(self, settings, ("resolution_mode", "resolution"))
+            settings.defaults_from_settings(self, settings, ("resolution_mode", "resolution"))
         return self.execute(context)
 
     def execute(self, context):
-        objects = analyze.selected_or_active(context)
+        objects = selection.selected_or_active(context)
         try:
-            radii = analyze.parse_numbers(self.radii, "tool radii")
+            radii = selection.parse_numbers(self.radii, "tool radii")
             if not radii:
                 raise am.AnalysisError("give at least one ball-end radius (e.g. '2 1 0.5')")
             if self.resolution < 1:
                 raise am.AnalysisError("resolution must be at least 1")
-            pairs, warnings = analyze.read_surfaces(objects)
+            pairs, warnings = selection.read_surfaces(objects)
             if not pairs:
                 raise am.AnalysisError("no NURBS surface selected"
                                        + (f"; {warnings[0]}" if warnings else ""))

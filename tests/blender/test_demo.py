@@ -62,7 +62,7 @@ def _share_near(rgb, srgb, tol=0.12):
 def test_offset_renders_tell_source_and_result_apart(demo_output, freeform_package, name, result):
     """Source and result in distinct colours (lit, so matched loosely), with the key
     composited bottom left naming them."""
-    style = freeform_package.operators.demo_offset
+    style = freeform_package.operators.offset
     rgb = _png_pixels(demo_output / name)[::-1, :, :3]  # Blender images load bottom-up
     hue = lambda c: np.argmax(c)  # noqa: E731  dominant channel of the result colour
     result_srgb = np.asarray(getattr(style, result))
@@ -78,7 +78,7 @@ def test_offset_renders_tell_source_and_result_apart(demo_output, freeform_packa
 
 
 def test_teapot_offset_render_shows_source_inside_its_offset(demo_output, freeform_package):
-    style = freeform_package.operators.demo_offset
+    style = freeform_package.operators.offset
     rgb = _png_pixels(demo_output / "teapot_offset.png")[::-1, :, :3]
     offset_only = rgb[..., 2] > rgb[..., 0] + 0.1  # the blue shell beyond the source
     # the orange source through the translucent blue offset: red above green, about blue

@@ -1,0 +1,117 @@
+"""Result writing for a property's extras, as the property registry asks for them
+(``PropertySpec.extras``): the trichotomy's parabolic lines and convex / concave / saddle /
+flat region meshes cut along them (thesis 4.2.1, eq. 4.10), and the steepness's slope
+bands (eq. 6.5). Shared by ``freeform.analyze`` and the Live refresh."""
+import numpy as np
+
+from ..core import colormap
+from ..core.analysis import PROPERTIES, TRICHOTOMY_CLASSES, developable, region_class
+from . import analysis_mesh as am
+
+REGION_CLASSES = tuple(TRICHOTOMY_CLASSES[c] for c in range(4))  # by class
+
+
+def _class_color(cls):
+    return colormap.map_values(np.array([cls]), kind="categorical").rgba[0]
+
+
+def trichotomy_regions(scene, source_name, analysis):
+    """Parabolic lines and convex/concave/saddle/flat meshes of a TRICHOTOMY analysis.
+    Returns {class: {"area": surface area, "share": fraction}} and the created objects."""
+    parts = {name: [] for name in REGION_CLASSES}
+    lines, closed = [], []
+    for i, sample in enumerate(analysis.samples):
+        spline, forms = sample.spline, sample.prop.forms
+        verdict = developable(forms)
+        pieces, breaks = am.piece_array(forms.Lh)
+        top = float(np.abs(pieces).max()) if pieces.size else 0.0
+        if verdict.developable or top == 0.0:
+            noise = np.inf  # |L̂| vanishes identically (4.2.1): the whole piece is flat
+        else:
+            noise = 1e-10 * top / verdict.residual  # 1e-10 of the scale² of the verdict
+        sides = []
+        fn = am.zero_set_function(pieces, breaks, noise, sides)
+        regs = am.zero_regions(fn, am.contour_tolerance(spline))
+        edges = am.boundary_zero_lines(spline, sides) if np.isfinite(noise) else []
+        more_lines, more_closed = am.lifted_polylines(spline, regs.contours, extra=edges)
+        lines += more_lines
+        closed += more_closed
+        by_class = {name: [] for name in REGION_CLASSES}
+        for reg in regs:
+            name = REGION_CLASSES[region_class(forms, reg.sign, reg.point)]
+            by_class[name].append(reg)
+        for name, regs_ in by_class.items():
+            if regs_:
+                parts[name].append((i, spline, forms, am.region_cross_section(regs_),
+                                    sample.us, sample.vs))
+    made, areas = [], {}
+    for cls, name in enumerate(REGION_CLASSES):
+        ob, areas[name] = am.region_mesh(scene, f"{source_name} {name}", parts[name],
+                                         _class_color(cls), source_name, name)
+        if ob is not None:
+            made.append(ob)
+    total = sum(areas.values())
+    for ob in made:
+        ob["freeform_area_share"] = ob["freeform_area"] / total if total > 0 else 0.0
+    curve = am.curve_result(scene, f"{source_name} parabolic", lines, closed, source_name,
+                            "parabolic")
+    if curve is not None:
+        made.append(curve)
+    summary = {name: {"area": areas[name], "share": areas[name] / total if total > 0 else 0.0}
+               for name in REGION_CLASSES}
+    return summary, made
+
+
+def slope_bands(scene, source_name, analysis, angles):
+    """Contours of the steepness at the given angles (degrees) as one curve object."""
+    up = am.UP_AXES[analysis.options.up_axis]
+    lines, closed, counts = [], [], {}
+    for angle in angles:
+        n = 0
+        for sample in analysis.samples:
+            # the up axis in the frame the forms were built in (Live moves rigidly)
+            sides = []
+            fn = am.slope_band_function(sample.prop.forms,
+                                     sample.prop.options.get("up", up), angle, sides)
+            cont = am.zero_contours(fn, am.contour_tolerance(sample.spline))
+            more, flags = am.lifted_polylines(
+                sample.spline, cont, extra=am.boundary_zero_lines(sample.spline, sides))
+            lines += more
+            closed += flags
+            n += len(more)
+        counts[f"{angle:g}"] = n
+    ob = am.curve_result(scene, f"{source_name} slope bands", lines, closed, source_name,
+                         "slope bands")
+    if ob is not None:
+        ob["freeform_angles"] = [float(a) for a in angles]
+    return counts, ob
+
+
+def write_extras(scene, source_name, analysis):
+    """The property's extras (see the module docstring) for one analysed source; removes
+    extras of an earlier analysis that this one does not make. Returns (summary dict,
+    created objects)."""
+    options = analysis.options
+    extras, made = {}, []
+    if options.property == "TRICHOTOMY" and options.regions:
+        summary, objs = trichotomy_regions(scene, source_name, analysis)
+        extras["regions"] = summary
+        made += objs
+    else:
+        for name in REGION_CLASSES + ("parabolic",):
+            am.remove_results(scene, source_name, name)
+    if options.property == "STEEPNESS" and options.slope_angles:
+        counts, curve = slope_bands(scene, source_name, analysis, options.slope_angles)
+        extras["slope_bands"] = counts
+        if curve is not None:
+            made.append(curve)
+    else:
+        am.remove_results(scene, source_name, "slope bands")
+    return extras, made
+
+
+def set_extras_properties(ob, extras):
+    if "regions" in extras:
+        ob["freeform_region_areas"] = {k: v["area"] for k, v in extras["regions"].items()}
+    elif "freeform_region_areas" in ob:
+        del ob["freeform_region_areas"]
