@@ -92,15 +92,16 @@ def write_extras(scene, source_name, analysis):
     extras of an earlier analysis that this one does not make. Returns (summary dict,
     created objects)."""
     options = analysis.options
+    outputs = options.spec.outputs
     extras, made = {}, []
-    if options.property == "TRICHOTOMY" and options.regions:
+    if "trichotomy_regions" in outputs and options.regions:
         summary, objs = trichotomy_regions(scene, source_name, analysis)
         extras["regions"] = summary
         made += objs
     else:
         for name in REGION_CLASSES + ("parabolic",):
             am.remove_results(scene, source_name, name)
-    if options.property == "STEEPNESS" and options.slope_angles:
+    if "slope_bands" in outputs and options.slope_angles:
         counts, curve = slope_bands(scene, source_name, analysis, options.slope_angles)
         extras["slope_bands"] = counts
         if curve is not None:

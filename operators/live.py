@@ -149,9 +149,9 @@ def refresh(scene, source, result, force=False):
         analysis = entry.analysis
         for sample, spline in zip(analysis.samples, splines):
             sample.spline = spline
-            if options.property == "STEEPNESS":
+            if "up" in options.spec.options:  # not invariant under the rotation
                 up = delta[:3, :3].T @ np.asarray(am.UP_AXES[options.up_axis])
-                sample.prop = build_property("STEEPNESS", sample.prop.forms, up=up)
+                sample.prop = build_property(options.property, sample.prop.forms, up=up)
                 sample.evaluate(points=False)
             sample.points = sample.positions(spline)
         am.update_result(result, analysis)
@@ -163,7 +163,7 @@ def refresh(scene, source, result, force=False):
         analysis = am.SourceAnalysis(source.name, options, am.build_samples(splines, options))
         for sample in analysis.samples:
             sample.evaluate()
-        if options.property == "DEVELOPABILITY":
+        if "developability_verdict" in options.spec.outputs:
             analysis.verdicts = [s.prop.verdict for s in analysis.samples]
         _stale_range(analysis, result)
         am.update_result(result, analysis)

@@ -89,10 +89,13 @@ class FREEFORM_PT_analysis(bpy.types.Panel):
             row = col.row(align=True)
             row.prop(settings, "range_min")
             row.prop(settings, "range_max")
-        if settings.property == 'STEEPNESS':
+        from ..core.analysis import PROPERTIES
+        spec = PROPERTIES.get(settings.property)
+        if spec is not None and "up" in spec.options:
             col.prop(settings, "up_axis", expand=True)
+        if spec is not None and "slope_bands" in spec.outputs:
             col.prop(settings, "slope_angles")
-        if settings.property == 'TRICHOTOMY':
+        if spec is not None and "trichotomy_regions" in spec.outputs:
             col.prop(settings, "regions")
         layout.operator("freeform.analyze", icon='MOD_SMOOTH')
         row = layout.row(align=True)
@@ -112,7 +115,8 @@ class FREEFORM_PT_analysis(bpy.types.Panel):
         info.label(text=f"{result.get('freeform_label', '')} of {result.get('freeform_source', '')}")
         lo, hi = result["freeform_range"]
         stale = " (updating)" if result.get("freeform_range_stale") else ""
-        what = "|L| exact" if result.get("freeform_property") == "TRICHOTOMY" else "Exact"
+        spec = PROPERTIES.get(result.get("freeform_property"))
+        what = spec.range_label if spec is not None else "Exact"
         info.label(text=f"{what}: [{_fmt(lo)}, {_fmt(hi)}] {unit}{stale}")
         s_lo, s_hi = result.get("freeform_sampled_range", (0.0, 0.0))
         info.label(text=f"Sampled: [{_fmt(s_lo)}, {_fmt(s_hi)}] {unit}")

@@ -420,12 +420,13 @@ def developability(surface, tol=1e-9, eps=DEFAULT_EPS):
 PROPERTIES = {}
 
 
-def _register(pid, label, unit, kind, equation, builder):
+def _register(pid, label, unit, kind, equation, builder, **extra):
     PROPERTIES[pid] = PropertySpec(pid, label, unit, kind, equation, builder,
-                                   (builder.__doc__ or "").strip())
+                                   (builder.__doc__ or "").strip(), **extra)
 
 
-_register("TRICHOTOMY", "Trichotomy", "", "categorical", "4.10, 4.2.1", trichotomy)
+_register("TRICHOTOMY", "Trichotomy", "", "categorical", "4.10, 4.2.1", trichotomy,
+          outputs=("trichotomy_regions",), range_label="|L| exact")
 _register("GAUSSIAN", "Gaussian curvature", "1/m²", "diverging", "4.8", gaussian_curvature)
 _register("MEAN", "Mean curvature", "1/m", "diverging", "4.9", mean_curvature)
 _register("MAX_CURVATURE", "Max curvature", "1/m", "sequential", "4.11, 4.12, 4.14",
@@ -439,13 +440,14 @@ _register("NORMAL_CURVATURE_U", "Normal curvature along u", "1/m", "diverging", 
           normal_curvature_u)
 _register("NORMAL_CURVATURE_V", "Normal curvature along v", "1/m", "diverging", "5.7",
           normal_curvature_v)
-_register("STEEPNESS", "Steepness", "degrees", "sequential", "6.5", steepness)
+_register("STEEPNESS", "Steepness", "degrees", "sequential", "6.5", steepness,
+          options=("up",), outputs=("slope_bands",))
 _register("SPEED", "Speed bound", "m", "sequential", "6.11", speed)
 _register("TWIST", "Twist ‖S_uv‖", "m", "sequential", "6.12", twist)
 _register("TWIST_NORMAL", "Normal twist l12", "m", "diverging", "6.13", twist_normal)
 _register("TWIST_TANGENT", "Tangent twist", "m", "sequential", "6.12-6.13", twist_tangent)
 _register("DEVELOPABILITY", "Developability |K|", "1/m²", "sequential", "4.2.1, 4.8",
-          developability)
+          developability, outputs=("developability_verdict",))
 
 
 def build(prop_id, surface, **options):

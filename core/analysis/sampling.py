@@ -15,6 +15,7 @@ Parameters are rounded to float32 before anything is evaluated, so that ``freefo
 Shapes: a spline's grid is ``us`` (n_u,) x ``vs`` (n_v,); points (n_u, n_v, 3), values and
 the undefined mask (n_u, n_v); flattened in vertex order ``iu * n_v + iv`` (v fastest).
 """
+import builtins
 import json
 from dataclasses import asdict, dataclass, field
 
@@ -87,11 +88,16 @@ class Options:
         known = {k: v for k, v in data.items() if k in cls.__dataclass_fields__}
         return cls(**known)
 
+    @builtins.property  # the field ``property`` shadows the builtin in this class body
+    def spec(self):
+        """The registry entry of ``property`` (``core.analysis.PROPERTIES``)."""
+        return properties.PROPERTIES[self.property]
+
     def build_options(self):
-        """Keyword options of ``properties.build`` for this property."""
-        if self.property == "STEEPNESS":
-            return {"up": UP_AXES[self.up_axis]}
-        return {}
+        """Keyword options of ``properties.build`` for this property (the registry's
+        ``options``: the up axis of the steepness)."""
+        values = {"up": UP_AXES[self.up_axis]}
+        return {name: values[name] for name in self.spec.options}
 
 
 # ------------------------------------------------------------------ sampling
@@ -279,7 +285,7 @@ def analyze_splines(source_name, splines, options, progress=None, true_range=Tru
         sample.evaluate()
         if progress is not None:
             progress.step(f"{source_name} spline {i}")
-    if options.property == "DEVELOPABILITY":
+    if "developability_verdict" in options.spec.outputs:
         analysis.verdicts = [s.prop.verdict for s in samples]
     if true_range:
         compute_true_range(analysis)

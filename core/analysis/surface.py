@@ -221,9 +221,19 @@ def _cache_exact(f, name, make):
 
 @dataclass(frozen=True)
 class PropertySpec:
-    """Registry entry of :data:`core.properties.PROPERTIES` (``equation``: the thesis
-    equations the builder implements): ``build(surface, **options) -> PropertySurface``; ``signed`` is
-    True for diverging (signed) properties."""
+    """Registry entry of :data:`core.analysis.PROPERTIES`: everything a caller needs to
+    show and write one property, so that no caller branches on a property's name.
+
+    ``label``, ``unit`` ('1/m', '1/m²', 'm', 'degrees' or ''), ``equation`` (the thesis
+    equations the builder implements); ``kind``, the colour map: 'diverging' (signed),
+    'sequential' (magnitudes) or 'categorical' (classes); ``signed`` (kind ==
+    'diverging'); ``range_label``, what the exact range encloses ('Exact', or '|L| exact'
+    for the trichotomy, whose range is that of |L|); ``options``: the build options the
+    property takes from an analysis (``"up"``: the steepness's up axis, so the property
+    changes under a rotation); ``outputs``: its special outputs beside the coloured
+    values: ``"trichotomy_regions"`` (parabolic lines and class regions, 4.2.1),
+    ``"slope_bands"`` (contours at slope angles, eq. 6.5), ``"developability_verdict"``
+    (4.2.1). ``build(surface, **options) -> PropertySurface``."""
     id: str
     label: str
     unit: str
@@ -231,10 +241,18 @@ class PropertySpec:
     equation: str
     builder: object
     doc: str = ""
+    options: tuple = ()
+    outputs: tuple = ()
+    range_label: str = "Exact"
 
     @property
     def signed(self):
         return self.kind == "diverging"
+
+    @property
+    def colormap(self):
+        """The colour map kind (``core.colormap.KINDS``); the same as ``kind``."""
+        return self.kind
 
     def build(self, surface, **options):
         return self.builder(surface, **options)

@@ -355,3 +355,35 @@ def test_core_never_imports_blender_or_the_operators():
         bad += [f"{name} -> {t}" for t, _, _ in SCAN[name].edges
                 if t.split(".")[0] in ("operators", "ui", "tests", "bench", "tools")]
     assert not bad, "\n".join(bad)
+
+
+def test_no_operator_branches_on_a_property_name():
+    """What differs between properties is in the registry (``PropertySpec``: colour map,
+    signed, options, outputs, range label); operators and ui never compare a property id."""
+    from core.analysis import PROPERTIES
+
+    bad = []
+    for name, path in FILES.items():
+        if package_of(name) not in ("operators", "ui", "") and not name.startswith(
+                "core.analysis.sampling"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Compare):
+                for side in [node.left, *node.comparators]:
+                    if isinstance(side, ast.Constant) and side.value in PROPERTIES:
+                        bad.append(f"{FILES[name].relative_to(ROOT)}:{node.lineno}: {side.value}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_registry_holds_what_the_operators_need():
+    from core.analysis import PROPERTIES
+
+    for pid, spec in PROPERTIES.items():
+        assert spec.label and spec.equation and spec.colormap in ("sequential", "diverging",
+                                                                   "categorical"), pid
+        assert spec.signed == (spec.colormap == "diverging"), pid
+        assert set(spec.outputs) <= {"trichotomy_regions", "slope_bands",
+                                     "developability_verdict"}, pid
+        assert set(spec.options) <= {"up"}, pid
+    assert "trichotomy_regions" in PROPERTIES["TRICHOTOMY"].outputs
+    assert "slope_bands" in PROPERTIES["STEEPNESS"].outputs
