@@ -160,6 +160,18 @@ def dump(path):
         put(f"offset/wavy/{method}", [off, bound])
         off, bound = offs.offset(pot[3], 0.05, 1e-3, method=method)
         put(f"offset/pot3/{method}", [off, bound])
+    for k, patch in enumerate(pot):   # collapsed edges (the lid's top) included
+        off, bound = offs.offset(patch, 0.05, 1e-3, method=("refine", "perturb")[k % 2])
+        put(f"offset/pot/{k}", [off, bound])
+    r = np.random.default_rng(7)
+    ctrl = np.stack([t[:8] / t[7], 0.25 * np.cos(3 * t[:8]) + 0.05 * r.normal(size=8)], axis=1)
+    w = r.uniform(0.6, 1.8, size=8)
+    rational = Spline(basis.clamped_knots(0.0, 1.0, 4, [0.2, 0.35, 0.6, 0.8]),
+                      np.concatenate([ctrl * w[:, None], w[:, None]], axis=1), True)
+    ramp = Spline([np.array([0.0, 0.0, 1.0, 1.0])], np.array([[0.05], [0.15]]))
+    for method in ("refine", "perturb"):
+        off, bound = offs.offset(rational, ramp, 1e-4, method=method)
+        put(f"offset/ramp/{method}", [off, bound])
     loop = Spline(basis.uniform_knots(0.0, 1.0, 4, 10),
                   np.stack([t, 0.3 * np.sin(2 * np.pi * t)], axis=1))
     tr = offs.trimmed_offset(loop, 0.25, 1e-4)

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..spline import basis as _basis
 from ..spline import bezier as _bezier
-from ..solve import extrema
+from ..solve import BoxBatch, branch_and_bound, extrema
 
 
 # ====================================================================== result
@@ -132,13 +132,13 @@ def part_bounds(pieces, kind):
     return lo, hi
 
 
-def _corners(pieces, kind):
-    """Exact values at the 4 corners of each box: (N, 4) (group: (N, 4, k))."""
-    c = pieces[:, [0, 0, -1, -1], [0, -1, 0, -1]]  # (N, 4, C)
+def _corner_values(corners, kind):
+    """Exact part values from the coefficients at the box corners (``BoxBatch.corners``,
+    (N, 4, C)): (N, 4) (group: (N, 4, k))."""
     if kind == "poly":
-        return c[..., 0]
+        return corners[..., 0]
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = c[..., :-1] / c[..., -1:]
+        r = corners[..., :-1] / corners[..., -1:]
     return r[..., 0] if kind == "rational" else r
 
 
@@ -157,50 +157,20 @@ def _variation(pieces, axis):
     return (d / size).max(axis=-1)
 
 
-def _halve(arrays, boxes, axis_of_box):
-    """Split every box in two along its chosen axis: arrays and boxes for the children."""
-    out = [[] for _ in arrays]
-    new_boxes = []
-    for axis in (0, 1):
-        sel = axis_of_box == axis
-        if not np.any(sel):
-            continue
-        for k, arr in enumerate(arrays):
-            if arr is None:
-                continue
-            left, right = _bezier.split_half(arr[sel], axis)
-            out[k] += [left, right]
-        b = boxes[sel]
-        lo, hi = b[:, 2 * axis], b[:, 2 * axis + 1]
-        mid = 0.5 * (lo + hi)
-        left_b, right_b = b.copy(), b.copy()
-        left_b[:, 2 * axis + 1] = mid
-        right_b[:, 2 * axis] = mid
-        new_boxes += [left_b, right_b]
-    arrays = [None if arr is None else np.concatenate(o) for arr, o in zip(arrays, out)]
-    return arrays, np.concatenate(new_boxes)
-
-
-def _corner_param(boxes, flat_index):
-    """(u, v) of corner ``flat_index`` of an (N, 4) corner array (corner order of
-    ``_corners``: (u0, v0), (u0, v1), (u1, v0), (u1, v1))."""
-    box, corner = divmod(int(flat_index), 4)
-    u0, u1, v0, v1 = boxes[box]
-    return (float(u1 if corner >= 2 else u0), float(v1 if corner % 2 else v0))
-
-
 def enclose(parts, kinds, boxes, interval, point, normsq, eps_normsq, tol, floor,
-             exclude_size, max_steps=80, max_boxes=1 << 13, budget=2e9):
-    """Branch and bound over Bézier boxes for the range of a property.
+            exclude_size, max_steps=80, max_boxes=1 << 13, budget=2e9):
+    """Branch and bound over Bézier boxes for the range of a property (the engine of
+    ``core.solve.boxes``; ``boxes`` (N, 4) = (u0, u1, v0, v1)).
 
-    ``interval(pieces list)`` -> (lo, hi) per box: an enclosure of the property on the box;
-    ``point(corner values list)`` -> (N, 4) property values at the box corners (attained
-    values). ``normsq`` = [nn pieces, w pieces or None] or None: boxes whose ‖n̂‖² lower
-    bound is <= eps_normsq are *near undefined*; once their shorter side is below
-    ``exclude_size`` of the domain's and they still matter, they are excluded.
-    Boxes are halved along the axis where the parts vary most. The search stops (the
-    enclosure still guaranteed, ``tight`` False) after ``max_steps`` halvings, with more
-    than ``max_boxes`` live boxes, or once about ``budget`` flops went into the boxes."""
+    Bound mapping: ``interval(pieces list)`` -> (lo, hi) per box, an enclosure of the
+    property on the box; attained values: ``point(corner values list)`` -> (N, 4) property
+    values at the box corners. ``normsq`` = [nn pieces, w pieces or None] or None: boxes
+    whose ‖n̂‖² lower bound is <= eps_normsq are *near undefined*; once their shorter side
+    is below ``exclude_size`` of the domain's and they still matter, they are excluded.
+    Pruning: boxes whose enclosure is within ``tol`` of the attained values settle.
+    Halving: along the axis where the parts vary most. Stop rule: nothing left to
+    decide, or (the enclosure still guaranteed, ``tight`` False) ``max_steps`` halvings,
+    more than ``max_boxes`` live boxes, or about ``budget`` flops spent on the boxes."""
     arrays = list(parts)
     n_parts = len(arrays)
     if normsq is not None:
@@ -208,25 +178,24 @@ def enclose(parts, kinds, boxes, interval, point, normsq, eps_normsq, tol, floor
     dom = np.array([boxes[:, 1].max() - boxes[:, 0].min(),
                     boxes[:, 3].max() - boxes[:, 2].min()])
     total_area = float(np.prod(dom))
-    best_lo, best_hi = np.inf, -np.inf
-    at_lo = at_hi = (np.nan, np.nan)
-    settled_lo, settled_hi = np.inf, -np.inf
+    st = dict(best_lo=np.inf, best_hi=-np.inf, at_lo=(np.nan, np.nan), at_hi=(np.nan, np.nan),
+              settled_lo=np.inf, settled_hi=-np.inf, tight=True, bounded=True, spent=0.0)
     excluded = []
-    tight, bounded = True, True
-    spent = 0.0
-    for step in range(max_steps + 1):
-        spent += sum(a.size * max(a.shape[1:3]) for a in arrays if a is not None)
+
+    def assess(batch, fresh, step):
+        arrays, boxes = batch.arrays, batch.box.reshape(-1, 4)
+        st["spent"] += sum(a.size * max(a.shape[1:3]) for a in arrays if a is not None)
         pieces = arrays[:n_parts]
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             lo, hi = interval(pieces)
-            vals = point([_corners(p, k) for p, k in zip(pieces, kinds)])
+            vals = point([_corner_values(batch.corners(i), k) for i, k in enumerate(kinds)])
         if normsq is not None:
             nn_p, w_p = arrays[n_parts], arrays[n_parts + 1]
             nn_lo = nn_p[..., 0].min(axis=(1, 2))
-            nn_c = _corners(nn_p, "poly")
+            nn_c = batch.corners(n_parts)[..., 0]
             if w_p is not None:
                 nn_lo = nn_lo / w_p[..., 0].max(axis=(1, 2)) ** 6
-                nn_c = nn_c / _corners(w_p, "poly") ** 6
+                nn_c = nn_c / batch.corners(n_parts + 1)[..., 0] ** 6
             near = nn_lo <= eps_normsq
             vals = np.where(nn_c > eps_normsq, vals, np.nan)
         else:
@@ -236,10 +205,13 @@ def enclose(parts, kinds, boxes, interval, point, normsq, eps_normsq, tol, floor
         if np.any(~np.isnan(vals)):
             i_lo = np.nanargmin(vals)
             i_hi = np.nanargmax(vals)
-            if vals.flat[i_lo] < best_lo or np.isnan(at_lo[0]):
-                best_lo, at_lo = float(vals.flat[i_lo]), _corner_param(boxes, i_lo)
-            if vals.flat[i_hi] > best_hi or np.isnan(at_hi[0]):
-                best_hi, at_hi = float(vals.flat[i_hi]), _corner_param(boxes, i_hi)
+            if vals.flat[i_lo] < st["best_lo"] or np.isnan(st["at_lo"][0]):
+                st["best_lo"] = float(vals.flat[i_lo])
+                st["at_lo"] = batch.corner_params(*divmod(int(i_lo), 4))
+            if vals.flat[i_hi] > st["best_hi"] or np.isnan(st["at_hi"][0]):
+                st["best_hi"] = float(vals.flat[i_hi])
+                st["at_hi"] = batch.corner_params(*divmod(int(i_hi), 4))
+        best_lo, best_hi = st["best_lo"], st["best_hi"]
         mag = max(abs(best_lo) if np.isfinite(best_lo) else 0.0,
                   abs(best_hi) if np.isfinite(best_hi) else 0.0)
         tol_abs = tol * mag + floor
@@ -247,38 +219,39 @@ def enclose(parts, kinds, boxes, interval, point, normsq, eps_normsq, tol, floor
                 | ((lo < best_lo - tol_abs) & (lo < best_lo)) | np.isnan(lo) | np.isnan(hi))
         settle = ~work
         if np.any(settle):
-            settled_lo = min(settled_lo, float(lo[settle].min()))
-            settled_hi = max(settled_hi, float(hi[settle].max()))
-        rel_side = np.stack([boxes[:, 1] - boxes[:, 0], boxes[:, 3] - boxes[:, 2]], axis=-1)
-        small = (rel_side / dom).min(axis=1) <= exclude_size
+            st["settled_lo"] = min(st["settled_lo"], float(lo[settle].min()))
+            st["settled_hi"] = max(st["settled_hi"], float(hi[settle].max()))
+        small = (batch.sides() / dom).min(axis=1) <= exclude_size
         drop = work & near & small
         if np.any(drop):
             excluded.append(boxes[drop])
         work &= ~drop
         if not np.any(work):
-            break
-        if step == max_steps or 2 * int(work.sum()) > max_boxes or spent > budget:
-            tight = False
+            return None
+        if step == max_steps or 2 * int(work.sum()) > max_boxes or st["spent"] > budget:
+            st["tight"] = False
             if np.any(work & ~(np.isfinite(lo) & np.isfinite(hi))):
-                bounded = False
-            settled_lo = min(settled_lo, float(np.nanmin(np.where(work, lo, np.inf))))
-            settled_hi = max(settled_hi, float(np.nanmax(np.where(work, hi, -np.inf))))
-            break
+                st["bounded"] = False
+            st["settled_lo"] = min(st["settled_lo"], float(np.nanmin(np.where(work, lo, np.inf))))
+            st["settled_hi"] = max(st["settled_hi"],
+                                   float(np.nanmax(np.where(work, hi, -np.inf))))
+            return None
         guide = [arrays[0]] + ([arrays[n_parts]] if normsq is not None else [])
         var_u = sum(_variation(a[work], 0) for a in guide)
         var_v = sum(_variation(a[work], 1) for a in guide)
-        axis = np.where(var_v > var_u, 1, 0)
-        arrays, boxes = _halve([None if a is None else a[work] for a in arrays],
-                               boxes[work], axis)
-    lo_out = min(settled_lo, best_lo)
-    hi_out = max(settled_hi, best_hi)
+        return work, np.where(var_v > var_u, 1, 0)
+
+    branch_and_bound(BoxBatch(arrays, boxes.reshape(-1, 2, 2)), assess)
+    lo_out = min(st["settled_lo"], st["best_lo"])
+    hi_out = max(st["settled_hi"], st["best_hi"])
+    bounded = st["bounded"]
     if not (np.isfinite(lo_out) and np.isfinite(hi_out)):
         bounded = False
     ex = np.concatenate(excluded) if excluded else np.zeros((0, 4))
     ex_area = float(np.sum((ex[:, 1] - ex[:, 0]) * (ex[:, 3] - ex[:, 2])))
-    return dict(lo=lo_out, hi=hi_out, attained_lo=best_lo, attained_hi=best_hi,
-                attained_lo_at=at_lo, attained_hi_at=at_hi, tight=tight, bounded=bounded,
-                excluded=len(ex) > 0, excluded_boxes=ex,
+    return dict(lo=lo_out, hi=hi_out, attained_lo=st["best_lo"], attained_hi=st["best_hi"],
+                attained_lo_at=st["at_lo"], attained_hi_at=st["at_hi"], tight=st["tight"],
+                bounded=bounded, excluded=len(ex) > 0, excluded_boxes=ex,
                 excluded_fraction=ex_area / total_area if total_area > 0 else 0.0)
 
 

@@ -7,8 +7,8 @@ spline (:func:`_error_model`). On each piece ε lies between the extreme ratios 
 coefficients of E and D (D = w² [d_w²] > 0), and that interval is mapped exactly, with
 the range of |d| on the piece, to a bound of |‖δ‖ − d| in distance units
 (:func:`_distance_bound`; eq. 3.7 without dropping the ε² term). :class:`_Error`
-subdivides pieces (de Casteljau) to decide them against a tolerance or to tighten the
-global bound against the actual errors at the piece corners.
+subdivides pieces (``core.solve.branch_and_bound``) to decide them against a tolerance or
+to tighten the global bound against the actual errors at the piece corners.
 
 Shapes: scalar Bézier batches ``(P, k_0[, k_1])`` (``core.bezier``'s scalar batches),
 one row per piece (patch), with ``box`` (P, nvar, 2) its parameter box and ``span``
@@ -16,6 +16,7 @@ one row per piece (patch), with ``box`` (P, nvar, 2) its parameter box and ``spa
 """
 import numpy as np
 
+from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier as _bez
 
 # Subdivision stops once a batch holds more pieces than this (a work limit).
@@ -23,13 +24,20 @@ _MAX_PIECES = 200_000
 
 
 class _Error:
-    """ε = E / D over flattened pieces, with the distance d = dn / dw on the same pieces.
-
-    All arrays have P rows; ``box`` (P, nvar, 2), ``span`` (P, nvar)."""
+    """ε = E / D over flattened pieces, with the distance d = dn / dw on the same pieces:
+    a :class:`core.solve.BoxBatch` of the scalar batches (E, D, dn, dw) with P rows,
+    ``box`` (P, nvar, 2) and, carried along, ``span`` (P, nvar)."""
 
     def __init__(self, E, D, dn, dw, box, span, breaks):
-        self.E, self.D, self.dn, self.dw = E, D, dn, dw
-        self.box, self.span, self.breaks = box, span, breaks
+        self.batch = BoxBatch([E, D, dn, dw], box, [span])
+        self.breaks = breaks
+
+    E = property(lambda self: self.batch.arrays[0])
+    D = property(lambda self: self.batch.arrays[1])
+    dn = property(lambda self: self.batch.arrays[2])
+    dw = property(lambda self: self.batch.arrays[3])
+    box = property(lambda self: self.batch.box)
+    span = property(lambda self: self.batch.carried[0])
 
     @property
     def nvar(self):
@@ -58,74 +66,53 @@ class _Error:
 
     def corner_errors(self, start=0):
         """Actual errors |‖δ‖ − |d|| at the piece corners (exact values): (P, 2**nvar)."""
-        eps = _bez.corners(self.E[start:]) / _bez.corners(self.D[start:])
-        dist = np.abs(_bez.corners(self.dn[start:]) / _bez.corners(self.dw[start:]))
+        rows = slice(start, None)
+        eps = self.batch.corners(0, rows) / self.batch.corners(1, rows)
+        dist = np.abs(self.batch.corners(2, rows) / self.batch.corners(3, rows))
         return np.abs(np.sqrt(np.maximum(0.0, dist * dist + eps)) - dist)
 
-    def subdivide(self, mask):
-        """Halve the pieces in ``mask`` along every axis (in place; de Casteljau at
-        the middle, ``core.bezier.halve``): returns ``(keep, kept)``, the mask of the
-        pieces kept as they were and their count."""
-        if not np.any(mask):
-            return ~mask, int(mask.size)
-        keep = ~mask
-        parts = [(self.E[mask], self.D[mask], self.dn[mask], self.dw[mask],
-                  self.box[mask], self.span[mask])]
-        for axis in range(self.nvar):
-            nxt = []
-            for E, D, dn, dw, box, span in parts:
-                halves = [_bez.halve(a, axis) for a in (E, D, dn, dw)]
-                lbox, rbox = _split_boxes(box, axis)
-                nxt.append(tuple(h[0] for h in halves) + (lbox, span))
-                nxt.append(tuple(h[1] for h in halves) + (rbox, span))
-            parts = nxt
-        cols = list(zip(*parts))
-        kept = int(keep.sum())
-        self.E = np.concatenate([self.E[keep]] + list(cols[0]))
-        self.D = np.concatenate([self.D[keep]] + list(cols[1]))
-        self.dn = np.concatenate([self.dn[keep]] + list(cols[2]))
-        self.dw = np.concatenate([self.dw[keep]] + list(cols[3]))
-        self.box = np.concatenate([self.box[keep]] + list(cols[4]))
-        self.span = np.concatenate([self.span[keep]] + list(cols[5]))
-        return keep, kept   # the kept pieces come first, their children after them
+    def _refine(self, select, depth):
+        """The engine's loop for both uses below. Bound mapping: ``bounds``; attained
+        values: ``corner_errors``; each round those of the new pieces are appended to
+        those of the pieces kept (settled pieces stay, their children follow);
+        ``select(bound, corner)`` picks the pieces to halve along every axis. Stop rule:
+        nothing selected, ``depth`` rounds or ``_MAX_PIECES`` pieces. The pieces stay
+        subdivided afterwards. Returns (bounds, corner errors) per piece."""
+        st = {}
+
+        def assess(batch, fresh, round_):
+            self.batch = batch
+            bound, corner = self.bounds(fresh), self.corner_errors(fresh)
+            if round_:
+                keep = ~st["split"]
+                bound = np.concatenate([st["bound"][keep], bound])
+                corner = np.concatenate([st["corner"][keep], corner])
+            st["bound"], st["corner"] = bound, corner
+            if round_ == depth:
+                return None
+            split = select(bound, corner)
+            if not np.any(split) or len(batch) > _MAX_PIECES:
+                return None
+            st["split"] = split
+            return split, None
+
+        branch_and_bound(self.batch, assess, keep_settled=True)
+        return st["bound"], st["corner"]
 
     def classify(self, tol, depth=4):
         """Per-piece bounds after subdividing the pieces undecided against ``tol``
         (bound above it, actual corner errors below it), at most ``depth`` times."""
-        bound = self.bounds()
-        corner = self.corner_errors().max(axis=1)
-        for _ in range(depth):
-            undecided = (bound > tol) & (corner <= tol)
-            if not np.any(undecided) or self.E.shape[0] > _MAX_PIECES:
-                break
-            keep, kept = self.subdivide(undecided)
-            bound = np.concatenate([bound[keep], self.bounds(kept)])
-            corner = np.concatenate([corner[keep], self.corner_errors(kept).max(axis=1)])
+        bound, _ = self._refine(lambda b, c: (b > tol) & (c.max(axis=1) <= tol), depth)
         return bound
 
     def tight_bound(self, rtol=0.1, depth=12, floor=0.0):
         """Global bound, subdividing until it is within (1 + rtol) of the largest actual
         error found (so within that factor of the true maximum) or ``depth`` runs out;
         pieces bounded by ``floor`` (the rounding allowance) are not subdivided."""
-        bound = self.bounds()
-        lower = float(self.corner_errors().max())
-        for _ in range(depth):
-            loose = bound > max((1.0 + rtol) * lower, floor)
-            if not np.any(loose) or self.E.shape[0] > _MAX_PIECES:
-                break
-            keep, kept = self.subdivide(loose)
-            bound = np.concatenate([bound[keep], self.bounds(kept)])
-            lower = max(lower, float(self.corner_errors(kept).max()))
+        def loose(bound, corner):
+            return bound > max((1.0 + rtol) * float(corner.max()), floor)
+        bound, _ = self._refine(loose, depth)
         return float(bound.max())
-
-
-def _split_boxes(box, axis):
-    """The halves (left, right) of parameter boxes (P, nvar, 2) along ``axis``."""
-    mid = 0.5 * (box[:, axis, 0] + box[:, axis, 1])
-    lbox, rbox = box.copy(), box.copy()
-    lbox[:, axis, 1] = mid
-    rbox[:, axis, 0] = mid
-    return lbox, rbox
 
 
 def _distance_bound(e_lo, e_hi, a_lo, a_hi):

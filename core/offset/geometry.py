@@ -14,8 +14,9 @@ ones ``(P, k_0[, k_1])`` with boxes ``(P, nvar, 2)``.
 """
 import numpy as np
 
+from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier as _bez
-from .error import _MAX_PIECES, _split_boxes
+from .error import _MAX_PIECES
 from .pieces import _insert_banded, _knot_difference, _pieces
 from ..spline import Spline
 
@@ -185,41 +186,40 @@ def _check_curve_tangents(work):
 def _vanishing(f, box, depth=10, rel=1e-20):
     """A parameter where the non-negative scalar pieces ``f`` (P, k...) vanish, or None.
 
-    The hull minimum > 0 proves positivity; pieces it cannot decide are halved. A corner
-    value at or below ``rel`` times the largest coefficient counts as a zero."""
+    Branch and bound (``core.solve.branch_and_bound``): the hull minimum > 0 proves
+    positivity; pieces it cannot decide are halved along every axis. A corner value at or
+    below ``rel`` times the largest coefficient counts as a zero."""
     scale = float(np.abs(f).max()) + 1e-300
-    nvar = box.shape[1]
-    for _ in range(depth):
-        axes = tuple(range(1, f.ndim))
-        corners = _bez.corners(f)
+    found = {}
+
+    def assess(batch, fresh, round_):
+        if round_ == depth:
+            return None
+        f = batch.arrays[0]
+        corners = batch.corners(0)
         small = corners <= rel * scale
         if np.any(small):
-            return _corner_parameter(box, *np.unravel_index(np.argmax(small), small.shape))
-        undecided = f.min(axis=axes) <= 0.0
-        if not np.any(undecided):
+            found["at"] = batch.corner_params(*np.unravel_index(np.argmax(small), small.shape))
             return None
-        f, box = f[undecided], box[undecided]
-        if f.shape[0] > _MAX_PIECES:
-            break
-        for axis in range(nvar):
-            left, right = _bez.halve(f, axis)
-            lbox, rbox = _split_boxes(box, axis)
-            f = np.concatenate([left, right])
-            box = np.concatenate([lbox, rbox])
+        undecided = f.min(axis=tuple(range(1, f.ndim))) <= 0.0
+        if not np.any(undecided):
+            found["at"] = None
+            return None
+        if int(undecided.sum()) > _MAX_PIECES:
+            found["last"] = batch.take(undecided)
+            return None
+        return undecided, None
+
+    last = branch_and_bound(BoxBatch([f], box), assess)
+    if "at" in found:
+        return found["at"]
     # undecided after the depth limit: report the smallest value if it is tiny
-    corners = _bez.corners(f)
+    last = found.get("last", last)
+    corners = last.corners(0)
     piece, corner = np.unravel_index(np.argmin(corners), corners.shape)
     if corners[piece, corner] <= 1e-12 * scale:
-        return _corner_parameter(box, piece, corner)
+        return last.corner_params(piece, corner)
     return None
-
-
-def _corner_parameter(box, piece, corner):
-    """The parameter of corner ``corner`` (``core.bezier.corners`` numbering) of box
-    ``piece``."""
-    nvar = box.shape[1]
-    bits = [(corner >> (nvar - 1 - a)) & 1 for a in range(nvar)]
-    return tuple(float(box[piece, a, bits[a]]) for a in range(nvar))
 
 
 # =============================================================== surface geometry

@@ -11,18 +11,21 @@ property (Algorithms 2.1, 2.2), then polishes by Newton inside isolating pieces:
   level, with areas in (u, v) and on a surface;
 - ``bounds``, ``extrema`` (``enclosure``): guaranteed range enclosures and the global
   extrema of scalar splines (Alg. 3.1's error bound);
+- ``BoxBatch``, ``branch_and_bound`` (``boxes``): the branch-and-bound engine over Bézier
+  boxes that ``bounds``, the property ranges and the offset error bound share;
 - ``intersect``, ``self_intersections`` (``intersection``): planar curve intersections,
   tangential ones included, and self-intersections (3.4).
 
 Public face: the functions and result types below. Depends on ``core.spline`` only (the
 Bernstein kernels are ``core.spline.bezier``'s).
 """
+from .boxes import BoxBatch, branch_and_bound
 from .enclosure import Extrema, bounds, extrema
 from .contour import Contours, contours, plane_contours
 from .intersection import Intersections, intersect, self_intersections
 from .regions import Region, Regions, sign_regions
 from .roots import Zeros, zeros
 
-__all__ = ["Extrema", "bounds", "extrema", "Contours", "contours", "plane_contours",
+__all__ = ["BoxBatch", "branch_and_bound", "Extrema", "bounds", "extrema", "Contours", "contours", "plane_contours",
            "Intersections", "intersect", "self_intersections", "Region", "Regions",
            "sign_regions", "Zeros", "zeros"]

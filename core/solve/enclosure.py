@@ -8,7 +8,8 @@ subdivision. This module holds that machinery, batched over pieces (the Bernstei
 
 - ``scalar_pieces(spline, level)``: the Bezier pieces of the numerator of ``spline - level``
   (eqs. 2.15, 2.16), the form every zero-set solver works on;
-- ``bounds`` and ``extrema``: branch and bound on the coefficient hull.
+- ``bounds`` and ``extrema``: branch and bound on the coefficient hull (the engine of
+  ``boxes``).
 
 Shape convention: an array of Bezier pieces is ``(N, k_0[, k_1], D)`` or, for scalar
 pieces, ``(N, k_0[, k_1])``: N pieces, k_a = order along parameter a. Parameters are local
@@ -17,7 +18,8 @@ to a piece, in [0, 1], unless a name says otherwise.
 import numpy as np
 
 from ..spline import Spline
-from ..spline.bezier import bernstein, split_half
+from ..spline.bezier import bernstein
+from .boxes import BoxBatch, branch_and_bound, corner_coefficients
 
 EPS = np.finfo(float).eps
 
@@ -90,63 +92,53 @@ def _cartesian(hom, rational):
     return hom[..., 0] / hom[..., 1] if rational else hom[..., 0]
 
 
-def _corner_values(vals, nvar):
-    """Function values at the 2^nvar corners of each piece: (N, 2^nvar)."""
-    take = vals
-    for axis in range(nvar):
-        take = np.take(take, [0, -1], axis=1 + axis)
-    return take.reshape(take.shape[0], -1)
-
-
-def _minimise(hom, lows, highs, rational, tol, max_depth):
-    """Branch and bound for the minimum of Cartesian values over pieces.
-
-    hom: (N, k_0, ..., D) homogeneous coefficients; lows/highs (N, nvar) parameter boxes.
+def _minimise(batch, rational, tol, max_depth):
+    """Branch and bound for the minimum of Cartesian values over a :class:`BoxBatch` of
+    homogeneous pieces (N, k_0, ..., D). Bound mapping: the least Cartesian coefficient
+    of a box; attained values: its corners and the point under its least coefficient;
+    pruning: boxes whose bound is within ``tol`` of the best attained value; halving
+    along every parameter. Stop rule: nothing left, ``max_depth`` or ``_MAX_ACTIVE``.
     Returns (lower bound, best value, best parameters, converged)."""
-    nvar = lows.shape[1]
-    orders = hom.shape[1:1 + nvar]
-    best, best_at = np.inf, None
-    converged = True
-    lower = np.inf
-    for depth in range(max_depth + 1):
+    nvar = batch.nvar
+    state = {"best": np.inf, "at": None, "lower": np.inf, "converged": True}
+
+    def assess(batch, fresh, depth):
+        hom, box = batch.arrays[0], batch.box
+        orders = hom.shape[1:1 + nvar]
         vals = _cartesian(hom, rational)
-        flat = vals.reshape(len(vals), -1)
+        flat = vals.reshape(len(hom), -1)
         lb = flat.min(axis=1)
         # achieved values: corners, and the point under the smallest coefficient
-        corner = _corner_values(vals, nvar)
+        corner = corner_coefficients(vals, nvar)
         j = corner.argmin(axis=1)
         i = int(np.argmin(corner[np.arange(len(j)), j]))
-        if corner[i, j[i]] < best:
-            best = float(corner[i, j[i]])
+        if corner[i, j[i]] < state["best"]:
+            state["best"] = float(corner[i, j[i]])
             bits = [(j[i] >> (nvar - 1 - a)) & 1 for a in range(nvar)]
-            best_at = np.where(bits, highs[i], lows[i])
+            state["at"] = np.where(bits, box[i, :, 1], box[i, :, 0])
         node = np.unravel_index(flat.argmin(axis=1), orders)
         local = np.stack([n / max(o - 1, 1) for n, o in zip(node, orders)], axis=1)
         at = _evaluate_pieces(hom, local, rational)
         i = int(np.argmin(at))
-        if at[i] < best:
-            best = float(at[i])
-            best_at = lows[i] + local[i] * (highs[i] - lows[i])
-        keep = lb < best - tol
+        if at[i] < state["best"]:
+            state["best"] = float(at[i])
+            state["at"] = box[i, :, 0] + local[i] * (box[i, :, 1] - box[i, :, 0])
+        keep = lb < state["best"] - tol
         if not np.any(keep):
-            lower = min(lower, float(lb.min()))
-            break
+            state["lower"] = min(state["lower"], float(lb.min()))
+            return None
         # pieces dropped now have lb >= best - tol: they bound the minimum from below
-        lower = min(lower, float(lb[~keep].min())) if np.any(~keep) else lower
-        hom, lows, highs = hom[keep], lows[keep], highs[keep]
-        if depth == max_depth or len(hom) * 2 ** nvar > _MAX_ACTIVE:
-            lower = min(lower, float(lb[keep].min()))
-            converged = False
-            break
-        for axis in range(nvar):
-            left, right = split_half(hom, axis)
-            mid = 0.5 * (lows[:, axis] + highs[:, axis])
-            hom = np.concatenate([left, right])
-            lows, highs = np.concatenate([lows, lows]), np.concatenate([highs, highs])
-            n = len(mid)
-            highs[:n, axis] = mid
-            lows[n:, axis] = mid
-    return min(lower, best), best, best_at, converged
+        if np.any(~keep):
+            state["lower"] = min(state["lower"], float(lb[~keep].min()))
+        if depth == max_depth or np.count_nonzero(keep) * 2 ** nvar > _MAX_ACTIVE:
+            state["lower"] = min(state["lower"], float(lb[keep].min()))
+            state["converged"] = False
+            return None
+        return keep, None
+
+    branch_and_bound(batch, assess)
+    return (min(state["lower"], state["best"]), state["best"], state["at"],
+            state["converged"])
 
 
 def _evaluate_pieces(hom, local, rational):
@@ -159,6 +151,7 @@ def _evaluate_pieces(hom, local, rational):
 
 
 def _pieces_with_boxes(spline):
+    """Homogeneous Bezier pieces (N, k_0, ..., D) and their parameter boxes (N, nvar, 2)."""
     pieces, breaks = spline.bezier_pieces()
     nvar = spline.nvar
     counts = pieces.shape[:nvar]
@@ -166,7 +159,7 @@ def _pieces_with_boxes(spline):
     grids = np.meshgrid(*[np.arange(c) for c in counts], indexing="ij")
     lows = np.stack([np.asarray(b)[g.ravel()] for b, g in zip(breaks, grids)], axis=1)
     highs = np.stack([np.asarray(b)[g.ravel() + 1] for b, g in zip(breaks, grids)], axis=1)
-    return hom, lows, highs
+    return hom, np.stack([lows, highs], axis=-1)
 
 
 def extrema(scalar, tol=None, max_depth=48):
@@ -180,7 +173,7 @@ def extrema(scalar, tol=None, max_depth=48):
     are halved along every parameter, until none is left. ``tol`` (absolute, in the units
     of the function) defaults to 1e-9 times the spread of the coefficients."""
     check_scalar(scalar, None, "scalar")
-    hom, lows, highs = _pieces_with_boxes(scalar)
+    hom, box = _pieces_with_boxes(scalar)
     rational = scalar.rational
     if not rational:
         hom = hom[..., :1]
@@ -191,10 +184,10 @@ def extrema(scalar, tol=None, max_depth=48):
     tol = float(tol)
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol}")
-    lo, vmin, at_min, ok_min = _minimise(hom, lows, highs, rational, tol, max_depth)
+    lo, vmin, at_min, ok_min = _minimise(BoxBatch([hom], box), rational, tol, max_depth)
     neg = hom.copy()
     neg[..., 0] *= -1.0
-    nhi, nvmax, at_max, ok_max = _minimise(neg, lows, highs, rational, tol, max_depth)
+    nhi, nvmax, at_max, ok_max = _minimise(BoxBatch([neg], box), rational, tol, max_depth)
     return Extrema(lo, vmin, at_min, -nhi, -nvmax, at_max, tol, ok_min and ok_max)
 
 
