@@ -5,14 +5,14 @@ slope eq. 6.5, speed eq. 6.11, twist eqs. 6.12-6.13).
 ``guaranteed_range`` encloses a property over the whole domain, ends within ``tol``
 (relative) of values attained at reported parameters; :class:`TrueRange` is its result. A
 property that is one exact signed spline (K, |L|, |K|) with no undefined point goes to
-``core.bounds`` (branch and bound on the coefficient hull). Everything else goes through
+``core.solve.extrema`` (branch and bound on the coefficient hull). Everything else goes through
 this module's subdivision (``enclose``): the exact splines (squares with their sign
 spline, ψ and φ over their shared denominator for max |κ|) are cut into Bézier boxes, each
 box enclosed from the hull of its coefficients (of numerator/denominator ratios when
 rational, ``part_bounds``) and mapped through the monotone final transform (sqrt, atan2,
 1/x; a tangent/secant linearisation keeps the correlation of ψ and φ, ``_maxk_bounds``),
 boxes halved along the axis where they vary most and pruned against corner values.
-Squares are clamped at 0, which is why they do not go through ``core.bounds``: their
+Squares are clamped at 0, which is why they do not go through ``core.solve.extrema``: their
 double zeros make a plain hull search crawl. Boxes around undefined points (‖n̂‖² <
 eps · max ‖n̂‖²) are excluded once small (``exclude_size``), and the result says where; a
 denominator that vanishes where the normal does not makes the range unbounded, reported
@@ -29,14 +29,14 @@ import numpy as np
 
 from ..spline import basis as _basis
 from ..spline import bezier as _bezier
-from ..solve import BoxBatch, branch_and_bound, extrema
+from ..solve import BoxBatch, SequenceResult, branch_and_bound, extrema
 
 
 # ====================================================================== result
 
 
 @dataclass
-class TrueRange:
+class TrueRange(SequenceResult):
     """Guaranteed range of a property over the surface.
 
     lo, hi: the enclosure (lo <= every value <= hi over the domain, excluded boxes
@@ -63,8 +63,8 @@ class TrueRange:
     excluded_boxes: np.ndarray
     method: str
 
-    def __iter__(self):  # lo, hi = prop.true_range()
-        return iter((self.lo, self.hi))
+    def _sequence(self):  # lo, hi = prop.true_range()
+        return (self.lo, self.hi)
 
 
 # ====================================================================== the engine
@@ -280,7 +280,7 @@ class _Range:
     """How a property's range is found: ``parts()`` (the exact splines, see the engine),
     ``interval(pieces, kinds)`` and ``point(corner values)`` for the subdivision, and for
     a single monotone part ``transform(lo, hi)`` (an interval map), which also allows the
-    direct ``core.bounds`` route."""
+    direct ``core.solve.extrema`` route."""
 
     def __init__(self, parts, interval=None, point=None, transform=None):
         self.parts = parts
@@ -364,7 +364,7 @@ def _natural_scale(unit, size):
 def guaranteed_range(rng, forms, needs_normal, eps, unit, tol, exclude_size, budget):
     """Guaranteed [min, max] over the domain of the property whose range is specified by
     ``rng`` (a :class:`_Range`) on the surface of ``forms``: a :class:`TrueRange`, see
-    ``PropertySurface.true_range`` for the arguments. ``core.bounds`` when the property is
+    ``PropertySurface.true_range`` for the arguments. ``core.solve.extrema`` when the property is
     one exact spline mapped by the identity or |x| and nothing is near undefined, else the
     subdivision of ``enclose``."""
     parts = rng.parts()
@@ -390,7 +390,7 @@ def guaranteed_range(rng, forms, needs_normal, eps, unit, tol, exclude_size, bud
 
 
 def _range_by_bounds(part, transform, nparts, eps_normsq, tol, floor):
-    """``core.bounds`` on the single exact spline, mapped by the monotone transform;
+    """``core.solve.extrema`` on the single exact spline, mapped by the monotone transform;
     only when no point is near undefined and every denominator coefficient is > 0."""
     if nparts is not None:
         nn_lo = nparts[0][..., 0].min(axis=(1, 2))

@@ -20,12 +20,13 @@ Public face: the functions and result types below. Depends on ``core.spline`` on
 Bernstein kernels are ``core.spline.bezier``'s).
 """
 from .boxes import BoxBatch, branch_and_bound
+from .sequence import SequenceResult
 from .enclosure import Extrema, bounds, extrema
 from .contour import Contours, contours, plane_contours
 from .intersection import Intersections, intersect, self_intersections
 from .regions import Region, Regions, sign_regions
 from .roots import Zeros, zeros
 
-__all__ = ["BoxBatch", "branch_and_bound", "Extrema", "bounds", "extrema", "Contours", "contours", "plane_contours",
+__all__ = ["BoxBatch", "branch_and_bound", "SequenceResult", "Extrema", "bounds", "extrema", "Contours", "contours", "plane_contours",
            "Intersections", "intersect", "self_intersections", "Region", "Regions",
            "sign_regions", "Zeros", "zeros"]

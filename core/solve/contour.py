@@ -50,6 +50,7 @@ live in ``contour_cells`` (1, 2), ``contour_trace`` (3, 5), ``contour_strips`` (
 import numpy as np
 
 from .enclosure import EPS, scalar_pieces
+from .sequence import SequenceResult
 from .contour_cells import _Geometry, _crossings, _segments, _subdivide_cells
 from .contour_critical import _critical_on_level, _merge_points, _route_through
 from .contour_strips import _strips
@@ -62,7 +63,7 @@ ACTIVE_FLOATS = 1 << 21        # coefficients of the patches subdivided at once 
 ZERO_ULPS = 16                 # values within ZERO_ULPS (k0 + k1) eps max|f| are the level
 
 
-class Contours:
+class Contours(SequenceResult):
     """Level set of a scalar surface in its (u, v) domain.
 
     ``polylines``: list of (k, 2) arrays of (u, v) vertices, every vertex on the level set
@@ -91,8 +92,10 @@ class Contours:
         self.cells = cells
         self.xyz = None
 
-    def __len__(self):
-        return len(self.polylines)
+    _ragged = True
+
+    def _sequence(self):
+        return self.polylines
 
     def __repr__(self):
         return (f"Contours({len(self.polylines)} polylines ({int(self.closed.sum())} closed), "

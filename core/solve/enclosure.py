@@ -20,6 +20,7 @@ import numpy as np
 from ..spline import Spline
 from ..spline.bezier import bernstein
 from .boxes import BoxBatch, branch_and_bound, corner_coefficients
+from .sequence import SequenceResult
 
 EPS = np.finfo(float).eps
 
@@ -62,18 +63,22 @@ def scalar_pieces(spline, level=0.0, nvar=None, what="spline"):
 
 
 # ------------------------------------------------------------------ bounds/extrema
-class Extrema:
+class Extrema(SequenceResult):
     """Global minimum and maximum of a scalar spline, with guaranteed enclosures.
 
     ``min_value`` is a value the spline takes (at parameters ``min_at``); the true minimum
     lies in ``[lo, min_value]``. Likewise the true maximum lies in ``[max_value, hi]``.
     ``converged`` is False when the subdivision budget ran out before both gaps reached
-    ``tol`` (the enclosure is still guaranteed, only looser)."""
+    ``tol`` (the enclosure is still guaranteed, only looser). As a sequence it is the
+    enclosure ``(lo, hi)``, like ``bounds`` and ``TrueRange``."""
 
     def __init__(self, lo, min_value, min_at, hi, max_value, max_at, tol, converged):
         self.lo, self.min_value, self.min_at = lo, min_value, min_at
         self.hi, self.max_value, self.max_at = hi, max_value, max_at
         self.tol, self.converged = tol, converged
+
+    def _sequence(self):
+        return (self.lo, self.hi)
 
     @property
     def min_gap(self):

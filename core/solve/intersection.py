@@ -30,13 +30,14 @@ import numpy as np
 
 from ..spline.bezier import bernstein, split_half
 from .enclosure import EPS
+from .sequence import SequenceResult
 from ..spline import Spline
 
 MAX_DEPTH = 48
 MAX_PAIRS = 1 << 16
 
 
-class Intersections:
+class Intersections(SequenceResult):
     """Parameter pairs where two planar curves meet: ``params`` (m, 2) of (s, t) with
     A(s) = B(t) (for self-intersections s < t), sorted by s; ``points`` (m, 2);
     ``tangential`` (bool per pair: the curves touch there, tangents parallel);
@@ -49,11 +50,8 @@ class Intersections:
         self.tangential = tangential
         self.depth_limited = depth_limited
 
-    def __len__(self):
-        return len(self.params)
-
-    def __iter__(self):
-        return iter(self.params)
+    def _sequence(self):
+        return self.params
 
     def __repr__(self):
         return f"Intersections({np.array2string(self.params, precision=10)})"

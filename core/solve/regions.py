@@ -1,6 +1,6 @@
 """The domain of a scalar surface split into regions above and below a level.
 
-The contours (``core.contours``) and the domain boundary form a planar graph; its faces
+The contours (``core.solve.contours``) and the domain boundary form a planar graph; its faces
 are the regions. Each face is walked as a ring of half-edges (the next half-edge out of a
 vertex is the previous one in counter-clockwise order, so bounded faces come out
 counter-clockwise); clockwise rings are holes, given to the smallest face around them.
@@ -23,6 +23,7 @@ import numpy as np
 
 from ..spline.bezier import bernstein
 from .enclosure import check_scalar
+from .sequence import SequenceResult
 from .contour import contours as _contours
 from ..spline import Spline
 
@@ -47,7 +48,7 @@ class Region:
                 f"area_uv={self.area_uv:.6g}{extra})")
 
 
-class Regions:
+class Regions(SequenceResult):
     """``regions`` (list of Region), ``contours`` (the Contours they were built from), and
     the views ``above``, ``below``, ``flat``."""
 
@@ -67,11 +68,10 @@ class Regions:
     def flat(self):
         return [r for r in self.regions if r.sign == 0]
 
-    def __len__(self):
-        return len(self.regions)
+    _ragged = True
 
-    def __iter__(self):
-        return iter(self.regions)
+    def _sequence(self):
+        return self.regions
 
     def __repr__(self):
         return (f"Regions({len(self.above)} above, {len(self.below)} below, "
@@ -82,7 +82,7 @@ def sign_regions(surface, level=0.0, tol=1e-5, geometry=None, order=8):
     """Regions of the domain where ``surface`` is above / at or below ``level``, as (u, v)
     polygons with their areas; with ``geometry`` (a 3-D surface spline on the same domain)
     also their areas on that surface. ``tol``: the contour chord tolerance (see
-    ``core.contours``). ``order``: Gauss-Legendre points per edge and per knot interval.
+    ``core.solve.contours``). ``order``: Gauss-Legendre points per edge and per knot interval.
 
     Regions are the faces cut out by the contours: two regions of one side that touch
     only at a point (a saddle on the level, Fig. 4.5) are two regions, and a region

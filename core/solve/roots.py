@@ -19,6 +19,7 @@ import numpy as np
 
 from ..spline.bezier import bernstein, binomials, sign_changes, split_uniform
 from .enclosure import EPS, scalar_pieces
+from .sequence import SequenceResult
 
 MAX_DEPTH = 60
 
@@ -265,7 +266,7 @@ def crossings(coefs, touch=None, max_depth=MAX_DEPTH):
 
 
 # ------------------------------------------------------------------------ zeros
-class Zeros:
+class Zeros(SequenceResult):
     """Zero set of a scalar curve: ``roots`` (sorted parameters, 1-D array), ``intervals``
     (list of (a, b) parameter intervals on which the curve equals the level identically),
     ``tangential`` (bool per root: the curve touches the level there without a reliable
@@ -279,8 +280,8 @@ class Zeros:
         self.intervals = intervals
         self.depth_limited = depth_limited
 
-    def __len__(self):
-        return len(self.roots)
+    def _sequence(self):
+        return self.roots
 
     def __repr__(self):
         extra = f", intervals={self.intervals}" if self.intervals else ""
