@@ -53,7 +53,7 @@ SEQUENTIAL_ANCHORS = [_hex(c) for c in (
 DIVERGING_ANCHORS = [_hex(c) for c in (
     "#2166ac", "#4393c3", "#92c5de", "#f7f7f7", "#f4a582", "#d6604d", "#b2182b")]
 
-# Trichotomy classes (core.properties: 0 flat, 1 convex, 2 concave, 3 saddle).
+# Trichotomy classes (core.analysis: 0 flat, 1 convex, 2 concave, 3 saddle).
 CATEGORY_LABELS = ("flat", "convex", "concave", "saddle")
 CATEGORY_SRGB = [_hex(c) for c in ("#d9d9d9", "#e02020", "#20a040", "#f0d020")]
 UNDEFINED_SRGB = _hex("#6e6e6e")

@@ -1,4 +1,4 @@
-"""Operands of the spline algebra (core/algebra.py, core/compose.py): validation of the
+"""Operands of the spline algebra (core.algebra): validation of the
 inputs, with ``ValueError`` saying what does not match (parameter counts, domains equal up
 to ``_SNAP`` of their width, zero weights, axes, constants), and construction of results.
 """

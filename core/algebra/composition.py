@@ -11,7 +11,7 @@ rows) are cached plans. Cubic uv-curve on the bicubic 8x8: 0.28-0.35 ms warm (wa
 6e-16; cold ~1.2-1.6 ms, mostly the extraction and reduction plans.
 
 Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
-weight last when rational) and ``core.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
+weight last when rational) and ``core.spline.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
 ``compose`` is re-exported by ``core.algebra`` and ``core``.
 """
 from functools import lru_cache

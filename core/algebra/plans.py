@@ -1,4 +1,4 @@
-"""Knot plans of the spline algebra (core/algebra.py, thesis 2.1): knot structure, linear
+"""Knot plans of the spline algebra (core.algebra, thesis 2.1): knot structure, linear
 maps along one axis of a coefficient array, and the cached per-axis plans built from them.
 
 Knot vectors are keyed by their bytes (``_kb``); ``_structure`` gives the domain, interior

@@ -1,4 +1,4 @@
-"""Bernstein products of splines (core/algebra.py, thesis 2.1.3): Bezier pieces of both
+"""Bernstein products of splines (core.algebra, thesis 2.1.3): Bezier pieces of both
 factors, one batched Bernstein product, reduction to the minimal knot vector.
 
 Products (2.1.3). Three ways to exact B-spline products were weighed, measured in
@@ -36,7 +36,7 @@ degree, except where the product is discontinuous); same geometry, 10-30% faster
 property chains, more coefficients.
 
 Both factors' coefficients are cut into Bezier pieces through the extraction maps of
-``core.algebra_plans`` (``_pieces_of``), multiplied by a bilinear form of their columns
+``core.algebra.plans`` (``_pieces_of``), multiplied by a bilinear form of their columns
 (``_form``, ``_sum_form``; ``bezier.product``), and assembled back to B-spline form by
 the reduction maps (``_assemble``). Shapes: coefficients ``(n_0[, n_1], D)``, piece
 batches ``(N, k_0[, k_1], C)``.

@@ -1,6 +1,6 @@
 """The trichotomy as trimmed regions (thesis 4.2.1, eq. 4.10): the zero set of the |L|
 numerator Lh cuts the parameter domain into regions of one class each (the per-point
-classes are the TRICHOTOMY property of :mod:`core.properties`).
+classes are the TRICHOTOMY property of :mod:`core.analysis.properties`).
 
 Classes: 1 convex (K > 0, l̂11 < 0: both principal curvatures negative, the thesis'
 convention), 2 concave (K > 0, l̂11 > 0), 3 saddle (K < 0), 0 flat.

@@ -1,6 +1,6 @@
 """The property surface: one property of one surface, its exact splines, its live grid
 evaluation and its guaranteed range (thesis chapter 4, 5.3.2 eq. 5.7, 6.3-6.5; the
-builders and the registry are in :mod:`core.properties`).
+builders and the registry are in :mod:`core.analysis.properties`).
 
 A :class:`PropertySurface` holds
 
@@ -23,7 +23,7 @@ Undefined points: where ‖n̂‖² is below ``eps`` (default 1e-8) times its la
 surface (:attr:`SurfaceForms.normsq_reference`), the normal and everything built on it is
 undefined: poles and collapsed edges. ``evaluate_grid`` returns that mask (values there
 are NaN, class -1 for the trichotomy); properties that do not use the normal (speed, total
-twist) are defined everywhere. Ranges: :mod:`core.property_range`.
+twist) are defined everywhere. Ranges: :mod:`core.analysis.ranges`.
 """
 from dataclasses import dataclass
 from functools import cached_property

@@ -135,7 +135,7 @@ def zero_contours(fn, tol):
 
 
 def zero_regions(fn, tol):
-    """``core.regions.sign_regions`` of a zero-set function at 0, (u, v) polygons only:
+    """``core.solve.sign_regions`` of a zero-set function at 0, (u, v) polygons only:
     surface areas are integrated over the region meshes (``operators/region_meshes.py``), whose
     triangles never cross a knot line."""
     return sign_regions(fn, 0.0, tol)

@@ -253,7 +253,7 @@ def offset(spline, distance, tol, method="refine", *, binormal=None, history=Non
     The bound is rigorous: ε = ‖δ‖² − d² (eq. 3.6/3.8) is built symbolically as E / D
     over Bézier pieces (D = w² > 0), so on each piece ε lies between the extreme ratios
     of its coefficients; the exact monotone map of that interval (and of the range of
-    |d| on the piece) to |‖δ‖ − d| is taken (``core.offset_error._distance_bound``),
+    |d| on the piece) to |‖δ‖ − d| is taken (``core.offset.error._distance_bound``),
     which is never smaller than the true error, unlike |ε| / 2d (eq. 3.7, which drops
     ε²). Pieces are subdivided (de Casteljau) until the bound is within 10 % of the
     largest error found at the piece corners, so it is also tight. A rounding allowance
@@ -337,7 +337,7 @@ def _perturb(layout, work, disp, err, hull, normals, d_nodes, dist, tol, history
     """Alg. 3.2: perturb the control points by the error at their nodes while the maximum
     error bound improves (by more than ``stall``, relative: the iteration converges
     linearly, and its tail gains less than a refinement would); returns the best state.
-    The bound compared is the one tightened against ``tol`` (``core.offset_error._Error.classify``): a loose
+    The bound compared is the one tightened against ``tol`` (``core.offset.error._Error.classify``): a loose
     hull elsewhere must not veto a step that lowers the error where it matters.
 
     The error at node t_i is the vector δ(t_i) − d(t_i) N(t_i), and control point i moves

@@ -10,7 +10,7 @@ the range of |d| on the piece, to a bound of |‖δ‖ − d| in distance units
 subdivides pieces (``core.solve.branch_and_bound``) to decide them against a tolerance or
 to tighten the global bound against the actual errors at the piece corners.
 
-Shapes: scalar Bézier batches ``(P, k_0[, k_1])`` (``core.bezier``'s scalar batches),
+Shapes: scalar Bézier batches ``(P, k_0[, k_1])`` (``core.spline.bezier``'s scalar batches),
 one row per piece (patch), with ``box`` (P, nvar, 2) its parameter box and ``span``
 (P, nvar) its knot-span index along each axis (into ``breaks``).
 """

@@ -9,7 +9,7 @@ S_u × S_v or a crease. The checks bound ‖C'‖² and ‖S_u × S_v‖² below
 (convex hull, subdividing where it is not decisive).
 
 Shapes: the working spline's coefs are ``(n_0[, n_1], D)``; normals come as grids
-``(m_0[, m_1], dim)``; Bézier pieces are flattened as in ``core.offset_layout``, scalar
+``(m_0[, m_1], dim)``; Bézier pieces are flattened as in ``core.offset.pieces``, scalar
 ones ``(P, k_0[, k_1])`` with boxes ``(P, nvar, 2)``.
 """
 import numpy as np

@@ -5,7 +5,7 @@ Curves (planar): the offset approximation O of C is cut at
 
 - the zeros of τ(t) = ⟨C'(t), O'(t)⟩ (the sign of ⟨T, 𝒯⟩): where τ < 0 the offset runs
   backwards, between the two cusps of a *local loop* (κ > 1/d, Fig. 3.10, 3.12);
-- every self-intersection O(t1) = O(t2) (``core.intersect.self_intersections``): the
+- every self-intersection O(t1) = O(t2) (``core.solve.self_intersections``): the
   crossings that close local loops and the *global loops* of Fig. 3.11.
 
 Between consecutive cuts the offset is either valid (at distance d from C) or not, and
@@ -173,7 +173,7 @@ def _distance_sign(distance):
 # ---------------------------------------------------------- self-intersections
 def _self_intersections(curve, tol):
     """Parameter pairs (m, 2), t1 < t2, where the planar curve meets itself
-    (``core.intersect.self_intersections``: monotone pieces, pairwise subdivision)."""
+    (``core.solve.self_intersections``: monotone pieces, pairwise subdivision)."""
     found = _self_intersections_of(curve, tol)
     return np.sort(np.asarray(found.params, float).reshape(-1, 2), axis=1)
 
@@ -216,10 +216,10 @@ class OffsetSelfIntersection:
     the surface is); ``self_intersects``: the warning flag, True when ν < 0 somewhere
     (then the offset has flipped there and must self-intersect); ``min_value``,
     ``min_at``: the least value of ν found and its (u, v); ``lower``: a guaranteed lower
-    bound of ν; ``regions``: the regions where ν <= 0 (``core.regions.Region``: (u, v)
-    polygons with holes and their (u, v) areas; ``core.regions.sign_regions(nu, 0,
+    bound of ν; ``regions``: the regions where ν <= 0 (``core.solve.Region``: (u, v)
+    polygons with holes and their (u, v) areas; ``core.solve.sign_regions(nu, 0,
     geometry=surface)`` adds their areas on the surface, at some cost) and ``contours``:
-    their boundary contours ν = 0 (``core.contours.Contours``), both None when the
+    their boundary contours ν = 0 (``core.solve.Contours``), both None when the
     offset does not self-intersect; ``warning``: a message for the user, or None."""
 
     def __init__(self, nu, self_intersects, min_value, min_at, lower, contours, regions):

@@ -1,5 +1,5 @@
 """Cells and edge crossings of the level-set computation (Alg. 2.1, section 2.2.1): steps
-1 and 2 of ``core.contours``.
+1 and 2 of ``core.solve.contours``.
 
 1. Subdivision: the Bezier pieces of the numerator of f - level are split, batched, into
    dropped cells (one sign), graph cells (f_u or f_v of one sign: the contour is a set of
@@ -34,7 +34,7 @@ class _Cells:
 
 
 def _subdivide_cells(pieces, flat, zero, max_depth, max_cells, max_active):
-    """Batched quadtree subdivision of the Bezier pieces (``core.contours``, step 1).
+    """Batched quadtree subdivision of the Bezier pieces (``core.solve.contours``, step 1).
 
     Coefficients within ``zero`` of the level are set to it (rounding noise), so a value
     that is the level up to rounding reads as at the level everywhere. A patch is a graph

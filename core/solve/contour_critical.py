@@ -1,5 +1,5 @@
 """Critical points on the level (section 2.2.1, Fig. 4.5, 4.7): step 6 of
-``core.contours``.
+``core.solve.contours``.
 
 Rounding decides on which side of a saddle the contours pass (they miss it by the blur
 sqrt(noise / |f''|) ~ 1e-7). The patches that stayed unresolved down to the noise floor

@@ -1,4 +1,4 @@
-"""Knot lines of the level-set computation (section 2.2.1): step 4 of ``core.contours``.
+"""Knot lines of the level-set computation (section 2.2.1): step 4 of ``core.solve.contours``.
 
 Across knot lines (Bezier piece boundaries) the function may jump (a biquadratic
 surface's |L| is discontinuous there): each knot line is treated as a thin strip where
@@ -14,7 +14,7 @@ from .contour_cells import BOTTOM, LEFT, RIGHT, TOP
 
 # -------------------------------------------------------------------------- strips
 def _strips(seg, nodes, graph, geo, S0, S1):
-    """Knot lines between Bezier pieces as thin strips (``core.contours``, step 4)."""
+    """Knot lines between Bezier pieces as thin strips (``core.solve.contours``, step 4)."""
     full = np.int64(1) << geo.D
     s = nodes.seg
     # piece-boundary nodes: (piece, side of the piece, position along the side)

@@ -1,5 +1,5 @@
 """Pairing, arc tracing and chaining of the level-set computation (Alg. 2.1, Alg. 2.2,
-section 2.2.1): steps 3 and 5 of ``core.contours``.
+section 2.2.1): steps 3 and 5 of ``core.solve.contours``.
 
 3. Pairing inside each cell: in a graph cell the crossings sorted along the graph's
    parameter pair up consecutively and the arc between them is traced by solving along
