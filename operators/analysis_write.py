@@ -173,7 +173,7 @@ def write_attributes(me, analysis, coloured, positions=None):
 def stored_range(analysis):
     """``freeform_range``: the exact enclosure (``true_range``) joined with the sampled
     values. The enclosure and the pointwise evaluation round differently (a few ulps; up
-    to ~1e-8 relative next to poles, see core.properties), so a sample may land an ulp
+    to ~1e-8 relative next to poles, see core.analysis.properties), so a sample may land an ulp
     outside; the join keeps the promise that the range holds every written value."""
     lo, hi = analysis.true_range
     if analysis.spec.kind == "categorical":

@@ -51,7 +51,7 @@ def offset_spline(spline, label, distance, tolerance, method='REFINE', trim=Fals
 
 
 def _polylines(contours):
-    """uv polylines of a ``core.contours`` result (or of a plain list)."""
+    """uv polylines of a ``core.solve.contours`` result (or of a plain list)."""
     if contours is None:
         return []
     lines = getattr(contours, "polylines", contours)

@@ -87,7 +87,7 @@ def _cross_section(outer, holes):
 
 
 def region_cross_section(regions):
-    """Union (manifold3d CrossSection) of ``core.regions.Region`` polygons in (u, v)."""
+    """Union (manifold3d CrossSection) of ``core.solve.Region`` polygons in (u, v)."""
     from ..core import planar
 
     return planar.union(_cross_section(r.outer, r.holes) for r in regions)
@@ -220,7 +220,7 @@ def _triangle_rule(order=AREA_ORDER):
 
 
 def surface_area(forms, uv, triangles, order=AREA_ORDER):
-    """Integral of the area element ‖S_u × S_v‖ = sqrt(nn) / w³ (core.forms) over (u, v)
+    """Integral of the area element ‖S_u × S_v‖ = sqrt(nn) / w³ (core.analysis.forms) over (u, v)
     triangles, by the collapsed Gauss rule on every triangle; triangles inside one Bezier
     piece (``triangulate`` on a grid holding the breakpoints) see a smooth integrand, so
     the error is that of the polygon (the contour chord tolerance), not of the rule."""

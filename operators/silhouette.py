@@ -5,7 +5,7 @@ n̂ = S_u × S_v = N / w³ (w > 0) is orthogonal to d, i.e. the zero set of the 
 scalar spline N·d, which is linear in N's coefficients (eq. 6.6 with z replaced by d).
 Perspective view from the eye point e: the silhouette is where n̂ ⟂ (S - e), the zero set
 of N·(P - w e) = N·P - w (N·e) (a polynomial spline; P, w the homogeneous numerator and
-weight). Both are contoured exactly (``core.contours``) and lifted onto the surface as
+weight). Both are contoured exactly (``core.solve.contours``) and lifted onto the surface as
 "<source> silhouette" curve objects (world space).
 
 Direction: the active 3D view's (its view rotation; perspective views use their eye

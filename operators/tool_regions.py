@@ -8,7 +8,7 @@ from the largest r_1 down, tool k mills the band 1/r_{k-1}² < ξ <= 1/r_k², an
 (ξ > 1/r_n²) needs a tool smaller than the smallest radius.
 
 ξ is contoured exactly at every level 1/r_k² (its rational numerator minus the level times
-its denominator, ``core.regions.sign_regions``, with the surface areas of the regions);
+its denominator, ``core.solve.sign_regions``, with the surface areas of the regions);
 the bands are the differences of the nested regions, and their surface areas are
 integrated over the band meshes (``analysis_mesh.surface_area``), so they add up to the
 whole surface. Results per source: one mesh per
