@@ -5,7 +5,7 @@ n̂ = S_u × S_v = N / w³ (w > 0) is orthogonal to d, i.e. the zero set of the 
 scalar spline N·d, which is linear in N's coefficients (eq. 6.6 with z replaced by d).
 Perspective view from the eye point e: the silhouette is where n̂ ⟂ (S - e), the zero set
 of N·(P - w e) = N·P - w (N·e) (a polynomial spline; P, w the homogeneous numerator and
-weight). Both are contoured exactly (``core.contours``) and lifted onto the surface as
+weight). Both are contoured exactly (``core.solve.contours``) and lifted onto the surface as
 "<source> silhouette" curve objects (world space).
 
 Direction: the active 3D view's (its view rotation; perspective views use their eye
@@ -15,10 +15,10 @@ to the Z axis with a warning.
 import bpy
 import numpy as np
 
-from ..core.forms import fundamental_forms
+from ..core.analysis import fundamental_forms
 from ..core.spline import Spline
 from . import analysis_mesh as am
-from . import analyze
+from . import selection, settings
 from .progress import Progress
 
 KIND = "silhouette"
@@ -39,7 +39,7 @@ def silhouette_function(forms, direction=None, eye=None, sides=None):
         NP = N.dot(forms.P)
         f = NP - (forms.w * Ne if forms.rational else Ne)
         scale = float(np.abs(NP.coefs).max())
-    pieces, breaks = am._piece_array(f)
+    pieces, breaks = am.piece_array(f)
     return am.zero_set_function(pieces, breaks, 1e-12 * (scale or 1.0), sides)
 
 
@@ -103,17 +103,17 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
     direction: bpy.props.EnumProperty(
         name="View", default='VIEW',
         items=[('VIEW', "View", "The active 3D view's direction (Z in background)")]
-        + analyze.AXIS_ITEMS)
+        + settings.AXIS_ITEMS)
 
     def invoke(self, context, event):
-        settings = analyze.scene_settings(context)
+        settings = settings.scene_settings(context)
         if settings is not None and not self.properties.is_property_set("direction"):
             self.direction = settings.silhouette_axis
         return self.execute(context)
 
     def execute(self, context):
-        objects = analyze.selected_or_active(context)
-        pairs, warnings = analyze.read_surfaces(objects)
+        objects = selection.selected_or_active(context)
+        pairs, warnings = selection.read_surfaces(objects)
         if not pairs:
             self.report({'ERROR'}, "no NURBS surface selected"
                         + (f"; {warnings[0]}" if warnings else ""))
