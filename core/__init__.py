@@ -8,6 +8,7 @@ above it; see core/README.md):
     solve     subdivision solvers: enclosures, zeros, contours, sign regions, intersections
     analysis  fundamental forms, property registry and surfaces, ranges, zero sets, sampling
     offset    offsets with guaranteed error bounds, trimming, distances
+    curves    piecewise cubic Bézier approximation within a proven tolerance (Alg. 6.1)
 
 Single-module concepts: ``planar`` (manifold3d's 2-D API), ``colormap`` (colour ramps,
 legends), ``samples`` (bundled test geometry).
@@ -22,3 +23,4 @@ from .solve import (Contours, Extrema, Intersections, Region, Regions, Zeros, bo
                     sign_regions, zeros)
 from .analysis import PROPERTIES, PropertySurface, TrueRange, build_property, developable
 from .offset import OffsetError, offset_self_intersection, trimmed_offset
+from .curves import CubicApproximation, cubic_approximation, fit_cubics

@@ -237,21 +237,6 @@ def write_outputs(context, run, base, render=True, blend=True):
     return written
 
 
-def _blend_files(items):
-    files = []
-    for item in items:
-        path = Path(item)
-        if path.is_dir():
-            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
-        elif path.is_file():
-            files.append(path)
-        else:
-            raise cli.CommandError(f"no such file or folder: {item!r}")
-    if not files:
-        raise cli.CommandError("no .blend files in " + ", ".join(map(repr, items)))
-    return files
-
-
 def _analyze_arguments(parser):
     parser.add_argument("--property", default="GAUSSIAN", type=str.upper,
                         choices=list(PROPERTIES), metavar="PROPERTY",
@@ -299,7 +284,7 @@ def _analyze_command(args):
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise cli.CommandError(f"cannot write to {args.out!r}: {error.strerror or error}") from None
-    files = _blend_files(args.files) if args.files else [None]
+    files = cli.blend_files(args.files) if args.files else [None]
     stems = {}
     written = []
     for path in files:

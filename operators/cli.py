@@ -16,6 +16,7 @@ import os
 import sys
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 PROG = "blender --command freeform"
@@ -38,6 +39,23 @@ class Command:
 
 class CommandError(Exception):
     """A failure the user can act on; its message is printed as the one error line."""
+
+
+def blend_files(items):
+    """The .blend files named by ``--files`` items (files, or folders of them, sorted);
+    raises ``CommandError`` for a missing item or when none is found."""
+    files = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise CommandError(f"no such file or folder: {item!r}")
+    if not files:
+        raise CommandError("no .blend files in " + ", ".join(map(repr, items)))
+    return files
 
 
 class _UsageError(Exception):

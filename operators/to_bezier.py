@@ -159,21 +159,6 @@ def _arguments(parser):
                              "<name>.blend per input; default 'out')")
 
 
-def _blend_files(items):
-    files = []
-    for item in items:
-        path = Path(item)
-        if path.is_dir():
-            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
-        elif path.is_file():
-            files.append(path)
-        else:
-            raise cli.CommandError(f"no such file or folder: {item!r}")
-    if not files:
-        raise cli.CommandError("no .blend files in " + ", ".join(map(repr, items)))
-    return files
-
-
 def _objects(names, where):
     scene = bpy.context.scene
     if names:
@@ -220,7 +205,7 @@ def _command(args):
     except OSError as error:
         raise cli.CommandError(f"cannot write to {str(out)!r}: {error.strerror or error}") from None
     converted = 0
-    for path in _blend_files(args.files):
+    for path in cli.blend_files(args.files):
         try:
             bpy.ops.wm.open_mainfile(filepath=str(path))
         except RuntimeError as error:

@@ -18,7 +18,7 @@ direction (G¹, C¹ under ``result.knots``).
 """
 import numpy as np
 
-from .. import bezier as _bez
+from ..spline import bezier
 from . import distance, hermite
 from .result import CubicApproximation, c1_knots
 from .source import check_tolerance, from_polyline, from_spline
@@ -79,7 +79,7 @@ def _allowance(source):
 
 def _exact(source, tol):
     """Polynomial pieces of order ≤ 4 raised to cubics (eq. 2.9): the curve itself."""
-    pieces = _bez.elevate(source.pieces, 0, 4 - source.order)
+    pieces = bezier.elevate(source.pieces, 0, 4 - source.order)
     breaks = source.breaks
     cuts = source.chains[1:, 0]
     corners = np.isin(breaks[1:-1], cuts)

@@ -21,7 +21,7 @@ Shapes: "pairs" are (cubic, source piece) overlaps, P rows: scalar Bézier batch
 """
 import numpy as np
 
-from .. import bezier as _bez
+from ..spline import bezier
 
 # Branch-and-bound limits: halvings per row, and rows alive at once.
 _MAX_DEPTH = 40
@@ -51,7 +51,7 @@ def error_model(source, t0, t1, cubics):
     v1 = np.clip((hi - t0[owner]) / h, 0.0, 1.0)
     hom = source.restrict(piece, u0, u1)                             # (P, n, C)
     k_app = cubics.shape[1]
-    cub = np.einsum("prj,pjc->prc", _bez.split_weights(v0, v1, k_app), cubics[owner])
+    cub = np.einsum("prj,pjc->prc", bezier.split_weights(v0, v1, k_app), cubics[owner])
     p, n, _ = hom.shape
     dim = source.dim
     # components stacked along the batch axis: one product per kernel call
@@ -59,17 +59,17 @@ def error_model(source, t0, t1, cubics):
     if source.rational:
         w = hom[:, :, -1]
         num_rows = np.moveaxis(hom[:, :, :-1], 2, 1).reshape(p * dim, n)
-        wb = _bez.multiply(np.repeat(w, dim, axis=0), cub_rows)      # (P dim, n + 3)
-        err = _bez.elevate_to(num_rows, (n + k_app - 1,)) - wb
-        W = _bez.multiply(w, w)
+        wb = bezier.multiply(np.repeat(w, dim, axis=0), cub_rows)      # (P dim, n + 3)
+        err = bezier.elevate_to(num_rows, (n + k_app - 1,)) - wb
+        W = bezier.multiply(w, w)
     else:
         k = max(n, k_app)
         num_rows = np.moveaxis(hom, 2, 1).reshape(p * dim, n)
-        err = _bez.elevate_to(num_rows, (k,)) - _bez.elevate_to(cub_rows, (k,))
+        err = bezier.elevate_to(num_rows, (k,)) - bezier.elevate_to(cub_rows, (k,))
         W = None
-    sq = _bez.multiply(err, err).reshape(p, dim, -1).sum(axis=1)    # (P, K)
+    sq = bezier.multiply(err, err).reshape(p, dim, -1).sum(axis=1)    # (P, K)
     if W is not None:
-        W = _bez.elevate_to(W, (sq.shape[1],))
+        W = bezier.elevate_to(W, (sq.shape[1],))
     return sq, W, owner, np.stack([lo, hi], axis=1)
 
 
@@ -107,9 +107,9 @@ def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
         hull = ratio.max(axis=1)
         # values taken: both ends, and the point under the largest coefficient
         node = np.argmax(ratio, axis=1) / (k - 1)
-        value = _bez.evaluate(F, node)
+        value = bezier.evaluate(F, node)
         if W is not None:
-            value = value / _bez.evaluate(W, node)
+            value = value / bezier.evaluate(W, node)
         cand = np.stack([ratio[:, 0], ratio[:, -1], value], axis=1)
         which = np.argmax(cand, axis=1)
         taken = cand[np.arange(len(cand)), which]
@@ -133,11 +133,11 @@ def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
             break
         F, owner, box = F[alive], owner[alive], box[alive]
         W = None if W is None else W[alive]
-        Fl, Fr = _bez.halve(F)
+        Fl, Fr = bezier.halve(F)
         mid = 0.5 * (box[:, 0] + box[:, 1])
         F = np.concatenate([Fl, Fr])
         if W is not None:
-            Wl, Wr = _bez.halve(W)
+            Wl, Wr = bezier.halve(W)
             W = np.concatenate([Wl, Wr])
         box = np.concatenate([np.stack([box[:, 0], mid], 1), np.stack([mid, box[:, 1]], 1)])
         owner = np.concatenate([owner, owner])

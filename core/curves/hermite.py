@@ -17,7 +17,7 @@ Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2).
 """
 import numpy as np
 
-from .. import bezier as _bez
+from ..spline import bezier
 
 # Speeds are relative to the source's; outside this range the cubic would fold back on
 # its control polygon, and never approximates better there.
@@ -46,9 +46,9 @@ def _cubic_at(ctrl, s):
     local parameters s (G, K) (Bernstein form, eq. 2.2 for the derivatives)."""
     g, k = s.shape
     flat = s.ravel()
-    b3 = _bez.bernstein(4, flat).reshape(g, k, 4)
-    b2 = _bez.bernstein(3, flat).reshape(g, k, 3)
-    b1 = _bez.bernstein(2, flat).reshape(g, k, 2)
+    b3 = bezier.bernstein(4, flat).reshape(g, k, 4)
+    b2 = bezier.bernstein(3, flat).reshape(g, k, 3)
+    b1 = bezier.bernstein(2, flat).reshape(g, k, 2)
     d1 = 3.0 * np.diff(ctrl, axis=1)
     d2 = 2.0 * np.diff(d1, axis=1)
     return (np.einsum("gki,gid->gkd", b3, ctrl), np.einsum("gki,gid->gkd", b2, d1),
@@ -106,7 +106,7 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
             weights /= weights.sum(axis=1, keepdims=True)
     phi = np.tile([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0], (g, 1))
     if reparametrize:
-        beta = _bez.bernstein(4, v.ravel()).reshape(g, v.shape[1], 4)
+        beta = bezier.bernstein(4, v.ravel()).reshape(g, v.shape[1], 4)
         target = s - beta[..., 3]
         A11 = np.einsum("gk,gk->g", beta[..., 1], beta[..., 1])
         A12 = np.einsum("gk,gk->g", beta[..., 1], beta[..., 2])
@@ -123,7 +123,7 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
 
 def _weighted_speeds(c, s, p0, tan0, p3, tan1, weights):
     g, k = s.shape
-    beta = _bez.bernstein(4, s.ravel()).reshape(g, k, 4)
+    beta = bezier.bernstein(4, s.ravel()).reshape(g, k, 4)
     R = c - p0[:, None] * (beta[..., 0] + beta[..., 1])[..., None] \
           - p3[:, None] * (beta[..., 2] + beta[..., 3])[..., None]
     U = tan0[:, None] * (beta[..., 1] / 3.0)[..., None]
@@ -147,7 +147,7 @@ def composed(ctrl, phi):
     composed with the cubic reparametrisations phi (G, 4): sum_i b_i C(3, i) phi^i
     (1 − phi)^(3 − i), products by eq. 2.13 (``core.bezier.multiply``)."""
     one = 1.0 - phi
-    mul = _bez.multiply
+    mul = bezier.multiply
     terms = [mul(mul(one, one), one), 3.0 * mul(mul(phi, one), one),
              3.0 * mul(mul(phi, phi), one), mul(mul(phi, phi), phi)]
     return np.einsum("igk,gid->gkd", np.stack(terms), ctrl)

@@ -9,7 +9,7 @@ to a source piece, ``v`` local to a cubic piece.
 """
 import numpy as np
 
-from .. import bezier as _bez
+from ..spline import bezier
 from ..spline import Spline
 
 
@@ -55,10 +55,10 @@ class Source:
         m, n, c = rows.shape
         flat = np.moveaxis(rows, 2, 1).reshape(m * c, n)
         if derivative:
-            val, der = _bez.evaluate(flat, np.repeat(u, c), derivative=True)
+            val, der = bezier.evaluate(flat, np.repeat(u, c), derivative=True)
             der = der.reshape(m, c) / length[:, None]
         else:
-            val = _bez.evaluate(flat, np.repeat(u, c))
+            val = bezier.evaluate(flat, np.repeat(u, c))
         val = val.reshape(m, c)
         if not self.rational:
             return (val, der) if derivative else val
@@ -70,7 +70,7 @@ class Source:
 
     def restrict(self, idx, u0, u1):
         """Homogeneous pieces (P, n, C) of source pieces ``idx`` restricted to [u0, u1]."""
-        mats = _bez.split_weights(u0, u1, self.order)      # (P, n, n)
+        mats = bezier.split_weights(u0, u1, self.order)      # (P, n, n)
         return np.einsum("prj,pjc->prc", mats, self.pieces[idx])
 
 
