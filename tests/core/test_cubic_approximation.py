@@ -2,6 +2,8 @@
 both ways, its sharpness, C¹ joins, exactness on cubics, the circle, bad input; and the
 per-piece bound against an independent oracle (core.extrema on the symbolic difference
 built with core.algebra)."""
+from math import comb
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,7 @@ from core.algebra import dot, subtract
 from core.curves import CubicApproximation, cubic_approximation, fit_cubics
 
 SAMPLES = 10_000
-COARSE = 2000
+COARSE = 1000
 
 
 def random_curve(rng, order, spans, dim, rational):
@@ -37,35 +39,165 @@ def cubic_points(result, t):
     return np.einsum("mk,mkd->md", b, pieces[i])
 
 
-def nearest_distance(query, other, lo, hi, coarse=COARSE, fine=96):
-    """Distance from each query point (M, dim) to the curve ``other`` (a function of the
-    parameter on [lo, hi]): the nearest of ``coarse`` samples first, then point-to-segment
-    distances to ``fine`` samples within two coarse intervals of the 4 nearest; the value exceeds the true distance by at
-    most the chordal error of the fine polyline (tiny at these spacings)."""
-    # coarse samples equally spaced in arc length (a parameter grid would leave gaps
-    # where the curve is fast)
-    tt = np.linspace(lo, hi, 50 * coarse)
+def _bernstein(order, u):
+    """Bernstein basis (M, order) at u (M,) (powers by running products)."""
+    p = order - 1
+    binomial = np.array([comb(p, j) for j in range(order)], dtype=float)
+    up = np.ones((len(u), order))
+    down = np.ones((len(u), order))
+    for j in range(1, order):
+        up[:, j] = up[:, j - 1] * u
+        down[:, order - 1 - j] = down[:, order - j] * (1 - u)
+    return binomial * up * down
+
+
+class Piecewise:
+    """A curve given by Bézier pieces (S, k, C) on ``breaks`` (homogeneous, weight last,
+    when ``rational``): points and the first two derivatives at global parameters, by the
+    Bernstein form (the oracle's own evaluator, checked against ``Spline.__call__``)."""
+
+    def __init__(self, pieces, breaks, rational=False):
+        self.pieces = np.asarray(pieces, dtype=float)
+        self.breaks = np.asarray(breaks, dtype=float)
+        self.rational = rational
+
+    @classmethod
+    def of_spline(cls, curve):
+        pieces, (breaks,) = curve.bezier_pieces()
+        return cls(pieces, breaks, curve.rational)
+
+    @classmethod
+    def of_cubics(cls, result):
+        return cls(np.asarray(result), result.breaks)
+
+    def __call__(self, t, derivatives=False, within=None):
+        """Points (M, dim) at t (M,), with derivatives: (points, d/dt, d²/dt²); the piece
+        is the one holding ``within`` (default t: a break belongs to its right piece)."""
+        brk = self.breaks
+        key = t if within is None else within
+        i = np.clip(np.searchsorted(brk, key, side="right") - 1, 0, len(self.pieces) - 1)
+        h = brk[i + 1] - brk[i]
+        u = (t - brk[i]) / h
+        P = self.pieces[i]                                          # (M, k, C)
+        k = P.shape[1]
+        val = np.einsum("mk,mkc->mc", _bernstein(k, u), P)
+        if not derivatives:
+            return val[:, :-1] / val[:, -1:] if self.rational else val
+        if k >= 2:
+            D1 = (k - 1) * np.diff(P, axis=1) / h[:, None, None]
+            d1 = np.einsum("mk,mkc->mc", _bernstein(k - 1, u), D1)
+        else:
+            D1, d1 = None, np.zeros_like(val)
+        if k >= 3:
+            D2 = (k - 2) * np.diff(D1, axis=1) / h[:, None, None]
+            d2 = np.einsum("mk,mkc->mc", _bernstein(k - 2, u), D2)
+        else:
+            d2 = np.zeros_like(val)
+        if not self.rational:
+            return val, d1, d2
+        w, w1, w2 = val[:, -1:], d1[:, -1:], d2[:, -1:]
+        c = val[:, :-1] / w
+        c1 = (d1[:, :-1] - c * w1) / w
+        c2 = (d2[:, :-1] - 2 * c1 * w1 - c * w2) / w
+        return c, c1, c2
+
+
+def _nearest_coarse(query, pc, count):
+    """Indices (M, count) of the ``count`` coarse samples nearest each query point,
+    nearest first (squared distances per block, then ``count`` argmins)."""
+    out = np.empty((len(query), count), dtype=int)
+    for start in range(0, len(query), 1000):
+        q = query[start:start + 1000]
+        d2 = (q[:, None, 0] - pc[None, :, 0]) ** 2
+        for axis in range(1, pc.shape[1]):
+            d2 += (q[:, None, axis] - pc[None, :, axis]) ** 2
+        rows = np.arange(len(q))
+        for m in range(count):
+            j = np.argmin(d2, axis=1)
+            out[start + rows, m] = j
+            d2[rows, j] = np.inf
+    return out
+
+
+def _chord_distance(query, other, a, b, fine):
+    """Distance from each query point to the polyline of ``fine`` samples of ``other``
+    on [a, b] (below the true distance by at most the polyline's chordal error)."""
+    t = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, fine)[None, :]
+    pts = other(t.ravel()).reshape(len(query), fine, -1)
+    p0, p1 = pts[:, :-1], pts[:, 1:]
+    q = query[:, None, :]
+    ab = p1 - p0
+    s = np.clip(np.einsum("mkd,mkd->mk", q - p0, ab) / np.maximum(
+        np.einsum("mkd,mkd->mk", ab, ab), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(q - (p0 + s[..., None] * ab), axis=2).min(axis=1)
+
+
+def nearest_distance(query, other, coarse=COARSE, newton=4, fallback=128):
+    """Distance from each query point (M, dim) to the curve ``other`` (a ``Piecewise``).
+
+    ``coarse`` samples equally spaced in arc length, plus the piece ends (so that no
+    coarse interval holds a corner); the 4 nearest of them to each query point; then on
+    the coarse intervals around them (two either side of the nearest, one either side of
+    the others: near a self-crossing the nearest may be on the other branch, at a corner
+    on the other leg) Newton on the foot-point condition (C(t) − q)·C'(t) = 0, from the
+    best of the interval's ends and middle and kept in the interval. Every candidate is
+    a point of the curve, so the result is never below the true distance, and equals it
+    wherever an interval holds the foot point. Where Newton does not settle (a cusp),
+    the distance to a ``fallback``-sample polyline on the interval is taken too (below
+    the truth by at most its chordal error, ~1e-12 of the size here). An interval is
+    skipped when the triangle inequality with its arc length puts it beyond the best
+    distance found."""
+    lo, hi = other.breaks[0], other.breaks[-1]
+    # a parameter grid would leave gaps where the curve is fast: arc-length spacing
+    tt = np.linspace(lo, hi, 20 * coarse)
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(other(tt), axis=0), axis=1))])
-    tc = np.interp(np.linspace(0.0, arc[-1], coarse), arc, tt)
+    tc = np.union1d(np.interp(np.linspace(0.0, arc[-1], coarse), arc, tt), other.breaks)
     pc = other(tc)
-    # the 4 nearest coarse samples: near a self-crossing the nearest may be on the
-    # other branch, at a corner on the other leg
-    near = np.empty((len(query), 4), dtype=int)
-    for start in range(0, len(query), 500):
-        d = np.linalg.norm(query[start:start + 500, None, :] - pc[None], axis=2)
-        near[start:start + 500] = np.argpartition(d, 4, axis=1)[:, :4]
-    best = np.full(len(query), np.inf)
-    for j in near.T:
-        a = tc[np.maximum(j - 2, 0)]
-        b = tc[np.minimum(j + 2, coarse - 1)]
-        t = a[:, None] + (b - a)[:, None] * np.linspace(0, 1, fine)[None, :]
-        pts = other(t.ravel()).reshape(len(query), fine, -1)
-        p0, p1 = pts[:, :-1], pts[:, 1:]
-        q = query[:, None, :]
-        ab = p1 - p0
-        s = np.clip(np.einsum("mkd,mkd->mk", q - p0, ab) / np.maximum(
-            np.einsum("mkd,mkd->mk", ab, ab), 1e-300), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(q - (p0 + s[..., None] * ab), axis=2).min(axis=1))
+    # arc length per coarse interval, with a margin for the polyline's shortfall
+    length = 1.1 * np.maximum(np.diff(np.interp(tc, tt, arc)),
+                              np.linalg.norm(np.diff(pc, axis=0), axis=1))
+    n = len(tc)
+    near = _nearest_coarse(query, pc, 4)
+    best = np.linalg.norm(query - pc[near[:, 0]], axis=1)
+    j0 = near[:, :1]
+    cols = np.concatenate([j0 + np.arange(-2, 2), near[:, 1:] - 1, near[:, 1:]], axis=1)
+    cols = np.sort(np.clip(cols, 0, n - 2), axis=1)
+    cols[:, 1:][cols[:, 1:] == cols[:, :-1]] = -1          # each interval once per row
+    for col in cols.T:
+        rows = np.flatnonzero(col >= 0)
+        i, q = col[rows], query[rows]
+        da = np.linalg.norm(q - pc[i], axis=1)
+        db = np.linalg.norm(q - pc[i + 1], axis=1)
+        best[rows] = np.minimum(best[rows], np.minimum(da, db))
+        # |q - C(s)| >= (|q - C(a)| + |q - C(b)| - arc(a, b)) / 2 on the interval
+        keep = 0.5 * (da + db - length[i]) < best[rows]
+        rows, i, q, da, db = rows[keep], i[keep], q[keep], da[keep], db[keep]
+        if rows.size == 0:
+            continue
+        a, b = tc[i], tc[i + 1]
+        mid = 0.5 * (a + b)
+        dm = np.linalg.norm(other(mid) - q, axis=1)
+        start = np.argmin(np.stack([da, dm, db], axis=1), axis=1)
+        t = np.choose(start, [a, mid, b])
+        dist = np.minimum(np.minimum(da, dm), db)
+        for step in range(newton + 1):
+            c, c1, c2 = other(t, derivatives=True, within=mid)  # the interval's piece
+            diff = c - q
+            dist = np.minimum(dist, np.linalg.norm(diff, axis=1))
+            if step == newton:
+                break
+            g = np.einsum("md,md->m", diff, c1)
+            dg = np.einsum("md,md->m", c1, c1) + np.einsum("md,md->m", diff, c2)
+            new = np.clip(t - np.where(dg > 0, g / np.where(dg > 0, dg, 1.0), 0.0), a, b)
+            # settled: a tiny step, or pressed against the interval end it points out of
+            pressed = (new == a) & (t == a) | (new == b) & (t == b)
+            settled = (dg > 0) & ((np.abs(new - t) <= 1e-12 * (b - a)) | pressed)
+            t = new
+        loose = ~settled
+        if np.any(loose):
+            dist[loose] = np.minimum(dist[loose], _chord_distance(
+                q[loose], other, a[loose], b[loose], fallback))
+        best[rows] = np.minimum(best[rows], dist)
     return best
 
 
@@ -73,8 +205,13 @@ def sampled_distances(curve, result):
     """Max distance from 10^4 samples of the curve to the cubics and back."""
     lo, hi = curve.domain[0]
     t = np.linspace(lo, hi, SAMPLES)
-    to_cubics = nearest_distance(curve(t), lambda x: cubic_points(result, x), lo, hi)
-    to_curve = nearest_distance(cubic_points(result, t), curve, lo, hi)
+    source = Piecewise.of_spline(curve)
+    points = curve(t)
+    # the oracle's evaluator agrees with the spline's own (de Boor) evaluation
+    np.testing.assert_allclose(source(t), points, rtol=0, atol=1e-11 * size(curve))
+    cubics = Piecewise.of_cubics(result)
+    to_cubics = nearest_distance(points, cubics)
+    to_curve = nearest_distance(cubic_points(result, t), source)
     return float(to_cubics.max()), float(to_curve.max())
 
 
@@ -220,11 +357,7 @@ def test_polyline_fit_is_proven():
     points = np.stack([np.cos(t) * (1 + 0.3 * np.cos(3 * t)), np.sin(t), 0.2 * t], 1)
     result = fit_cubics(points, 1e-3)
     assert 0 < result.bound <= 1e-3
-    poly = Spline(np.r_[0, result.breaks[0], np.cumsum(np.linalg.norm(
-        np.diff(points, axis=0), axis=1)), result.breaks[-1]] * 0 + np.r_[
-        [0.0], np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0),
-                                                               axis=1))]), [0.0]][:0]
-        if False else _polyline_knots(points), points)
+    poly = Spline(_polyline_knots(points), points)  # the chord-length polyline
     forward, backward = sampled_distances(poly, result)
     assert max(forward, backward) <= result.bound
     assert len(result) < 60
