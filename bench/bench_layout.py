@@ -1,0 +1,91 @@
+"""Benchmark of the paper-craft layout (core/layout, thesis 5.3): strip counts, proven
+bounds and median times, against the author's C library (IRIT, this machine; issue 12).
+
+- Unit sphere (the standard 9×5 rational quadratic) at ε = 0.01: IRIT 16 strips in 3.6 ms
+  (32 the other way), 256 triangles laid out in 3.7 ms, sampled deviation 0.0053.
+- Teapot rim and body (first 12 of Newell's patches) at 0.05: IRIT 28 strips in 0.11 ms
+  (64 the other way).
+- Whole teapot at 1 % of its bounding-box diagonal: target under 0.2 s for the strips.
+
+Target: no more strips for the same proven bound. Every strip's bound is checked against
+the pointwise distance on 10^4 random samples (the tests use 10^5).
+
+Usage: python bench/bench_layout.py [--repeat N]
+"""
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from core.layout import ruled_approximation, sphere  # noqa: E402
+from core.samples import teapot  # noqa: E402
+
+IRIT_STRIPS = {"sphere": (16, 32, 3.6), "teapot rim and body": (28, 64, 0.11)}
+RNG = np.random.default_rng(1)
+
+
+def median_ms(fn, repeat):
+    fn()  # warm caches
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)) * 1e3, out
+
+
+def sampled_deviation(surfaces, strips_per_surface, count=10_000):
+    worst = 0.0
+    for surface, strips in zip(surfaces, strips_per_surface):
+        for strip in strips:
+            (u0, u1), (v0, v1) = surface.domain
+            if strip.direction == "v":
+                v0, v1 = strip.span
+            else:
+                u0, u1 = strip.span
+            u, v = RNG.uniform(u0, u1, count), RNG.uniform(v0, v1, count)
+            gap = np.linalg.norm(surface(u, v) - strip.surface(u, v), axis=-1).max()
+            assert gap <= strip.bound * (1 + 1e-9), (gap, strip.bound)
+            worst = max(worst, gap)
+    return worst
+
+
+def strips_row(name, surfaces, tol, direction, split, repeat):
+    ms, out = median_ms(lambda: [ruled_approximation(s, tol, direction, split)
+                                 for s in surfaces], repeat)
+    count = sum(len(strips) for strips in out)
+    bound = max(strip.bound for strips in out for strip in strips)
+    dev = sampled_deviation(surfaces, out)
+    print(f"  {name:22s} dir {direction} split {split:9s}: {count:3d} strips, bound "
+          f"{bound:.4f}, sampled {dev:.4f}, {ms:8.2f} ms")
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--repeat", type=int, default=7)
+    args = parser.parse_args()
+    pot = teapot()
+    cases = [("sphere", [sphere()], 0.01), ("teapot rim and body", pot[:12], 0.05)]
+    print("ruled approximation (Alg. 5.2); IRIT: strips one way / the other, ms")
+    for name, surfaces, tol in cases:
+        ours, other, ms = IRIT_STRIPS[name]
+        print(f"{name} at {tol}: IRIT {ours} strips in {ms} ms ({other} the other way)")
+        for split in ("curvature", "middle", "greedy"):
+            for direction in ("v", "u"):
+                strips_row(name, surfaces, tol, direction, split, args.repeat)
+    pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in pot])
+    tol = 0.01 * float(np.linalg.norm(pts.max(0) - pts.min(0)))
+    print(f"whole teapot at 1 % of the diagonal ({tol:.4f}): target < 200 ms")
+    for split in ("curvature", "middle", "greedy"):
+        strips_row("whole teapot", pot, tol, "u", split, max(1, args.repeat // 2))
+
+
+if __name__ == "__main__":
+    start = time.perf_counter()
+    main()
+    print(f"total {time.perf_counter() - start:.1f} s")

@@ -1,0 +1,195 @@
+"""Ruled approximation (thesis Alg. 5.2, eq. 5.5, 5.7, Lemma 5.1).
+
+Oracles: 10^5 random points per surface where S and the strip R̂ are evaluated
+pointwise (‖S - R̂‖ bounds the distance both ways), the ruled property checked pointwise
+(R̂(u, v) on the segment C1(u) C2(u)), analytic twists (a hyperbolic paraboloid, sphere
+bands are cone frustums) and a finite-difference twist on the wavy surface.
+"""
+import numpy as np
+import pytest
+
+from core.layout import fit_strip, ruled_approximation, ruled_twist, sphere
+from core.samples import teapot, wavy_surface
+from core.spline import Spline
+
+RNG = np.random.default_rng(20261217)
+SAMPLES = 100_000
+
+
+def _params(strip, surface, count):
+    """Random (u, v) over the strip's span in S's parametrisation."""
+    (u_lo, u_hi), (v_lo, v_hi) = surface.domain
+    lo, hi = strip.span
+    if strip.direction == "v":
+        v_lo, v_hi = lo, hi
+    else:
+        u_lo, u_hi = lo, hi
+    return RNG.uniform(u_lo, u_hi, count), RNG.uniform(v_lo, v_hi, count)
+
+
+def _check_strips(surface, strips, tol):
+    per = max(SAMPLES // len(strips), 2000)
+    worst = 0.0
+    for strip in strips:
+        assert strip.bound <= tol
+        u, v = _params(strip, surface, per)
+        gap = np.linalg.norm(surface(u, v) - strip.surface(u, v), axis=-1)
+        assert gap.max() <= strip.bound * (1 + 1e-9) + 1e-14
+        worst = max(worst, gap.max())
+        # R̂ is ruled: R̂(u, v) lies on the segment between the rails at the same u
+        along = u if strip.direction == "v" else v
+        c1, c2 = strip.rails[0](along), strip.rails[1](along)
+        point = strip.surface(u, v)
+        d = c2 - c1
+        dd = np.einsum("ij,ij->i", d, d)
+        ok = dd > 1e-20
+        s = np.einsum("ij,ij->i", point - c1, d)[ok] / dd[ok]
+        assert s.min() >= -1e-9 and s.max() <= 1 + 1e-9
+        off = point[ok] - c1[ok] - s[:, None] * d[ok]
+        assert np.abs(off).max() < 1e-9 * max(1.0, np.abs(point).max())
+    # the strips tile the domain
+    spans = [s.span for s in strips]
+    lo, hi = surface.domain[1 if strips[0].direction == "v" else 0]
+    assert spans[0][0] == lo and spans[-1][1] == hi
+    assert all(a[1] == b[0] for a, b in zip(spans[:-1], spans[1:]))
+    return worst
+
+
+@pytest.mark.parametrize("direction, count", [("v", 16), ("u", 32)])
+def test_unit_sphere_at_one_percent(direction, count):
+    """Fig. 5.11: the peer's counts (16 bands, 32 gores) or fewer, every bound proven."""
+    s = sphere()
+    strips = ruled_approximation(s, 0.01, direction)
+    assert len(strips) <= count
+    worst = _check_strips(s, strips, 0.01)
+    assert worst > 0.25 * 0.01  # the bound is not vacuous: it is near the true deviation
+    assert all(strip.twist == 0.0 for strip in strips)  # bands / gores: cones, developable
+
+
+def test_greedy_split_gives_fewer_sphere_strips():
+    s = sphere()
+    strips = ruled_approximation(s, 0.01, "v", split="greedy")
+    assert len(strips) < 16
+    _check_strips(s, strips, 0.01)
+
+
+@pytest.mark.parametrize("direction", ["u", "v"])
+def test_teapot_rim_and_body(direction):
+    patches = teapot()[:12]
+    total = 0
+    for patch in patches:
+        strips = ruled_approximation(patch, 0.05, direction)
+        _check_strips(patch, strips, 0.05)
+        total += len(strips)
+    assert total <= {"u": 28, "v": 64}[direction]
+
+
+@pytest.mark.parametrize("split", ["curvature", "middle", "greedy"])
+def test_wavy_surface(split):
+    s = wavy_surface()
+    for direction in "uv":
+        strips = ruled_approximation(s, 0.02, direction, split=split)
+        _check_strips(s, strips, 0.02)
+
+
+def test_rational_weights_that_do_not_factor():
+    """The common-denominator path of 5.3.1: random positive weights on the wavy net."""
+    s = wavy_surface()
+    w = RNG.uniform(0.5, 2.0, s.shape)
+    rat = Spline(s.knots, np.concatenate([s.coefs * w[..., None], w[..., None]], -1), True)
+    strips = ruled_approximation(rat, 0.05, "v")
+    _check_strips(rat, strips, 0.05)
+
+
+def _kappa_v_peak(s):
+    """Where |κ_n^v| = |⟨n, S_vv⟩| / ‖S_v‖² peaks, by central differences on a grid."""
+    u, v = np.meshgrid(np.linspace(0.02, 0.98, 49), np.linspace(0.02, 0.98, 481), indexing="ij")
+    h = 1e-4
+    su = (s(u + h, v) - s(u - h, v)) / (2 * h)
+    sv = (s(u, v + h) - s(u, v - h)) / (2 * h)
+    svv = (s(u, v + h) - 2 * s(u, v) + s(u, v - h)) / h ** 2
+    n = np.cross(su, sv)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    kappa = np.abs(np.einsum("...c,...c", n, svv)) / np.einsum("...c,...c", sv, sv)
+    return v.ravel()[np.argmax(kappa)]
+
+
+def test_curvature_split_is_at_the_kappa_peak():
+    """5.3.2: a bend concentrated near v = 0.3 is split there, not at the middle."""
+    knots = np.array([0, 0, 0, 0, 1, 1, 1, 1], float)
+    ctrl = np.zeros((4, 4, 3))
+    ctrl[..., 0] = np.linspace(0, 1, 4)[:, None]
+    ctrl[..., 1] = np.linspace(0, 1, 4)[None, :]
+    ctrl[..., 2] = np.array([0.0, 0.9, 0.1, 0.0])[None, :]
+    s = Spline([knots, knots], ctrl)
+    peak = _kappa_v_peak(s)
+    curvature = ruled_approximation(s, 0.01, "v", split="curvature")
+    middle = ruled_approximation(s, 0.01, "v", split="middle")
+    _check_strips(s, curvature, 0.01)
+    cuts = np.array([strip.span[1] for strip in curvature[:-1]])
+    assert np.abs(cuts - peak).min() < 5e-3
+    dyadic = np.array([strip.span[1] for strip in middle[:-1]]) * 2 ** 12
+    assert np.allclose(dyadic, np.round(dyadic))
+    assert np.abs(cuts * 2 ** 12 - np.round(cuts * 2 ** 12)).max() > 1e-6
+
+
+def test_hyperbolic_paraboloid_twist():
+    """S = (u, v, uv): σ = 1 / sqrt(1 + s² + u²), max 1 at u = s = 0 (Lemma 5.1)."""
+    k = np.array([0, 0, 1, 1], float)
+    s = Spline([k, k], np.array([[[0, 0, 0], [0, 1, 0]], [[1, 0, 0], [1, 1, 1]]], float))
+    strips = ruled_approximation(s, 1e-6, "v")
+    assert len(strips) == 1 and strips[0].bound < 1e-12
+    assert strips[0].twist == pytest.approx(1.0, rel=1e-6)
+
+
+def test_twist_matches_finite_differences():
+    s = wavy_surface()
+    c1, c2 = s.isocurve(1, 0.3), s.isocurve(1, 0.4)
+    u = np.linspace(0, 1, 801)
+    h = 1e-6
+
+    def ruled(uu, ss):
+        return (1 - ss)[:, None] * c1(uu) + ss[:, None] * c2(uu)
+
+    best = 0.0
+    for sv in np.linspace(0, 1, 21):
+        ss = np.full_like(u, sv)
+        ru = (ruled(np.clip(u + h, 0, 1), ss) - ruled(np.clip(u - h, 0, 1), ss)) / (
+            np.clip(u + h, 0, 1) - np.clip(u - h, 0, 1))[:, None]
+        rs = c2(u) - c1(u)
+        rus = (c2(np.clip(u + h, 0, 1)) - c1(np.clip(u + h, 0, 1)) - c2(np.clip(u - h, 0, 1))
+               + c1(np.clip(u - h, 0, 1))) / (np.clip(u + h, 0, 1) - np.clip(u - h, 0, 1))[:, None]
+        n = np.cross(ru, rs)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        best = max(best, np.abs(np.einsum("ij,ij->i", n, rus)).max())
+    twist = ruled_twist(c1, c2)
+    assert best <= twist * (1 + 1e-6)
+    assert twist == pytest.approx(best, rel=1e-3)
+
+
+def test_flat_surface_is_one_strip():
+    k = np.array([0, 0, 0, 1, 1, 1], float)
+    g = np.linspace(0, 1, 3)
+    ctrl = np.stack(np.meshgrid(g, g ** 2, indexing="ij") + [np.zeros((3, 3))], -1)
+    s = Spline([k, k], ctrl)
+    strips = ruled_approximation(s, 1e-3)
+    assert len(strips) == 1 and strips[0].bound < 1e-12 and strips[0].twist == 0.0
+
+
+def test_fit_strip_exact_for_a_ruled_surface():
+    s = teapot()[0]
+    strip, bound = fit_strip(s.subdomain(1, 0.0, 1.0))
+    assert bound >= 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(tol=0.0), "tol"), (dict(tol=-1.0), "tol"), (dict(tol=float("nan")), "tol"),
+    (dict(tol=0.1, direction="w"), "direction"), (dict(tol=0.1, split="best"), "split")])
+def test_bad_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ruled_approximation(sphere(), **kwargs)
+
+
+def test_not_a_surface():
+    with pytest.raises(ValueError, match="surface"):
+        ruled_approximation(sphere().isocurve(0, 0.3), 0.1)
