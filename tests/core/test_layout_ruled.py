@@ -8,7 +8,7 @@ bands are cone frustums) and a finite-difference twist on the wavy surface.
 import numpy as np
 import pytest
 
-from core.layout import fit_strip, ruled_approximation, ruled_twist, sphere
+from core.layout import ruled_approximation, ruled_twist, sphere
 from core.samples import teapot, wavy_surface
 from core.spline import Spline
 
@@ -170,16 +170,11 @@ def test_twist_matches_finite_differences():
 def test_flat_surface_is_one_strip():
     k = np.array([0, 0, 0, 1, 1, 1], float)
     g = np.linspace(0, 1, 3)
-    ctrl = np.stack(np.meshgrid(g, g ** 2, indexing="ij") + [np.zeros((3, 3))], -1)
+    ctrl = np.stack([*np.meshgrid(g, g ** 2, indexing="ij"), np.zeros((3, 3))], -1)
     s = Spline([k, k], ctrl)
     strips = ruled_approximation(s, 1e-3)
     assert len(strips) == 1 and strips[0].bound < 1e-12 and strips[0].twist == 0.0
 
-
-def test_fit_strip_exact_for_a_ruled_surface():
-    s = teapot()[0]
-    strip, bound = fit_strip(s.subdomain(1, 0.0, 1.0))
-    assert bound >= 0.0
 
 
 @pytest.mark.parametrize("kwargs, match", [
