@@ -22,6 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.layout import ruled_approximation, sphere  # noqa: E402
+from core.layout.unroll import unroll  # noqa: E402
 from core.samples import teapot  # noqa: E402
 
 IRIT_STRIPS = {"sphere": (16, 32, 3.6), "teapot rim and body": (28, 64, 0.11)}
@@ -78,6 +79,17 @@ def main():
         for split in ("curvature", "middle", "greedy"):
             for direction in ("v", "u"):
                 strips_row(name, surfaces, tol, direction, split, args.repeat)
+    print("unrolling (Fig. 5.12), chord tolerance = the layout tolerance; IRIT: sphere 256 "
+          "triangles in 3.7 ms")
+    for name, surfaces, tol in cases:
+        for direction in ("v", "u"):
+            strips = [ruled_approximation(s, tol, direction, "middle") for s in surfaces]
+            ms, pieces = median_ms(lambda: [p for i, st in enumerate(strips)
+                                            for p in unroll(st, tol, i)], args.repeat)
+            tris = sum(len(p.triangles) for p in pieces)
+            print(f"  {name:22s} dir {direction}: {len(pieces):3d} pieces, {tris:5d} triangles,"
+                  f" chord bound {max(p.chord_bound for p in pieces):.4f}, worst edge error "
+                  f"{max(p.edge_error for p in pieces):.1e}, {ms:8.2f} ms")
     pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in pot])
     tol = 0.01 * float(np.linalg.norm(pts.max(0) - pts.min(0)))
     print(f"whole teapot at 1 % of the diagonal ({tol:.4f}): target < 200 ms")

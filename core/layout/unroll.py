@@ -1,0 +1,200 @@
+"""Unrolling ruled strips onto the plane (thesis 5.3.1, Fig. 5.12).
+
+Each strip's rails are refined identically (``core.layout.refine``), each quad
+A_k A_k+1 B_k+1 B_k is split along its shorter diagonal, and the 2n triangles are laid out
+preserving every edge length. The layout is vectorised: at each base-rail vertex A_k the
+triangle angles (atan2(‖a × b‖, a · b), stable for thin and degenerate triangles) give the
+angle α_k from A_k→A_k+1 to A_k→B_k and β_k from A_k→B_k to A_k→A_k-1, so the rail turns by
+π - α_k - β_k (a cumulative sum gives every edge direction) and B_k sits at ‖A_k B_k‖ along
+θ_k + α_k. Every triangle then has two sides and their included angle from 3-D, so it is
+congruent to its 3-D triangle: edge lengths are kept up to rounding. The base rail is the
+one without zero-length edges (a pole collapses one rail to a point: the strip is a fan).
+
+A strip whose outline crosses itself on the plane is split at a ruling in the middle of
+its parameter range, recursively (a locally injective map of a disk whose boundary is
+simple is injective, so a simple outline means no overlap).
+"""
+import numpy as np
+
+from .refine import refine_rails
+
+
+class FlatPiece:
+    """One unrolled strip (or part of one).
+
+    points3d (2m, 3): rail A then rail B (the strip's C1 and C2) at the common parameters;
+    points2d (2m, 2): the same vertices on the plane; triangles (T, 3): indices into both;
+    outline: vertex indices of the boundary loop (A forward, B backward, counter-clockwise);
+    params (m,): the rail parameters; strip: the RuledStrip; surface_index: the source
+    surface; chord_bound: proven distance between the smooth strip and the triangles;
+    edge_error: the worst relative edge-length change (rounding only)."""
+
+    def __init__(self, points3d, points2d, triangles, params, strip, surface_index,
+                 chord_bound):
+        self.points3d = points3d
+        self.points2d = points2d
+        self.triangles = triangles
+        self.params = params
+        self.strip = strip
+        self.surface_index = surface_index
+        self.chord_bound = float(chord_bound)
+        self.outline = outline_indices(points2d, len(params))
+        self.edge_error = edge_length_error(points3d, points2d, triangles)
+
+    @property
+    def count(self):
+        return len(self.params)
+
+    def area2d(self):
+        return triangle_areas(self.points2d, self.triangles).sum()
+
+    def area3d(self):
+        return triangle_areas(self.points3d, self.triangles).sum()
+
+
+def outline_indices(points2d, m):
+    """Boundary loop A_0 .. A_m-1, B_m-1 .. B_0 without repeated vertices (a collapsed
+    rail, a pole, contributes one vertex)."""
+    loop = np.concatenate([np.arange(m), np.arange(2 * m - 1, m - 1, -1)])
+    pts = points2d[loop]
+    size = max(float(np.ptp(pts, axis=0).max()), 1e-300)
+    keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=-1) > 1e-12 * size
+    return loop[keep]
+
+
+def triangle_areas(points, triangles):
+    a, b, c = (points[triangles[:, i]] for i in range(3))
+    if points.shape[1] == 2:
+        return 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=-1)
+
+
+def _edges(triangles):
+    return np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+
+
+def edge_length_error(points3d, points2d, triangles):
+    """max over triangle edges of |ℓ_2D - ℓ_3D| / ℓ_3D (edges of positive length)."""
+    e = _edges(triangles)
+    l3 = np.linalg.norm(points3d[e[:, 0]] - points3d[e[:, 1]], axis=-1)
+    l2 = np.linalg.norm(points2d[e[:, 0]] - points2d[e[:, 1]], axis=-1)
+    scale = max(float(l3.max()), 1e-300) if l3.size else 1.0
+    keep = l3 > 1e-12 * scale
+    if not keep.any():
+        return 0.0
+    return float(np.max(np.abs(l2[keep] - l3[keep]) / l3[keep]))
+
+
+def _angle(apex, p, q):
+    """Unsigned angle p-apex-q, rows (n, 3); 0 where a side has zero length."""
+    a, b = p - apex, q - apex
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("ij,ij->i", a, b))
+
+
+def triangulate(A, B):
+    """Triangles of the quads between rails A, B (m, 3) along the shorter diagonal:
+    ``(triangles (2(m-1), 3) into [A; B], diagonal (m-1,) bool: True for A_k B_k+1)``."""
+    m = len(A)
+    k = np.arange(m - 1)
+    diag = (np.linalg.norm(A[:-1] - B[1:], axis=-1) <= np.linalg.norm(A[1:] - B[:-1], axis=-1))
+    a0, a1, b0, b1 = k, k + 1, m + k, m + k + 1
+    t1 = np.where(diag[:, None], np.stack([a0, a1, b1], 1), np.stack([a0, a1, b0], 1))
+    t2 = np.where(diag[:, None], np.stack([a0, b1, b0], 1), np.stack([a1, b1, b0], 1))
+    return np.stack([t1, t2], 1).reshape(-1, 3), diag
+
+
+def layout(A, B, diag):
+    """Planar positions (A2, B2) of rails A, B (m, 3) with quads split as ``diag`` says,
+    rail A from the origin along +x, B on its left (see the module docstring)."""
+    m = len(A)
+    a0, a1, b0, b1 = A[:-1], A[1:], B[:-1], B[1:]
+    # α_k (k < m - 1): angle at A_k inside quad k between A_k B_k and A_k A_k+1
+    alpha = np.where(diag, _angle(a0, b0, b1) + _angle(a0, b1, a1), _angle(a0, b0, a1))
+    # β_k (k >= 1): angle at A_k inside quad k - 1 between A_k A_k-1 and A_k B_k
+    beta = np.where(diag, _angle(a1, a0, b1), _angle(a1, a0, b0) + _angle(a1, b0, b1))
+    turn = np.pi - alpha[1:] - beta[:-1]
+    theta = np.concatenate([[0.0], np.cumsum(turn)])  # direction of A_k A_k+1
+    length = np.linalg.norm(a1 - a0, axis=-1)
+    steps = length[:, None] * np.stack([np.cos(theta), np.sin(theta)], 1)
+    A2 = np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+    phi = np.concatenate([theta + alpha, [theta[-1] + np.pi - beta[-1]]])  # A_k B_k
+    ruling = np.linalg.norm(B - A, axis=-1)
+    B2 = A2 + ruling[:, None] * np.stack([np.cos(phi), np.sin(phi)], 1)
+    return A2, B2
+
+
+def _segments_cross(loop):
+    """True when the closed polygon ``loop`` (n, 2) has two non-adjacent edges that cross
+    or touch (zero-length edges dropped first)."""
+    keep = np.linalg.norm(loop - np.roll(loop, 1, axis=0), axis=-1) > 1e-12 * max(
+        float(np.ptp(loop, axis=0).max()), 1e-300)
+    loop = loop[keep]
+    n = len(loop)
+    if n < 4:
+        return False
+    p, q = loop, np.roll(loop, -1, axis=0)
+    i, j = np.triu_indices(n, 2)
+    ok = (j - i) % n != n - 1  # not adjacent through the closing edge
+    i, j = i[ok], j[ok]
+
+    def orient(a, b, c):
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+    d1 = orient(p[i], q[i], p[j])
+    d2 = orient(p[i], q[i], q[j])
+    d3 = orient(p[j], q[j], p[i])
+    d4 = orient(p[j], q[j], q[i])
+    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
+
+
+def _base_rail_ok(rail):
+    lengths = np.linalg.norm(np.diff(rail, axis=0), axis=-1)
+    return bool(np.all(lengths > 1e-12 * max(float(lengths.max()), 1e-300)))
+
+
+def unroll_quads(A, B):
+    """Triangles and planar vertices of the strip between rails A, B (m, 3):
+    ``(points2d (2m, 2), triangles)``; raises ValueError if both rails have zero-length
+    edges (no base rail to lay out from)."""
+    triangles, diag = triangulate(A, B)
+    if _base_rail_ok(A):
+        A2, B2 = layout(A, B, diag)
+    elif _base_rail_ok(B):
+        # lay out from B: swapping the rails mirrors the strip, so mirror back (y -> -y)
+        B2, A2 = layout(B, A, ~diag)
+        A2, B2 = A2 * [1.0, -1.0], B2 * [1.0, -1.0]
+    else:
+        raise ValueError("strip: both rails have zero-length edges; it cannot be unrolled")
+    for rail3, rail2 in ((A, A2), (B, B2)):  # a collapsed rail is one point on paper too
+        if np.all(rail3 == rail3[:1]):
+            rail2[:] = rail2.mean(axis=0)
+    return np.concatenate([A2, B2]), triangles
+
+
+def _pieces_of(A, B, params, bound, strip, surface_index, lo, hi, out):
+    points2d, triangles = unroll_quads(A[lo:hi + 1], B[lo:hi + 1])
+    m = hi - lo + 1
+    outline = points2d[outline_indices(points2d, m)]
+    if hi - lo >= 2 and _segments_cross(outline):
+        mid = (lo + hi) // 2
+        _pieces_of(A, B, params, bound, strip, surface_index, lo, mid, out)
+        _pieces_of(A, B, params, bound, strip, surface_index, mid, hi, out)
+        return
+    points3d = np.concatenate([A[lo:hi + 1], B[lo:hi + 1]])
+    out.append(FlatPiece(points3d, points2d, triangles, params[lo:hi + 1], strip,
+                         surface_index, float(bound[lo:hi].max())))
+
+
+def unroll(strips, chord_tol, surface_index=0):
+    """Flat pieces of one surface's strips (in span order, as ``ruled_approximation``
+    returns them): rails refined identically within ``chord_tol`` (shared seams), each
+    strip unrolled, split where it would overlap itself."""
+    if not strips:
+        return []
+    rails = [strips[0].rails[0]] + [strip.rails[1] for strip in strips]
+    params, points, bound = refine_rails(rails, chord_tol)
+    pieces = []
+    for index, strip in enumerate(strips):
+        _pieces_of(points[index], points[index + 1], params, bound, strip, surface_index,
+                   0, len(params) - 1, pieces)
+    return pieces
