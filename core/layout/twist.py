@@ -21,6 +21,8 @@ from ..spline import Spline
 # A numerator whose coefficients are this small relative to |C1'| |D| |C2'| is zero:
 # the strip is developable up to rounding.
 DEVELOPABLE_RTOL = 1e-10
+# max σ² is enclosed to this fraction of its largest coefficient (an upper bound).
+TWIST_RTOL = 1e-4
 
 
 def _lift(curve, axis_knots):
@@ -62,6 +64,9 @@ def ruled_twist(rail1, rail2):
     num2 = _lift(numerator, np.array([0.0, 1.0]))
     try:
         sigma2 = divide(multiply(num2, num2), normsq)
-        return math.sqrt(max(float(extrema(sigma2, tol=None).hi), 0.0))
+        coefs = sigma2.coefs[..., 0] / sigma2.coefs[..., -1]
+        # the guaranteed upper end, within TWIST_RTOL of the attained maximum of σ²
+        tol = TWIST_RTOL * max(float(np.abs(coefs).max()), 1e-300)
+        return math.sqrt(max(float(extrema(sigma2, tol=tol).hi), 0.0))
     except ValueError:  # the ruling normal vanishes somewhere: σ is unbounded there
         return math.inf

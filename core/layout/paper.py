@@ -1,0 +1,232 @@
+"""The paper-craft pipeline (thesis 5.3): surfaces → ruled strips (Alg. 5.2) → flat
+pieces (Fig. 5.12) → seams, tabs (Fig. 5.14), labels → pages (packed by shape).
+
+Lengths on paper are mm; ``scale`` is mm per scene unit, or ``size`` fits the model's
+largest bounding-box side to that many mm. Page geometry is in mm with the origin at the
+page's lower left corner (PDF's convention; the SVG writer flips y).
+"""
+import math
+
+import numpy as np
+
+from .. import planar
+from .pack import Packer, page_size, rotate
+from .ruled import ruled_approximation
+from .seams import find_seams
+from .tabs import tab_section, trim
+from .unroll import FlatPiece, triangle_areas, unroll_quads
+
+DIRECTIONS = ("u", "v", "auto")
+LABEL_SIZE = 3.0  # mm, text height of piece numbers and seam labels
+
+
+class Page:
+    """One sheet: ``width``, ``height``, ``margin`` (mm), ``scale`` (mm per unit),
+    ``number`` (1-based), and its drawing in page mm: ``cuts`` (outer loops of each piece
+    with its tabs), ``pieces`` and ``tabs`` (loops), ``folds`` (tab hinge polylines),
+    ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
+    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page)."""
+
+    def __init__(self, number, width, height, margin, scale):
+        self.number, self.width, self.height = number, width, height
+        self.margin, self.scale = margin, scale
+        self.cuts, self.pieces, self.tabs, self.folds, self.labels = [], [], [], [], []
+        self.placed = []
+
+
+class PaperLayout:
+    """Result of :func:`paper_layout`: ``pages``, ``strips`` (per surface), ``pieces``
+    (FlatPiece, numbered 1.. in this order), ``seams`` (SeamSide list), ``scale``, and the
+    figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
+    |σ|), ``chord_bound``, ``edge_error``, ``directions`` (per surface)."""
+
+    def __init__(self, **fields):
+        self.__dict__.update(fields)
+
+    @property
+    def strip_count(self):
+        return sum(len(s) for s in self.strips)
+
+
+def _check_lengths(margin, tab_width, gap):
+    for name, value in (("margin", margin), ("tab_width", tab_width), ("gap", gap)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be a length >= 0 mm, got {value!r}")
+
+
+def model_extent(surfaces):
+    pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in surfaces])
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def _strips(surface, tol, direction, split):
+    if direction != "auto":
+        return direction, ruled_approximation(surface, tol, direction, split)
+    by_dir = {d: ruled_approximation(surface, tol, d, split) for d in ("v", "u")}
+    best = min(by_dir, key=lambda d: (len(by_dir[d]), d != "v"))
+    return best, by_dir[best]
+
+
+def split_piece(piece):
+    """The piece cut at the ruling in the middle of its parameter range (two pieces)."""
+    m = piece.count
+    if m < 3:
+        return None
+    A, B = piece.points3d[:m], piece.points3d[m:]
+    mid = (m - 1) // 2
+    out = []
+    for lo, hi in ((0, mid), (mid, m - 1)):
+        pts2, tris = unroll_quads(A[lo:hi + 1], B[lo:hi + 1])
+        out.append(FlatPiece(np.concatenate([A[lo:hi + 1], B[lo:hi + 1]]), pts2, tris,
+                             piece.params[lo:hi + 1], piece.strip, piece.surface_index,
+                             piece.chord_bound))
+    return out
+
+
+def _section(points):
+    return planar.non_zero([points])
+
+
+def _label_point(piece2d, triangles):
+    """A point well inside the piece: the centroid of its largest triangle."""
+    areas = triangle_areas(piece2d, triangles)
+    t = triangles[int(np.argmax(areas))]
+    return piece2d[t].mean(axis=0)
+
+
+def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
+                 margin=10.0, tabs=True, tab_width=5.0, chord_tol=None, split="curvature",
+                 gap=2.0):
+    """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages.
+
+    ``tol``: the proven ruled-approximation tolerance (scene units); ``chord_tol``: the
+    triangulation tolerance (default ``tol``); ``direction``: 'u', 'v' or 'auto' (per
+    surface, the one giving fewer strips); ``scale`` mm per scene unit or ``size`` mm for
+    the model's largest side (default: fit 150 mm); ``page``: 'A4', 'Letter', 'A3' or
+    (width, height) mm; ``margin``, ``tab_width``, ``gap`` in mm."""
+    surfaces = list(surfaces)
+    if not surfaces:
+        raise ValueError("surfaces: nothing to lay out")
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
+    _check_lengths(margin, tab_width, gap)
+    width, height = page_size(page)
+    if width <= 2 * margin or height <= 2 * margin:
+        raise ValueError(f"margin {margin} mm leaves no printable area on a {width} x {height}"
+                         " mm page")
+    lo, hi = model_extent(surfaces)
+    extent = float(np.max(hi - lo))
+    if scale is not None and size is not None:
+        raise ValueError("give scale (mm per unit) or size (mm), not both")
+    if scale is None:
+        size = 150.0 if size is None else size
+        if not (math.isfinite(size) and size > 0):
+            raise ValueError(f"size must be a positive length in mm, got {size!r}")
+        scale = size / max(extent, 1e-300)
+    if not (math.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale must be positive mm per unit, got {scale!r}")
+    chord_tol = tol if chord_tol is None else chord_tol
+
+    from .unroll import unroll
+    strips, directions, pieces = [], [], []
+    for index, surface in enumerate(surfaces):
+        d, st = _strips(surface, tol, direction, split)
+        strips.append(st), directions.append(d)
+        pieces += unroll(st, chord_tol, index)
+
+    # pieces larger than the printable area are split along a ruling
+    area_w, area_h = width - 2 * margin, height - 2 * margin
+    packer = Packer(area_w, area_h, gap)
+    allowance = tab_width if tabs else 0.0
+    queue, fitted = list(pieces), []
+    while queue:
+        piece = queue.pop(0)
+        grown = planar.offset(_section(piece.points2d[piece.outline] * scale), allowance,
+                              "miter")
+        if packer.fits_empty(grown):
+            fitted.append(piece)
+            continue
+        halves = split_piece(piece)
+        if halves is None:
+            dims = np.sort(np.ptp(piece.points2d * scale, axis=0) + 2 * allowance + gap)
+            largest = scale * min(min(area_w, area_h) / dims[0], max(area_w, area_h) / dims[1])
+            raise ValueError(f"a piece does not fit the printable {area_w:g} x {area_h:g} mm "
+                             f"at {scale:g} mm per unit; the largest scale that fits is about "
+                             f"{0.95 * largest:.4g} mm per unit")
+        queue[:0] = halves
+    pieces = fitted
+
+    seams = find_seams(pieces, float(np.linalg.norm(hi - lo)))
+    by_piece = {}
+    for side in seams:
+        by_piece.setdefault(side.piece, []).append(side)
+
+    units = []
+    for p, piece in enumerate(pieces):
+        flat = piece.points2d * scale
+        loop = flat[piece.outline]
+        section = _section(loop)
+        tab_list, folds = [], []
+        if tabs and tab_width > 0:
+            for side in by_piece.get(p, []):
+                if side.tab:
+                    chain = flat[side.vertices]
+                    tab_list.append(tab_section(chain, tab_width, section))
+                    folds.append(chain)
+        unit = planar.union([section] + tab_list)
+        units.append((p, flat, loop, section, tab_list, folds, unit))
+
+    pages = []
+    order = sorted(range(len(units)), key=lambda i: -units[i][6].area())
+    placement = {}
+    for i in order:
+        where = packer.place(units[i][6])
+        if where is None:  # cannot happen: every piece was checked against an empty page
+            raise ValueError("packing: a piece does not fit an empty page")
+        placement[i] = where
+    for n in range(len(packer.pages)):
+        pages.append(Page(n + 1, width, height, margin, scale))
+
+    def move(points, angle, offset):
+        return rotate(np.asarray(points, dtype=float), angle) + np.asarray(offset) + margin
+
+    page_tabs = {n: [] for n in range(len(pages))}
+    for i in range(len(units)):
+        p, flat, loop, section, tab_list, folds, unit = units[i]
+        n, angle, offset = placement[i]
+        sheet = pages[n]
+        sheet.placed.append((p + 1, angle, offset))
+        sheet.pieces.append(move(loop, angle, offset))
+        sheet.folds += [move(c, angle, offset) for c in folds]
+        moved_tabs = [t.rotate(math.degrees(angle)).translate(
+            (offset[0] + margin, offset[1] + margin)) for t in tab_list]
+        page_tabs[n] += moved_tabs
+        number_at = move(_label_point(flat, pieces[p].triangles)[None], angle, offset)[0]
+        sheet.labels.append((str(p + 1), float(number_at[0]), float(number_at[1]),
+                             LABEL_SIZE, "piece"))
+        for side in by_piece.get(p, []):
+            chain = move(flat[side.vertices], angle, offset)
+            mid = len(chain) // 2
+            a, b = chain[max(mid - 1, 0)], chain[min(mid, len(chain) - 1)]
+            if len(chain) % 2 == 0 or mid == 0:
+                at = 0.5 * (a + b)
+            else:
+                at = chain[mid]
+            d = b - a
+            inward = np.array([-d[1], d[0]]) / max(np.linalg.norm(d), 1e-300)
+            at = at + 1.2 * LABEL_SIZE * inward
+            sheet.labels.append((f"S{side.seam}", float(at[0]), float(at[1]),
+                                 0.7 * LABEL_SIZE, "seam"))
+    for n, sheet in enumerate(pages):
+        sections = [_section(loop) for loop in sheet.pieces]
+        trimmed = trim(sections, page_tabs[n])
+        sheet.tabs = [loop for t in trimmed for loop in planar.polygons(t)]
+        sheet.cuts = [loop for loop in planar.polygons(planar.union(sections + trimmed))]
+
+    all_strips = [s for st in strips for s in st]
+    return PaperLayout(
+        pages=pages, strips=strips, pieces=pieces, seams=seams, scale=scale,
+        directions=directions, bound=max(s.bound for s in all_strips),
+        twist=max(s.twist for s in all_strips),
+        chord_bound=max(p.chord_bound for p in pieces),
+        edge_error=max(p.edge_error for p in pieces))
