@@ -2,11 +2,19 @@
 tolerance, unrolled flat, tabbed, packed onto pages and written as SVG or PDF.
 
 One module per concept: ``ruled`` (Alg. 5.2, eq. 5.5, 5.7), ``twist`` (Lemma 5.1),
-``shapes`` (the sphere of Fig. 5.11).
+``refine`` (identical rail refinement within a chord bound), ``unroll`` (Fig. 5.12),
+``seams`` and ``tabs`` (Fig. 5.14), ``pack`` (pages, shapes not boxes), ``paper`` (the
+pipeline), ``drawing`` / ``svg`` / ``pdf`` (true-scale writers), ``shapes`` (the sphere of
+Fig. 5.11).
 """
+from .paper import Page, PaperLayout, paper_layout
+from .pdf import pdf_bytes, write_pdf
 from .ruled import RuledStrip, c1_breaks, fit_strip, ruled_approximation
 from .shapes import sphere
+from .svg import svg_text, write_svg
 from .twist import ruled_twist
+from .unroll import FlatPiece, unroll
 
-__all__ = ["RuledStrip", "c1_breaks", "fit_strip", "ruled_approximation", "sphere",
-           "ruled_twist"]
+__all__ = ["Page", "PaperLayout", "paper_layout", "pdf_bytes", "write_pdf", "RuledStrip",
+           "c1_breaks", "fit_strip", "ruled_approximation", "sphere", "svg_text",
+           "write_svg", "ruled_twist", "FlatPiece", "unroll"]

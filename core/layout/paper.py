@@ -18,6 +18,7 @@ from .unroll import FlatPiece, triangle_areas, unroll_quads
 
 DIRECTIONS = ("u", "v", "auto")
 LABEL_SIZE = 3.0  # mm, text height of piece numbers and seam labels
+FOOTER = 9.0  # mm above the bottom margin kept for the calibration bar and the scale
 
 
 class Page:
@@ -25,7 +26,8 @@ class Page:
     ``number`` (1-based), and its drawing in page mm: ``cuts`` (outer loops of each piece
     with its tabs), ``pieces`` and ``tabs`` (loops), ``folds`` (tab hinge polylines),
     ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
-    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page)."""
+    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page). Pieces stay
+    inside the margins and above a footer of ``FOOTER`` mm (the calibration bar)."""
 
     def __init__(self, number, width, height, margin, scale):
         self.number, self.width, self.height = number, width, height
@@ -83,6 +85,18 @@ def split_piece(piece):
     return out
 
 
+def canonical(loop):
+    """The loop counter-clockwise from its lowest-then-leftmost vertex (ties within 1 nm
+    broken by x), so the output does not depend on where a manifold3d version starts."""
+    loop = np.asarray(loop, dtype=float)
+    x, y = loop[:, 0], loop[:, 1]
+    if np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) < 0:
+        loop = loop[::-1]
+    key = np.round(loop, 6)
+    start = int(np.lexsort((key[:, 0], key[:, 1]))[0])
+    return np.roll(loop, -start, axis=0)
+
+
 def _section(points):
     return planar.non_zero([points])
 
@@ -111,7 +125,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
     _check_lengths(margin, tab_width, gap)
     width, height = page_size(page)
-    if width <= 2 * margin or height <= 2 * margin:
+    if width <= 2 * margin + 20.0 or height <= 2 * margin + FOOTER + 10.0:
         raise ValueError(f"margin {margin} mm leaves no printable area on a {width} x {height}"
                          " mm page")
     lo, hi = model_extent(surfaces)
@@ -135,7 +149,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         pieces += unroll(st, chord_tol, index)
 
     # pieces larger than the printable area are split along a ruling
-    area_w, area_h = width - 2 * margin, height - 2 * margin
+    area_w, area_h = width - 2 * margin, height - 2 * margin - FOOTER
     packer = Packer(area_w, area_h, gap)
     allowance = tab_width if tabs else 0.0
     queue, fitted = list(pieces), []
@@ -187,8 +201,10 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     for n in range(len(packer.pages)):
         pages.append(Page(n + 1, width, height, margin, scale))
 
+    origin = np.array([margin, margin + FOOTER])
+
     def move(points, angle, offset):
-        return rotate(np.asarray(points, dtype=float), angle) + np.asarray(offset) + margin
+        return rotate(np.asarray(points, dtype=float), angle) + np.asarray(offset) + origin
 
     page_tabs = {n: [] for n in range(len(pages))}
     for i in range(len(units)):
@@ -199,7 +215,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         sheet.pieces.append(move(loop, angle, offset))
         sheet.folds += [move(c, angle, offset) for c in folds]
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
-            (offset[0] + margin, offset[1] + margin)) for t in tab_list]
+            (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs
         number_at = move(_label_point(flat, pieces[p].triangles)[None], angle, offset)[0]
         sheet.labels.append((str(p + 1), float(number_at[0]), float(number_at[1]),
@@ -220,8 +236,8 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     for n, sheet in enumerate(pages):
         sections = [_section(loop) for loop in sheet.pieces]
         trimmed = trim(sections, page_tabs[n])
-        sheet.tabs = [loop for t in trimmed for loop in planar.polygons(t)]
-        sheet.cuts = [loop for loop in planar.polygons(planar.union(sections + trimmed))]
+        sheet.tabs = [canonical(loop) for t in trimmed for loop in planar.polygons(t)]
+        sheet.cuts = [canonical(loop) for loop in planar.polygons(planar.union(sections + trimmed))]
 
     all_strips = [s for st in strips for s in st]
     return PaperLayout(

@@ -9,7 +9,7 @@ from shapely.ops import unary_union
 
 from core.layout import sphere
 from core.layout.pack import Packer, page_size, scanline_fill
-from core.layout.paper import paper_layout
+from core.layout.paper import FOOTER, paper_layout
 from core.samples import teapot
 from core import planar
 
@@ -21,7 +21,7 @@ def _check_pages(layout):
             assert shape.is_valid
         for a, b in itertools.combinations(shapes, 2):
             assert a.intersection(b).area <= 1e-6
-        inner = box(page.margin, page.margin, page.width - page.margin,
+        inner = box(page.margin, page.margin + FOOTER, page.width - page.margin,
                     page.height - page.margin).buffer(1e-6)
         assert unary_union(shapes).within(inner)
         # every piece has its number, every seam side its label
