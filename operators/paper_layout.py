@@ -1,0 +1,398 @@
+"""Paper craft (thesis 5.3): ``freeform.paper_layout``, ``freeform.export_layout`` and the
+CLI subcommand ``layout``.
+
+Reads the selected NURBS surfaces in world space, approximates them by ruled strips within
+the tolerance (Alg. 5.2, ``core.layout``), unrolls, tabs and packs them onto pages, and
+writes into the "Freeform" collection: one flat mesh per page beside the model (pieces as
+faces, the tab hinges marked as seams, tabs in their own material, labels as text objects
+parented to the page), and each strip in 3-D as its own mesh coloured by its twist |σ|
+(Lemma 5.1), so the user sees where the paper will crease most. Lengths on paper are mm;
+the sheets are drawn in the scene at the model's scale (mm / scale). The export operator
+and ``layout --pdf/--svg`` write true-scale files. Sources are never modified.
+"""
+from pathlib import Path
+
+import numpy as np
+
+import bpy
+
+from ..core import colormap
+from ..core.layout import paper_layout, write_pdf, write_svg
+from . import cli, convert, results
+from .progress import Progress
+
+KIND_PAGE = "paper_page"
+KIND_STRIP = "paper_strip"
+DIRECTIONS = (('V', "V", "Rulings along v: strips are v-intervals"),
+              ('U', "U", "Rulings along u: strips are u-intervals"),
+              ('AUTO', "Auto", "Per surface, the direction giving fewer strips"))
+PAGES = (('A4', "A4", "210 x 297 mm"), ('LETTER', "Letter", "8.5 x 11 in"),
+         ('A3', "A3", "297 x 420 mm"), ('CUSTOM', "Custom", "Page width and height below"))
+SIZING = (('SIZE', "Fit Size", "The model's largest side becomes Size mm"),
+          ('SCALE', "Scale", "Scale mm per scene unit"))
+PAGE_GAP = 20.0  # mm between sheets laid out in the scene
+
+
+class LayoutFailure(ValueError):
+    """The layout could not be made; the message says why (one line)."""
+
+
+class LayoutOptions:
+    """Everything ``run_layout`` needs, independent of where it came from."""
+
+    def __init__(self, tolerance, direction='V', sizing='SIZE', size=150.0, scale=10.0,
+                 page='A4', page_width=210.0, page_height=297.0, margin=10.0, tabs=True,
+                 tab_width=5.0, chord_tolerance=0.0):
+        self.tolerance, self.direction = tolerance, direction
+        self.sizing, self.size, self.scale = sizing, size, scale
+        self.page, self.page_width, self.page_height = page, page_width, page_height
+        self.margin, self.tabs, self.tab_width = margin, tabs, tab_width
+        self.chord_tolerance = chord_tolerance
+
+    def core_arguments(self):
+        page = (self.page_width, self.page_height) if self.page == 'CUSTOM' else self.page
+        return dict(tol=self.tolerance, direction=self.direction.lower(),
+                    scale=self.scale if self.sizing == 'SCALE' else None,
+                    size=self.size if self.sizing == 'SIZE' else None, page=page,
+                    margin=self.margin, tabs=self.tabs, tab_width=self.tab_width,
+                    chord_tol=self.chord_tolerance if self.chord_tolerance > 0 else None)
+
+
+def surfaces_of(objects):
+    """``(surfaces, names, warnings)``: every NURBS surface spline in world space."""
+    found, warnings = convert.collect_splines(objects, world=True)
+    surfaces, names = [], []
+    for obj in objects:
+        if obj.type != 'SURFACE':
+            warnings.append(f"{obj.name}: not a NURBS surface, skipped")
+    for obj, splines in found:
+        if obj.type != 'SURFACE':
+            continue
+        for spline in splines:
+            if spline.nvar == 2:
+                surfaces.append(spline)
+                names.append(obj.name)
+    return surfaces, names, warnings
+
+
+def compute_layout(objects, options):
+    surfaces, names, warnings = surfaces_of(objects)
+    if not surfaces:
+        raise LayoutFailure("no NURBS surface to lay out" + (
+            f" ({warnings[0]})" if warnings else ""))
+    if not options.tolerance > 0:
+        raise LayoutFailure(f"tolerance must be positive, got {options.tolerance}")
+    try:
+        layout = paper_layout(surfaces, **options.core_arguments())
+    except ValueError as error:
+        raise LayoutFailure(str(error)) from None
+    return layout, names, warnings
+
+
+def _material(name, color):
+    mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    mat.diffuse_color = (*color, 1.0)
+    return mat
+
+
+def _page_mesh(name, page, unit, origin):
+    """Flat mesh of one page in scene units: piece faces (material 0), tab faces
+    (material 1), the page border as loose edges; fold edges marked as seams."""
+    loops = [(p, 0) for p in page.pieces] + [(t, 1) for t in page.tabs]
+    verts, faces, mats = [], [], []
+    for loop, mat in loops:
+        start = len(verts)
+        verts += [tuple(v) for v in loop]
+        faces.append(list(range(start, start + len(loop))))
+        mats.append(mat)
+    start = len(verts)
+    verts += [(0, 0), (page.width, 0), (page.width, page.height), (0, page.height)]
+    edges = [(start + i, start + (i + 1) % 4) for i in range(4)]
+    co = (np.array(verts, dtype=float) * unit + origin[None, :2])
+    co = np.column_stack([co, np.full(len(co), origin[2])])
+    me = bpy.data.meshes.new(name)
+    me.from_pydata(co.tolist(), edges, faces)
+    me.update(calc_edges=True)
+    if mats:
+        me.polygons.foreach_set("material_index", np.array(mats, dtype=np.int32))
+    me.materials.append(_material("Freeform Paper", (0.93, 0.91, 0.86)))
+    me.materials.append(_material("Freeform Paper Tab", (0.55, 0.65, 0.85)))
+    hinge = {tuple(np.round(p, 6)) for fold in page.folds for p in fold}
+    seam = np.zeros(len(me.edges), dtype=bool)
+    rounded = [tuple(np.round(v, 6)) for v in verts]
+    for i, edge in enumerate(me.edges):
+        a, b = edge.vertices
+        seam[i] = a < start and b < start and rounded[a] in hinge and rounded[b] in hinge
+    me.edges.foreach_set("use_seam", seam)
+    return me
+
+
+def _label_objects(name, page, unit, origin, collection):
+    """Text objects of the page's labels, just above the sheet."""
+    made = []
+    for text, x, y, size, kind in page.labels:
+        curve = bpy.data.curves.new(f"{name} {kind} {text}", 'FONT')
+        curve.body = text
+        curve.size = size * unit
+        curve.align_x, curve.align_y = 'CENTER', 'CENTER'
+        ob = bpy.data.objects.new(curve.name, curve)
+        ob.location = (origin[0] + x * unit, origin[1] + y * unit,
+                       origin[2] + 1e-4 * page.height * unit)
+        collection.objects.link(ob)
+        made.append(ob)
+    return made
+
+
+def _strip_object(name, piece, twist, worst):
+    pts = piece.points3d
+    me = bpy.data.meshes.new(name)
+    me.from_pydata(pts.tolist(), [], piece.triangles.tolist())
+    me.update(calc_edges=True)
+    rgb = colormap.ramp(np.array([twist / worst if worst > 0 else 0.0]))[0]
+    attr = me.color_attributes.new("twist", 'FLOAT_COLOR', 'POINT')
+    attr.data.foreach_set("color", np.tile([*rgb, 1.0], len(pts)).astype(np.float32))
+    ob = bpy.data.objects.new(name, me)
+    ob.color = (*colormap.linear_to_srgb(rgb), 1.0)
+    ob["freeform_twist"] = float(twist)
+    return ob
+
+
+def write_layout(context, layout, names, label):
+    """Write the pages and strips into "Freeform" (replacing an earlier layout of
+    ``label``); returns the page objects."""
+    scene = context.scene
+    collection = results.result_collection(scene)
+    for kind in (KIND_PAGE, KIND_STRIP):
+        results.remove_results(scene, label, kind)
+    unit = 1.0 / layout.scale  # scene units per mm
+    lo = np.min([p.points3d.min(axis=0) for p in layout.pieces], axis=0)
+    hi = np.max([p.points3d.max(axis=0) for p in layout.pieces], axis=0)
+    pages = []
+    x = hi[0] + PAGE_GAP * unit
+    for page in layout.pages:
+        name = f"{label} page {page.number}"
+        origin = np.array([x, lo[1], lo[2]])
+        ob = bpy.data.objects.new(name, _page_mesh(name, page, unit, origin))
+        collection.objects.link(ob)
+        ob["freeform_source"], ob["freeform_kind"] = label, f"{KIND_PAGE}_{page.number}"
+        ob["freeform_scale_mm_per_unit"] = float(layout.scale)
+        for text in _label_objects(name, page, unit, origin, collection):
+            text["freeform_source"], text["freeform_kind"] = label, f"{KIND_PAGE}_label"
+        pages.append(ob)
+        x += (page.width + PAGE_GAP) * unit
+    for number, piece in enumerate(layout.pieces, 1):
+        strip = piece.strip
+        ob = _strip_object(f"{label} strip {number}", piece, strip.twist, layout.twist)
+        collection.objects.link(ob)
+        ob["freeform_source"], ob["freeform_kind"] = label, f"{KIND_STRIP}_{number}"
+        ob["freeform_bound"] = float(strip.bound)
+        ob["freeform_surface"] = names[piece.surface_index]
+    return pages
+
+
+def summary_line(layout, tolerance):
+    return (f"{layout.strip_count} strips, {len(layout.pieces)} pieces on "
+            f"{len(layout.pages)} page(s); bound {layout.bound:.3g} <= tolerance "
+            f"{tolerance:.3g}, worst twist {layout.twist:.3g}, scale "
+            f"{layout.scale:.4g} mm per unit")
+
+
+def run_layout(context, objects, options, label="Paper Layout"):
+    """Compute and write; returns ``(layout, page objects, warnings)``. Nothing is
+    written when the layout fails (``LayoutFailure``)."""
+    with Progress("paper layout", 2, context=context) as progress:
+        layout, names, warnings = compute_layout(objects, options)
+        progress.step("strips, pieces, pages")
+        pages = write_layout(context, layout, names, label)
+        progress.step("sheets")
+    return layout, pages, warnings
+
+
+class _LayoutProperties:
+    tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=0.01, min=1e-9, precision=5, subtype='DISTANCE',
+        unit='LENGTH', description="Proven bound on the distance between the surface and "
+                                   "its ruled strips, in scene units")
+    direction: bpy.props.EnumProperty(name="Rulings", items=DIRECTIONS, default='V')
+    sizing: bpy.props.EnumProperty(name="Sizing", items=SIZING, default='SIZE')
+    size: bpy.props.FloatProperty(name="Size (mm)", default=150.0, min=1.0,
+                                  description="The model's largest side on paper, mm")
+    scale: bpy.props.FloatProperty(name="Scale (mm/unit)", default=10.0, min=1e-6,
+                                   description="mm on paper per scene unit")
+    page: bpy.props.EnumProperty(name="Page", items=PAGES, default='A4')
+    page_width: bpy.props.FloatProperty(name="Page Width (mm)", default=210.0, min=20.0)
+    page_height: bpy.props.FloatProperty(name="Page Height (mm)", default=297.0, min=20.0)
+    margin: bpy.props.FloatProperty(name="Margin (mm)", default=10.0, min=0.0)
+    tabs: bpy.props.BoolProperty(name="Tabs", default=True, description="Glue tabs on seams")
+    tab_width: bpy.props.FloatProperty(name="Tab Width (mm)", default=5.0, min=0.0)
+    chord_tolerance: bpy.props.FloatProperty(
+        name="Chord Tolerance", default=0.0, min=0.0, precision=5, subtype='DISTANCE',
+        unit='LENGTH', description="Triangulation bound in scene units (0: the tolerance)")
+
+    def layout_options(self):
+        return LayoutOptions(self.tolerance, self.direction, self.sizing, self.size,
+                             self.scale, self.page, self.page_width, self.page_height,
+                             self.margin, self.tabs, self.tab_width, self.chord_tolerance)
+
+
+def _surfaces_selected(context):
+    return any(o.type == 'SURFACE' for o in context.selected_objects)
+
+
+class FREEFORM_OT_paper_layout(_LayoutProperties, bpy.types.Operator):
+    """Lay the selected NURBS surfaces out as paper strips within a proven tolerance"""
+    bl_idname = "freeform.paper_layout"
+    bl_label = "Paper Layout"
+    bl_options = {'REGISTER', 'UNDO'}
+    freeform_icon = 'MOD_UVPROJECT'
+
+    @classmethod
+    def poll(cls, context):
+        return _surfaces_selected(context)
+
+    def execute(self, context):
+        try:
+            layout, _, warnings = run_layout(context, list(context.selected_objects),
+                                             self.layout_options())
+        except LayoutFailure as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        for text in warnings:
+            self.report({'WARNING'}, text)
+        self.report({'INFO'}, summary_line(layout, self.tolerance))
+        return {'FINISHED'}
+
+
+class FREEFORM_OT_export_layout(_LayoutProperties, bpy.types.Operator):
+    """Write the paper layout of the selected NURBS surfaces as PDF or SVG at true scale"""
+    bl_idname = "freeform.export_layout"
+    bl_label = "Export Paper Layout"
+    bl_options = {'REGISTER'}
+    freeform_icon = 'EXPORT'
+
+    filepath: bpy.props.StringProperty(subtype='FILE_PATH', default="layout.pdf")
+    file_format: bpy.props.EnumProperty(
+        name="Format", default='PDF',
+        items=(('PDF', "PDF", "One file, one page per sheet"),
+               ('SVG', "SVG", "One file per sheet, beside the chosen path")))
+    filter_glob: bpy.props.StringProperty(default="*.pdf;*.svg", options={'HIDDEN'})
+
+    @classmethod
+    def poll(cls, context):
+        return _surfaces_selected(context)
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {'RUNNING_MODAL'}
+
+    def execute(self, context):
+        try:
+            layout, _, warnings = compute_layout(list(context.selected_objects), self.layout_options())
+            path = Path(bpy.path.abspath(self.filepath))
+            if self.file_format == 'PDF':
+                written = [write_pdf(layout.pages, path.with_suffix(".pdf"))]
+            else:
+                written = write_svg(layout.pages, path.parent, path.stem)
+        except (LayoutFailure, ValueError, OSError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        for text in warnings:
+            self.report({'WARNING'}, text)
+        self.report({'INFO'}, f"wrote {', '.join(p.name for p in written)}: "
+                              + summary_line(layout, self.tolerance))
+        return {'FINISHED'}
+
+
+# ------------------------------------------------------------------------ CLI
+def _arguments(parser):
+    parser.add_argument("--tolerance", type=float, required=True,
+                        help="proven strip tolerance, scene units")
+    parser.add_argument("--direction", type=str.upper, choices=["U", "V", "AUTO"], default="V")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--scale", type=float, default=None, help="mm on paper per scene unit")
+    group.add_argument("--size", type=float, default=None,
+                       help="the model's largest side on paper, mm (default 150)")
+    parser.add_argument("--page", default="A4",
+                        help="A4, Letter, A3 or WIDTHxHEIGHT in mm (default A4)")
+    parser.add_argument("--margin", type=float, default=10.0, help="page margin, mm")
+    parser.add_argument("--tabs", dest="tabs", action="store_true", default=True)
+    parser.add_argument("--no-tabs", dest="tabs", action="store_false")
+    parser.add_argument("--tab-width", type=float, default=5.0, help="tab width, mm")
+    parser.add_argument("--chord-tolerance", type=float, default=0.0,
+                        help="triangulation bound, scene units (default: the tolerance)")
+    parser.add_argument("--objects", nargs="+", metavar="NAME",
+                        help="surface objects (default: every NURBS surface)")
+    parser.add_argument("--files", nargs="+", metavar="PATH",
+                        help=".blend files or folders of them, laid out one after another")
+    parser.add_argument("--pdf", default=None, metavar="FILE", help="write the sheets here")
+    parser.add_argument("--svg", default=None, metavar="DIR", help="one SVG per sheet here")
+    parser.add_argument("--out", default=None, help="save the result .blend here")
+
+
+def _page_option(text):
+    key = text.upper()
+    if key in ("A4", "LETTER", "A3"):
+        return key, 210.0, 297.0
+    try:
+        width, height = (float(x) for x in key.split("X"))
+    except ValueError:
+        raise cli.CommandError(f"--page must be A4, Letter, A3 or WIDTHxHEIGHT, got {text!r}")
+    return 'CUSTOM', width, height
+
+
+def _command(args):
+    from .analyze import _blend_files
+
+    page, width, height = _page_option(args.page)
+    options = LayoutOptions(args.tolerance, args.direction,
+                            'SCALE' if args.scale is not None else 'SIZE',
+                            args.size if args.size is not None else 150.0,
+                            args.scale if args.scale is not None else 1.0, page, width, height,
+                            args.margin, args.tabs, args.tab_width, args.chord_tolerance)
+    files = _blend_files(args.files) if args.files else [None]
+    for path in files:
+        if path is not None:
+            try:
+                bpy.ops.wm.open_mainfile(filepath=str(path))
+            except RuntimeError as error:
+                raise cli.CommandError(f"cannot open {str(path)!r}: {error}") from None
+        scene = bpy.context.scene
+        if args.objects:
+            missing = [n for n in args.objects if n not in bpy.data.objects]
+            if missing:
+                raise cli.CommandError(f"no object named {', '.join(map(repr, missing))}")
+            objects = [bpy.data.objects[n] for n in args.objects]
+        else:
+            freeform = results.result_collection(scene)
+            objects = [o for o in scene.objects if o.type == 'SURFACE'
+                       and o.name not in freeform.objects]
+        stem = Path(path).stem if path is not None else "layout"
+        try:
+            layout, _, warnings = run_layout(bpy.context, objects, options)
+        except LayoutFailure as error:
+            raise cli.CommandError(f"{path or 'scene'}: {error}") from None
+        for text in warnings:
+            print(f"freeform: warning: {text}")
+        print(f"freeform: {summary_line(layout, options.tolerance)}", flush=True)
+        try:
+            if args.pdf:
+                pdf = Path(args.pdf)
+                if len(files) > 1:
+                    pdf = pdf.with_name(f"{pdf.stem}_{stem}{pdf.suffix or '.pdf'}")
+                print(f"freeform: wrote {write_pdf(layout.pages, pdf)}")
+            if args.svg:
+                for item in write_svg(layout.pages, Path(args.svg), stem):
+                    print(f"freeform: wrote {item}")
+        except (ValueError, OSError) as error:
+            raise cli.CommandError(str(error)) from None
+    if args.out:
+        bpy.ops.wm.save_as_mainfile(filepath=args.out)
+        print(f"freeform: wrote {args.out}")
+    return cli.EXIT_OK
+
+
+classes = (FREEFORM_OT_paper_layout, FREEFORM_OT_export_layout)
+cli_commands = (
+    cli.Command("layout", "paper craft: ruled strips within a proven tolerance, unrolled, "
+                "tabbed and packed; writes PDF / SVG at true scale", _arguments, _command),
+)
