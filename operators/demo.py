@@ -23,7 +23,7 @@ from mathutils import Vector
 from ..core import basis, colormap, samples
 from ..core.colormap import srgb_to_linear
 from ..ui import legend, preferences
-from . import analyze, cli, convert, demo_offset
+from . import analyze, cli, convert, demo_layout, demo_offset
 from .progress import Progress
 
 SAMPLES_COLLECTION = "Samples"
@@ -200,6 +200,7 @@ DEMO_STEPS = [
     add_converted_meshes,
     *demo_offset.DEMO_STEPS,
     *analyze.DEMO_STEPS,
+    *demo_layout.DEMO_STEPS,
 ]
 
 

@@ -97,7 +97,8 @@ def _material(name, color):
 
 def _page_mesh(name, page, unit, origin):
     """Flat mesh of one page in scene units: piece faces (material 0), tab faces
-    (material 1), the page border as loose edges; fold edges marked as seams."""
+    (material 1), the sheet itself a little below them (material 2); the tab hinges
+    (fold edges) marked as seams."""
     loops = [(p, 0) for p in page.pieces] + [(t, 1) for t in page.tabs]
     verts, faces, mats = [], [], []
     for loop, mat in loops:
@@ -107,16 +108,26 @@ def _page_mesh(name, page, unit, origin):
         mats.append(mat)
     start = len(verts)
     verts += [(0, 0), (page.width, 0), (page.width, page.height), (0, page.height)]
-    edges = [(start + i, start + (i + 1) % 4) for i in range(4)]
+    faces.append(list(range(start, start + 4)))
+    mats.append(2)
     co = (np.array(verts, dtype=float) * unit + origin[None, :2])
-    co = np.column_stack([co, np.full(len(co), origin[2])])
+    z = np.full(len(co), origin[2])
+    z[start:] -= 1e-3 * page.height * unit  # the sheet under its pieces, no z-fighting
+    co = np.column_stack([co, z])
     me = bpy.data.meshes.new(name)
-    me.from_pydata(co.tolist(), edges, faces)
+    me.from_pydata(co.tolist(), [], faces)
     me.update(calc_edges=True)
-    if mats:
-        me.polygons.foreach_set("material_index", np.array(mats, dtype=np.int32))
+    me.polygons.foreach_set("material_index", np.array(mats, dtype=np.int32))
+    # the same colours as a point attribute, for vertex-colour views (faces share no vertex)
+    point_mat = np.repeat(np.array(mats), [len(f) for f in faces])
+    rgba = np.array([(0.93, 0.91, 0.86, 1), (0.55, 0.65, 0.85, 1), (1, 1, 1, 1)])[point_mat]
+    attr = me.color_attributes.new("paper", 'FLOAT_COLOR', 'POINT')
+    attr.data.foreach_set("color", rgba.astype(np.float32).ravel())
+    me.color_attributes.active_color = attr
+    me.color_attributes.render_color_index = me.color_attributes.find("paper")
     me.materials.append(_material("Freeform Paper", (0.93, 0.91, 0.86)))
     me.materials.append(_material("Freeform Paper Tab", (0.55, 0.65, 0.85)))
+    me.materials.append(_material("Freeform Paper Sheet", (1.0, 1.0, 1.0)))
     hinge = {tuple(np.round(p, 6)) for fold in page.folds for p in fold}
     seam = np.zeros(len(me.edges), dtype=bool)
     rounded = [tuple(np.round(v, 6)) for v in verts]
@@ -151,6 +162,8 @@ def _strip_object(name, piece, twist, worst):
     rgb = colormap.ramp(np.array([twist / worst if worst > 0 else 0.0]))[0]
     attr = me.color_attributes.new("twist", 'FLOAT_COLOR', 'POINT')
     attr.data.foreach_set("color", np.tile([*rgb, 1.0], len(pts)).astype(np.float32))
+    me.color_attributes.active_color = attr
+    me.color_attributes.render_color_index = me.color_attributes.find("twist")
     ob = bpy.data.objects.new(name, me)
     ob.color = (*colormap.linear_to_srgb(rgb), 1.0)
     ob["freeform_twist"] = float(twist)

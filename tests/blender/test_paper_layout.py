@@ -55,7 +55,8 @@ def test_paper_layout_writes_sheets_and_strips(freeform):
         assert "twist" in ob.data.color_attributes and ob["freeform_bound"] <= 0.02
     page = pages[0]
     assert len(page.data.polygons) > 0 and any(e.use_seam for e in page.data.edges)
-    assert {m.name for m in page.data.materials} == {"Freeform Paper", "Freeform Paper Tab"}
+    assert {m.name for m in page.data.materials} == {"Freeform Paper", "Freeform Paper Tab",
+                                                     "Freeform Paper Sheet"}
     assert _kind("paper_page_label")
     assert np.array_equal(_points(src), before)  # the source is never changed
     # a rerun replaces the earlier layout
