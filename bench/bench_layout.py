@@ -21,8 +21,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.layout import ruled_approximation, sphere  # noqa: E402
+from core.layout import ruled_approximation, ruled_approximations, sphere  # noqa: E402
 from core.layout.unroll import unroll  # noqa: E402
+from core.layout import paper_layout, pdf_bytes  # noqa: E402
 from core.samples import teapot  # noqa: E402
 
 IRIT_STRIPS = {"sphere": (16, 32, 3.6), "teapot rim and body": (28, 64, 0.11)}
@@ -56,8 +57,7 @@ def sampled_deviation(surfaces, strips_per_surface, count=10_000):
 
 
 def strips_row(name, surfaces, tol, direction, split, repeat):
-    ms, out = median_ms(lambda: [ruled_approximation(s, tol, direction, split)
-                                 for s in surfaces], repeat)
+    ms, out = median_ms(lambda: ruled_approximations(surfaces, tol, direction, split), repeat)
     count = sum(len(strips) for strips in out)
     bound = max(strip.bound for strips in out for strip in strips)
     dev = sampled_deviation(surfaces, out)
@@ -95,6 +95,18 @@ def main():
     print(f"whole teapot at 1 % of the diagonal ({tol:.4f}): target < 200 ms")
     for split in ("curvature", "middle", "greedy"):
         strips_row("whole teapot", pot, tol, "u", split, max(1, args.repeat // 2))
+    print("end to end (strips, unrolling, seams, tabs, packing on A4, PDF): target < 2 s")
+    for name, surfaces, t, size in (("sphere", [sphere()], 0.01, 100.0),
+                                    ("whole teapot", pot, tol, 150.0)):
+        for split in ("curvature", "middle"):
+            ms, out = median_ms(lambda: (lambda L: (L, pdf_bytes(L.pages)))(
+                paper_layout(surfaces, t, "u" if name != "sphere" else "v", size=size,
+                             split=split)), max(1, args.repeat // 3))
+            layout, pdf = out
+            print(f"  {name:14s} split {split:9s}: {layout.strip_count} strips, "
+                  f"{len(layout.pieces)} pieces, {len(layout.pages)} pages, PDF "
+                  f"{len(pdf) // 1024} kB, bound {layout.bound:.4f}, twist {layout.twist:.3g}, "
+                  f"{ms:8.1f} ms")
 
 
 if __name__ == "__main__":

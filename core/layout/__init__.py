@@ -9,12 +9,13 @@ Fig. 5.11).
 """
 from .paper import Page, PaperLayout, paper_layout
 from .pdf import pdf_bytes, write_pdf
-from .ruled import RuledStrip, c1_breaks, fit_strip, ruled_approximation
+from .ruled import (RuledStrip, c1_breaks, fit_strip, ruled_approximation,
+                    ruled_approximations)
 from .shapes import sphere
 from .svg import svg_text, write_svg
 from .twist import ruled_twist
 from .unroll import FlatPiece, unroll
 
 __all__ = ["Page", "PaperLayout", "paper_layout", "pdf_bytes", "write_pdf", "RuledStrip",
-           "c1_breaks", "fit_strip", "ruled_approximation", "sphere", "svg_text",
-           "write_svg", "ruled_twist", "FlatPiece", "unroll"]
+           "c1_breaks", "fit_strip", "ruled_approximation", "ruled_approximations", "sphere",
+           "svg_text", "write_svg", "ruled_twist", "FlatPiece", "unroll"]

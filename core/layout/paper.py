@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import planar
 from .pack import Packer, page_size, rotate
-from .ruled import ruled_approximation
+from .ruled import ruled_approximations
 from .seams import find_seams
 from .tabs import tab_section, trim
 from .unroll import FlatPiece, triangle_areas, unroll_quads
@@ -61,12 +61,16 @@ def model_extent(surfaces):
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def _strips(surface, tol, direction, split):
+def _strips(surfaces, tol, direction, split):
+    """``(directions, strips per surface)``; 'auto' takes, per surface, the direction
+    with fewer strips (v on a tie)."""
     if direction != "auto":
-        return direction, ruled_approximation(surface, tol, direction, split)
-    by_dir = {d: ruled_approximation(surface, tol, d, split) for d in ("v", "u")}
-    best = min(by_dir, key=lambda d: (len(by_dir[d]), d != "v"))
-    return best, by_dir[best]
+        return [direction] * len(surfaces), ruled_approximations(surfaces, tol, direction,
+                                                                 split)
+    by_v = ruled_approximations(surfaces, tol, "v", split)
+    by_u = ruled_approximations(surfaces, tol, "u", split)
+    pick = ["u" if len(u) < len(v) else "v" for v, u in zip(by_v, by_u)]
+    return pick, [u if d == "u" else v for d, v, u in zip(pick, by_v, by_u)]
 
 
 def split_piece(piece):
@@ -142,11 +146,8 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     chord_tol = tol if chord_tol is None else chord_tol
 
     from .unroll import unroll
-    strips, directions, pieces = [], [], []
-    for index, surface in enumerate(surfaces):
-        d, st = _strips(surface, tol, direction, split)
-        strips.append(st), directions.append(d)
-        pieces += unroll(st, chord_tol, index)
+    directions, strips = _strips(surfaces, tol, direction, split)
+    pieces = [p for index, st in enumerate(strips) for p in unroll(st, chord_tol, index)]
 
     # pieces larger than the printable area are split along a ruling
     area_w, area_h = width - 2 * margin, height - 2 * margin - FOOTER

@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from .. import basis
+from .. import basis, bezier
 from ..algebra import add, multiply, rational, subtract
 from ..properties import normal_curvature_v
 from ..solve import extrema
@@ -120,23 +120,27 @@ def speed_emulation(points):
     """Spacing t_k of R̂'s interior columns (Fig. 5.9): per column k the t in [0, 1]
     minimising max_i ‖P_ik - P_i0 - t (P_in - P_i0)‖ (a convex function of t, so a grid
     search narrowed around its best node converges to the minimum; vectorised over the
-    columns). ``points`` (n_u, n_v, 3) Cartesian; returns (n_v,)."""
-    start, end = points[:, :1], points[:, -1:]
-    rel, ruling = points - start, end - start  # (n_u, n_v, 3), (n_u, 1, 3)
+    columns and any leading batch axes). ``points`` (..., n_u, n_v, 3) Cartesian; returns
+    (..., n_v)."""
+    start, end = points[..., :1, :], points[..., -1:, :]
+    rel, ruling = points - start, end - start  # (..., n_u, n_v, 3), (..., n_u, 1, 3)
     # ‖rel - t ruling‖² = rr - 2 t rd + t² dd: three arrays, then arithmetic per t
-    rr = np.einsum("ijc,ijc->ij", rel, rel)[..., None]
-    rd = np.einsum("ijc,ijc->ij", rel, ruling)[..., None]
-    dd = np.einsum("ijc,ijc->ij", ruling, ruling)[..., None]
-    n_v = points.shape[1]
-    lo, width = np.zeros(n_v), 1.0
+    rr = np.einsum("...c,...c->...", rel, rel)[..., None]  # (..., n_u, n_v, 1)
+    rd = np.einsum("...c,...c->...", rel, ruling)[..., None]
+    dd = np.einsum("...c,...c->...", ruling, ruling)[..., None]
+    batch = points.shape[:-3]
+    n_v = points.shape[-2]
+    lo, width = np.zeros(batch + (n_v, 1)), 1.0
     steps = np.linspace(0.0, 1.0, GRID_NODES)
     for _ in range(GRID_PASSES):
-        t = lo[:, None] + width * steps[None, :]  # (n_v, G)
-        cost = np.max(rr - 2.0 * t[None] * rd + t[None] ** 2 * dd, axis=0)
-        best = t[np.arange(n_v), np.argmin(cost, axis=1)]
+        t = lo + width * steps  # (..., n_v, G)
+        cost = np.max(rr - 2.0 * t[..., None, :, :] * rd + t[..., None, :, :] ** 2 * dd,
+                      axis=-3)  # (..., n_v, G)
+        best = np.take_along_axis(t, np.argmin(cost, axis=-1)[..., None], axis=-1)
         width *= 2.0 / (GRID_NODES - 1)
         lo = np.clip(best - 0.5 * width, 0.0, 1.0 - width)
-    best[0], best[-1] = 0.0, 1.0
+    best = best[..., 0]
+    best[..., 0], best[..., -1] = 0.0, 1.0
     return best
 
 
@@ -253,6 +257,55 @@ def fit_strip(sub, tol=None):
     return _fit_in_basis(sub, tol)
 
 
+def _bezier_fits(pieces, spans, tol):
+    """``fit_strip`` for many spans ``(piece index, v0, v1)`` of pieces that are one
+    Bezier span along v each, with one shape and one u knot vector (and polynomial or
+    with tensor-product weights), vectorised: ``(strip coefs (N, n_u, k, D), bounds
+    (N,))``. Restriction by the blossom (``bezier.split_weights``), the hull bound of
+    eq. 5.5 tightened as ``hull_bound`` does, by midpoint knots along u and a halving
+    along v, for the spans within ``REFINE_WITHIN`` of ``tol``."""
+    surface = pieces[0].surface
+    which = np.array([s[0] for s in spans], dtype=int)
+    spans = np.array([s[1:] for s in spans], dtype=float)
+    domains = np.array([p.surface.domain[1] for p in pieces])[which]
+    width = domains[:, 1] - domains[:, 0]
+    s0, s1 = (spans[:, 0] - domains[:, 0]) / width, (spans[:, 1] - domains[:, 0]) / width
+    k = surface.orders[1]
+    nets = np.stack([p.surface.coefs for p in pieces])[which]  # (N, n_u, k, D)
+    sub = np.einsum("nrj,nujd->nurd", bezier.split_weights(s0, s1, k), nets)
+    points = _cartesian(sub, surface.rational)
+    t = speed_emulation(points)  # (N, k)
+    ruled = points[:, :, :1] + t[:, None, :, None] * (points[:, :, -1:] - points[:, :, :1])
+    diff = points - ruled
+    if surface.rational:
+        w = sub[..., -1:]
+        strips = np.concatenate([ruled * w, w], -1)
+        diff = np.concatenate([diff * w, w], -1)
+    else:
+        strips = ruled
+    rational = surface.rational
+    bounds = np.sqrt(np.max(np.sum(_cartesian(diff, rational) ** 2, -1), axis=(1, 2)))
+    idx = np.nonzero((bounds > tol) & (bounds <= REFINE_WITHIN * tol))[0]
+    nets = diff[idx][:, :, None]  # (n, n_u, pieces along v, k, D)
+    u_knots, u_order = surface.knots[0], surface.orders[0]
+    for _ in range(REFINE_LEVELS):
+        if not len(idx):
+            break
+        new_u = _midpoint_knots(u_knots, u_order)
+        nets = _refine_axis(nets, u_knots, u_order, new_u, 1)
+        u_knots = new_u
+        shape = nets.shape
+        left, right = bezier.halve(nets.reshape((-1,) + shape[3:]), 0)
+        nets = np.stack([left.reshape(shape), right.reshape(shape)], axis=3)
+        nets = nets.reshape(shape[:2] + (2 * shape[2],) + shape[3:])
+        refined = np.sqrt(np.max(np.sum(_cartesian(nets, rational) ** 2, -1),
+                                 axis=(1, 2, 3)))
+        bounds[idx] = np.minimum(bounds[idx], refined)
+        keep = bounds[idx] > tol
+        idx, nets = idx[keep], nets[keep]
+    return strips, bounds
+
+
 # ------------------------------------------------------------------ splitting
 class _Piece:
     """A C¹ piece of S along v, with κ_n^v² built on first use (None where the normal
@@ -320,9 +373,49 @@ def _curvature_split(piece, lo, hi):
     return middle
 
 
+def _batchable(surface):
+    """One Bezier span along v, polynomial or with tensor-product weights."""
+    single = len(basis.breakpoints(surface.knots[1], surface.orders[1])) == 2
+    return single and (not surface.rational or _separable(surface.weights))
+
+
+def _strip_spline(piece, coefs, span):
+    k = piece.surface.orders[1]
+    knots = [piece.surface.knots[0], np.r_[np.full(k, span[0]), np.full(k, span[1])]]
+    return Spline.trusted(knots, coefs, piece.surface.rational)
+
+
+def _level_order(pieces, tol, split):
+    """Alg. 5.2 level by level for batchable pieces of one shape: every span of a level,
+    of every piece, is fitted in one vectorised call (``_bezier_fits``), the failing
+    ones split for the next level. Returns one list of (R̂, span, bound) per piece."""
+    out = [[] for _ in pieces]
+    level = [(i, *p.surface.domain[1]) for i, p in enumerate(pieces)]
+    while level:
+        coefs, bounds = _bezier_fits(pieces, level, tol)
+        following = []
+        for (i, a, b), net, bound in zip(level, coefs, bounds):
+            piece = pieces[i]
+            if bound <= tol:
+                out[i].append((_strip_spline(piece, net, (a, b)), (a, b), float(bound)))
+                continue
+            lo, hi = piece.surface.domain[1]
+            if b - a < 2 * MIN_SPAN * (hi - lo):
+                raise ValueError(f"tol {tol:g} cannot be met: the span [{a:.12g}, {b:.12g}] "
+                                 f"is still {bound:.3g} away after splitting to the limit")
+            c = _curvature_split(piece, a, b) if split == "curvature" else 0.5 * (a + b)
+            following += [(i, a, c), (i, c, b)]
+        level = following
+    for strips in out:
+        strips.sort(key=lambda item: item[1][0])
+    return out
+
+
 def _strips_of_piece(piece, tol, split):
     """Alg. 5.2 on one C¹ piece: list of (R̂, (v0, v1), bound), in v order."""
     surface = piece.surface
+    if split != "greedy" and _batchable(surface):
+        return _level_order([piece], tol, split)[0]
     lo, hi = surface.domain[1]
     min_width = MIN_SPAN * (hi - lo)
 
@@ -370,17 +463,46 @@ def ruled_approximation(surface, tol, direction="v", split="curvature"):
     the roles. ``split`` is 'curvature' (5.3.2: at κ_n^v peaks), 'middle' (Alg. 5.2) or
     'greedy' (fewest strips). Returns a list of :class:`RuledStrip` in span order, each
     with its proven ``bound`` <= ``tol``."""
-    _check(surface, tol, direction, split)
-    work = _transpose(surface) if direction == "u" else surface
-    work = work.clamped()
-    lo, hi = work.domain[1]
-    cuts = [lo, *c1_breaks(work).tolist(), hi]
-    strips = []
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        piece = _Piece(restrict(work, a, b))
-        for strip, span, bound in _strips_of_piece(piece, float(tol), split):
-            rails = (work.isocurve(1, span[0]), work.isocurve(1, span[1]))
-            if direction == "u":
+    return ruled_approximations([surface], tol, direction, split)[0]
+
+
+def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
+    """:func:`ruled_approximation` of several surfaces (a list of strip lists): the C¹
+    pieces of all of them that share a shape (e.g. the 32 bicubic patches of the teapot)
+    are split level by level together, one vectorised fit per level. ``direction`` is
+    one value or one per surface."""
+    directions = [direction] * len(surfaces) if isinstance(direction, str) else list(direction)
+    if len(directions) != len(surfaces):
+        raise ValueError(f"direction: {len(directions)} values for {len(surfaces)} surfaces")
+    pieces, owners = [], []  # owners: (surface index, work surface, direction)
+    for index, (surface, d) in enumerate(zip(surfaces, directions)):
+        _check(surface, tol, d, split)
+        work = (_transpose(surface) if d == "u" else surface).clamped()
+        lo, hi = work.domain[1]
+        cuts = [lo, *c1_breaks(work).tolist(), hi]
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            pieces.append(_Piece(restrict(work, a, b)))
+            owners.append((index, d))
+    found = [None] * len(pieces)
+    groups = {}
+    for i, piece in enumerate(pieces):
+        s = piece.surface
+        if split != "greedy" and _batchable(s):
+            key = (s.coefs.shape, s.rational, s.knots[0].tobytes())
+            groups.setdefault(key, []).append(i)
+        else:
+            found[i] = _strips_of_piece(piece, float(tol), split)
+    for members in groups.values():
+        for i, strips in zip(members, _level_order([pieces[i] for i in members], float(tol),
+                                                   split)):
+            found[i] = strips
+    out = [[] for _ in surfaces]
+    for (index, d), strips in zip(owners, found):
+        for strip, span, bound in strips:
+            # the rails are R̂'s first and last columns (clamped along v): S(·, v0), S(·, v1)
+            rails = (Spline.trusted(strip.knots[:1], strip.coefs[:, 0], strip.rational),
+                     Spline.trusted(strip.knots[:1], strip.coefs[:, -1], strip.rational))
+            if d == "u":
                 strip = _transpose(strip)
-            strips.append(RuledStrip(strip, span, bound, rails, direction, len(strips)))
-    return strips
+            out[index].append(RuledStrip(strip, span, bound, rails, d, len(out[index])))
+    return out

@@ -8,7 +8,7 @@ bands are cone frustums) and a finite-difference twist on the wavy surface.
 import numpy as np
 import pytest
 
-from core.layout import ruled_approximation, ruled_twist, sphere
+from core.layout import ruled_approximation, ruled_approximations, ruled_twist, sphere
 from core.samples import teapot, wavy_surface
 from core.spline import Spline
 
@@ -82,6 +82,17 @@ def test_teapot_rim_and_body(direction):
         _check_strips(patch, strips, 0.05)
         total += len(strips)
     assert total <= {"u": 28, "v": 64}[direction]
+
+
+def test_batched_surfaces_match_one_by_one():
+    """ruled_approximations fits the teapot's patches level by level together: the same
+    strips as one surface at a time."""
+    patches = teapot()[:8]
+    together = ruled_approximations(patches, 0.05, "u", "middle")
+    for patch, strips in zip(patches, together):
+        alone = ruled_approximation(patch, 0.05, "u", "middle")
+        assert [s.span for s in strips] == [s.span for s in alone]
+        assert np.allclose([s.bound for s in strips], [s.bound for s in alone], rtol=1e-12)
 
 
 @pytest.mark.parametrize("split", ["curvature", "middle", "greedy"])
