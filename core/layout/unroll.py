@@ -133,18 +133,18 @@ def _segments_cross(loop):
     if n < 4:
         return False
     p, q = loop, np.roll(loop, -1, axis=0)
+    e = q - p
+
+    def side(points):
+        """side[i, j] = orient(p_i, q_i, points_j) = e_i × points_j - e_i × p_i."""
+        return (np.outer(e[:, 0], points[:, 1]) - np.outer(e[:, 1], points[:, 0])
+                - (e[:, 0] * p[:, 1] - e[:, 1] * p[:, 0])[:, None])
+
+    d_start, d_end = side(p), side(q)  # edge i against the ends of edge j
+    crossing = (d_start * d_end < 0) & (d_start.T * d_end.T < 0)
     i, j = np.triu_indices(n, 2)
-    ok = (j - i) % n != n - 1  # not adjacent through the closing edge
-    i, j = i[ok], j[ok]
-
-    def orient(a, b, c):
-        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-
-    d1 = orient(p[i], q[i], p[j])
-    d2 = orient(p[i], q[i], q[j])
-    d3 = orient(p[j], q[j], p[i])
-    d4 = orient(p[j], q[j], q[i])
-    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
+    ok = (j - i) % n != n - 1  # adjacent through the closing edge
+    return bool(np.any(crossing[i[ok], j[ok]]))
 
 
 def _base_rail_ok(rail):
