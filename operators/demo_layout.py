@@ -35,7 +35,7 @@ def _layout_step(run, name, objects, options, label):
              f" worst twist {layout.twist:.3g}")
     run.add_view(f"{name}_strips", strips, title=title)
     labels = [ob for ob in bpy.data.objects if ob.get("freeform_source") == label
-              and ob.get("freeform_kind") == "paper_page_label"]
+              and "_label_" in str(ob.get("freeform_kind", ""))]
     run.add_view(f"{name}_sheets", pages + labels, direction=TOP, after=write_files,
                  title=f"{len(layout.pages)} sheet(s), scale {layout.scale:.3g} mm per unit")
 

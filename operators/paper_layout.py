@@ -189,8 +189,10 @@ def write_layout(context, layout, names, label):
         collection.objects.link(ob)
         ob["freeform_source"], ob["freeform_kind"] = label, f"{KIND_PAGE}_{page.number}"
         ob["freeform_scale_mm_per_unit"] = float(layout.scale)
-        for text in _label_objects(name, page, unit, origin, collection):
-            text["freeform_source"], text["freeform_kind"] = label, f"{KIND_PAGE}_label"
+        for i, text in enumerate(_label_objects(name, page, unit, origin, collection)):
+            # one result per (source, kind): each label its own kind
+            text["freeform_source"] = label
+            text["freeform_kind"] = f"{KIND_PAGE}_{page.number}_label_{i}"
         pages.append(ob)
         x += (page.width + PAGE_GAP) * unit
     for number, piece in enumerate(layout.pieces, 1):
@@ -300,7 +302,8 @@ class FREEFORM_OT_export_layout(_LayoutProperties, bpy.types.Operator):
 
     def execute(self, context):
         try:
-            layout, _, warnings = compute_layout(list(context.selected_objects), self.layout_options())
+            layout, _, warnings = compute_layout(list(context.selected_objects),
+                                                 self.layout_options())
             path = Path(bpy.path.abspath(self.filepath))
             if self.file_format == 'PDF':
                 written = [write_pdf(layout.pages, path.with_suffix(".pdf"))]

@@ -14,7 +14,7 @@ from .pack import Packer, page_size, rotate
 from .ruled import ruled_approximations
 from .seams import find_seams
 from .tabs import tab_section, trim
-from .unroll import FlatPiece, triangle_areas, unroll_quads
+from .unroll import FlatPiece, triangle_areas, unroll, unroll_quads
 
 DIRECTIONS = ("u", "v", "auto")
 LABEL_SIZE = 3.0  # mm, text height of piece numbers and seam labels
@@ -145,7 +145,6 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         raise ValueError(f"scale must be positive mm per unit, got {scale!r}")
     chord_tol = tol if chord_tol is None else chord_tol
 
-    from .unroll import unroll
     directions, strips = _strips(surfaces, tol, direction, split)
     pieces = [p for index, st in enumerate(strips) for p in unroll(st, chord_tol, index)]
 

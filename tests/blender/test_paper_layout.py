@@ -43,6 +43,7 @@ def test_paper_layout_writes_sheets_and_strips(freeform):
     _select_only(src)
     assert bpy.ops.freeform.paper_layout(tolerance=0.02, size=100.0) == {'FINISHED'}
     pages = [ob for ob in _kind("paper_page_") if ob.type == 'MESH']
+    labels = [ob for ob in _kind("paper_page_") if ob.type == 'FONT']
     strips = _kind("paper_strip")
     assert pages and strips
     assert all(ob.users_collection[0].name == "Freeform" for ob in pages + strips)
@@ -57,7 +58,7 @@ def test_paper_layout_writes_sheets_and_strips(freeform):
     assert len(page.data.polygons) > 0 and any(e.use_seam for e in page.data.edges)
     assert {m.name for m in page.data.materials} == {"Freeform Paper", "Freeform Paper Tab",
                                                      "Freeform Paper Sheet"}
-    assert _kind("paper_page_label")
+    assert labels and len({ob["freeform_kind"] for ob in labels}) == len(labels)
     assert np.array_equal(_points(src), before)  # the source is never changed
     # a rerun replaces the earlier layout
     count = len(bpy.data.objects)
