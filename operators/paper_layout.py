@@ -365,6 +365,10 @@ def _command(args):
                             args.size if args.size is not None else 150.0,
                             args.scale if args.scale is not None else 1.0, page, width, height,
                             args.margin, args.tabs, args.tab_width, args.chord_tolerance)
+    for folder, option in ((Path(args.pdf).parent if args.pdf else None, "--pdf"),
+                           (Path(args.svg) if args.svg else None, "--svg")):
+        if folder is not None and not folder.is_dir():  # check before writing anything
+            raise cli.CommandError(f"{option}: no folder {str(folder)!r}")
     files = _blend_files(args.files) if args.files else [None]
     for path in files:
         if path is not None:
