@@ -42,12 +42,13 @@ class LayoutOptions:
 
     def __init__(self, tolerance, direction='V', sizing='SIZE', size=150.0, scale=10.0,
                  page='A4', page_width=210.0, page_height=297.0, margin=10.0, tabs=True,
-                 tab_width=5.0, chord_tolerance=0.0):
+                 tab_width=5.0, chord_tolerance=0.0, rulings=False):
         self.tolerance, self.direction = tolerance, direction
         self.sizing, self.size, self.scale = sizing, size, scale
         self.page, self.page_width, self.page_height = page, page_width, page_height
         self.margin, self.tabs, self.tab_width = margin, tabs, tab_width
         self.chord_tolerance = chord_tolerance
+        self.rulings = rulings
 
     def core_arguments(self):
         page = (self.page_width, self.page_height) if self.page == 'CUSTOM' else self.page
@@ -55,7 +56,8 @@ class LayoutOptions:
                     scale=self.scale if self.sizing == 'SCALE' else None,
                     size=self.size if self.sizing == 'SIZE' else None, page=page,
                     margin=self.margin, tabs=self.tabs, tab_width=self.tab_width,
-                    chord_tol=self.chord_tolerance if self.chord_tolerance > 0 else None)
+                    chord_tol=self.chord_tolerance if self.chord_tolerance > 0 else None,
+                    rulings=self.rulings)
 
 
 def surfaces_of(objects):
@@ -206,10 +208,15 @@ def write_layout(context, layout, names, label):
 
 
 def summary_line(layout, tolerance):
-    return (f"{layout.strip_count} strips, {len(layout.pieces)} pieces on "
+    line = (f"{layout.strip_count} strips, {len(layout.pieces)} pieces on "
             f"{len(layout.pages)} page(s); bound {layout.bound:.3g} <= tolerance "
             f"{tolerance:.3g}, worst twist {layout.twist:.3g}, scale "
             f"{layout.scale:.4g} mm per unit")
+    if layout.rulings is not None:
+        found = sum(kind != "none" for kind in layout.rulings)
+        line += (f"; {found} of {len(layout.rulings)} strips have developable rulings "
+                 "(isoparametric rulings used)")
+    return line
 
 
 def run_layout(context, objects, options, label="Paper Layout"):
@@ -243,11 +250,16 @@ class _LayoutProperties:
     chord_tolerance: bpy.props.FloatProperty(
         name="Chord Tolerance", default=0.0, min=0.0, precision=5, subtype='DISTANCE',
         unit='LENGTH', description="Triangulation bound in scene units (0: the tolerance)")
+    rulings: bpy.props.BoolProperty(
+        name="Developable Rulings", default=False,
+        description="Also look for developable ruling correspondences per strip and report "
+                    "them (the layout keeps the isoparametric rulings, whose bound is proven)")
 
     def layout_options(self):
         return LayoutOptions(self.tolerance, self.direction, self.sizing, self.size,
                              self.scale, self.page, self.page_width, self.page_height,
-                             self.margin, self.tabs, self.tab_width, self.chord_tolerance)
+                             self.margin, self.tabs, self.tab_width, self.chord_tolerance,
+                             self.rulings)
 
 
 def _surfaces_selected(context):
@@ -336,6 +348,8 @@ def _arguments(parser):
     parser.add_argument("--tab-width", type=float, default=5.0, help="tab width, mm")
     parser.add_argument("--chord-tolerance", type=float, default=0.0,
                         help="triangulation bound, scene units (default: the tolerance)")
+    parser.add_argument("--rulings", action="store_true",
+                        help="report developable ruling correspondences per strip")
     parser.add_argument("--objects", nargs="+", metavar="NAME",
                         help="surface objects (default: every NURBS surface)")
     parser.add_argument("--files", nargs="+", metavar="PATH",
@@ -364,7 +378,8 @@ def _command(args):
                             'SCALE' if args.scale is not None else 'SIZE',
                             args.size if args.size is not None else 150.0,
                             args.scale if args.scale is not None else 1.0, page, width, height,
-                            args.margin, args.tabs, args.tab_width, args.chord_tolerance)
+                            args.margin, args.tabs, args.tab_width, args.chord_tolerance,
+                            args.rulings)
     for folder, option in ((Path(args.pdf).parent if args.pdf else None, "--pdf"),
                            (Path(args.svg) if args.svg else None, "--svg")):
         if folder is not None and not folder.is_dir():  # check before writing anything

@@ -2,6 +2,7 @@
 tolerance, unrolled flat, tabbed, packed onto pages and written as SVG or PDF.
 
 One module per concept: ``ruled`` (Alg. 5.2, eq. 5.5, 5.7), ``twist`` (Lemma 5.1),
+``rulings`` (developable ruling correspondences, the zero set of det(C1', C2', C2 - C1)),
 ``refine`` (identical rail refinement within a chord bound), ``unroll`` (Fig. 5.12),
 ``seams`` and ``tabs`` (Fig. 5.14), ``pack`` (pages, shapes not boxes), ``paper`` (the
 pipeline), ``drawing`` / ``svg`` / ``pdf`` (true-scale writers), ``shapes`` (the sphere of
@@ -11,6 +12,7 @@ from .paper import Page, PaperLayout, paper_layout
 from .pdf import pdf_bytes, write_pdf
 from .ruled import (RuledStrip, c1_breaks, fit_strip, ruled_approximation,
                     ruled_approximations)
+from .rulings import Rulings, developable_rulings
 from .shapes import sphere
 from .svg import svg_text, write_svg
 from .twist import ruled_twist
@@ -18,4 +20,5 @@ from .unroll import FlatPiece, unroll
 
 __all__ = ["Page", "PaperLayout", "paper_layout", "pdf_bytes", "write_pdf", "RuledStrip",
            "c1_breaks", "fit_strip", "ruled_approximation", "ruled_approximations", "sphere",
-           "svg_text", "write_svg", "ruled_twist", "FlatPiece", "unroll"]
+           "svg_text", "write_svg", "ruled_twist", "FlatPiece", "unroll", "Rulings",
+           "developable_rulings"]

@@ -40,7 +40,8 @@ class PaperLayout:
     """Result of :func:`paper_layout`: ``pages``, ``strips`` (per surface), ``pieces``
     (FlatPiece, numbered 1.. in this order), ``seams`` (SeamSide list), ``scale``, and the
     figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
-    |σ|), ``chord_bound``, ``edge_error``, ``directions`` (per surface)."""
+    |σ|), ``chord_bound``, ``edge_error``, ``directions`` (per surface), ``rulings`` (per
+    strip, when asked: whether a developable ruling correspondence exists)."""
 
     def __init__(self, **fields):
         self.__dict__.update(fields)
@@ -114,14 +115,17 @@ def _label_point(piece2d, triangles):
 
 def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                  margin=10.0, tabs=True, tab_width=5.0, chord_tol=None, split="curvature",
-                 gap=2.0):
+                 gap=2.0, rulings=False):
     """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages.
 
     ``tol``: the proven ruled-approximation tolerance (scene units); ``chord_tol``: the
     triangulation tolerance (default ``tol``); ``direction``: 'u', 'v' or 'auto' (per
     surface, the one giving fewer strips); ``scale`` mm per scene unit or ``size`` mm for
     the model's largest side (default: fit 150 mm); ``page``: 'A4', 'Letter', 'A3' or
-    (width, height) mm; ``margin``, ``tab_width``, ``gap`` in mm."""
+    (width, height) mm; ``margin``, ``tab_width``, ``gap`` in mm. ``rulings``: also look
+    for developable ruling correspondences (``core.layout.rulings``) and report per strip
+    in ``PaperLayout.rulings`` ('developable', 'flat' or 'none'); the layout itself keeps
+    the isoparametric rulings, whose bound is proven."""
     surfaces = list(surfaces)
     if not surfaces:
         raise ValueError("surfaces: nothing to lay out")
@@ -240,7 +244,9 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         sheet.cuts = [canonical(loop) for loop in planar.polygons(planar.union(sections + trimmed))]
 
     all_strips = [s for st in strips for s in st]
+    found = [s.developable_rulings().kind for s in all_strips] if rulings else None
     return PaperLayout(
+        rulings=found,
         pages=pages, strips=strips, pieces=pieces, seams=seams, scale=scale,
         directions=directions, bound=max(s.bound for s in all_strips),
         twist=max(s.twist for s in all_strips),

@@ -38,6 +38,7 @@ from ..algebra import add, multiply, rational, subtract
 from ..properties import normal_curvature_v
 from ..solve import extrema
 from ..spline import Spline
+from .rulings import developable_rulings
 from .twist import ruled_twist
 
 SPLITS = ("curvature", "middle", "greedy")
@@ -64,6 +65,7 @@ class RuledStrip:
     bound: proven max distance between S over the span and the strip, both ways;
     rails: (C1, C2), the boundary isocurves S(·, v0), S(·, v1) as exact curves;
     twist: max |σ| (Lemma 5.1), 0 for a developable strip (computed on first use);
+    developable_rulings(): whether another ruling correspondence is developable;
     index: the position of the strip in its surface's sequence."""
 
     def __init__(self, surface, span, bound, rails, direction, index=0):
@@ -80,6 +82,14 @@ class RuledStrip:
         if self._twist is None:
             self._twist = ruled_twist(*self.rails)
         return self._twist
+
+    def developable_rulings(self):
+        """The developable ruling correspondence between the rails if one runs across
+        (``core.layout.rulings``); the strip itself keeps the isoparametric rulings, whose
+        bound is proven."""
+        if getattr(self, "_rulings", None) is None:
+            self._rulings = developable_rulings(*self.rails)
+        return self._rulings
 
     def __repr__(self):
         return (f"<RuledStrip {self.direction} span=({self.span[0]:.6g}, {self.span[1]:.6g})"

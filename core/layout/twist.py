@@ -64,6 +64,8 @@ def ruled_twist(rail1, rail2):
     num2 = _lift(numerator, np.array([0.0, 1.0]))
     try:
         sigma2 = divide(multiply(num2, num2), normsq)
+        if not np.all(sigma2.coefs[..., -1] > 0):
+            return math.inf  # the ruling normal vanishes somewhere: σ is unbounded there
         coefs = sigma2.coefs[..., 0] / sigma2.coefs[..., -1]
         # the guaranteed upper end, within TWIST_RTOL of the attained maximum of σ²
         tol = TWIST_RTOL * max(float(np.abs(coefs).max()), 1e-300)

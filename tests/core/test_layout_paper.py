@@ -49,6 +49,14 @@ def test_sphere_on_a3():
         assert lengths[0] == pytest.approx(lengths[1], rel=1e-9)
 
 
+def test_rulings_are_reported_per_strip():
+    layout = paper_layout([sphere()], 0.05, size=80.0, rulings=True)
+    # bands are cone frustums (developable along their meridians); the pole caps are fans
+    # from a point, where F vanishes identically (any correspondence is developable)
+    kinds = layout.rulings
+    assert kinds[0] == kinds[-1] == "flat" and set(kinds[1:-1]) == {"developable"}
+
+
 def test_teapot_on_letter_without_tabs():
     layout = paper_layout(teapot()[:6], 0.05, direction="auto", size=120.0, page="Letter",
                           tabs=False)

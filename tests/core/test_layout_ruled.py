@@ -199,3 +199,44 @@ def test_bad_input(kwargs, match):
 def test_not_a_surface():
     with pytest.raises(ValueError, match="surface"):
         ruled_approximation(sphere().isocurve(0, 0.3), 0.1)
+
+
+def test_developable_rulings_of_a_reparametrised_cylinder():
+    """Rails (u, 0, u²) and (φ, 1, φ²) with φ(w) = (w + w²) / 2: a parabolic cylinder,
+    developable along C1(u) -- C2(w) with φ(w) = u, twisted along w = u."""
+    from core import bezier
+    from core.layout.rulings import developable_rulings
+
+    k2, k4 = np.r_[[0.0] * 3, [1.0] * 3], np.r_[[0.0] * 5, [1.0] * 5]
+    rail1 = Spline(k2, np.array([[0, 0, 0], [0.5, 0, 0], [1, 0, 1]], float))  # (u, 0, u²)
+    w = np.linspace(0, 1, 5)
+    phi = 0.5 * (w + w ** 2)
+    basis5 = bezier.bernstein(5, w)  # order 5: the quartic's Bernstein basis at w
+    rail2 = Spline(k4, np.linalg.solve(basis5, np.stack([phi, np.ones(5), phi ** 2], 1)))
+    t = np.linspace(0, 1, 11)
+    p = 0.5 * (t + t ** 2)
+    assert np.allclose(rail2(t), np.stack([p, np.ones_like(t), p ** 2], 1))
+    assert ruled_twist(rail1, rail2) > 0.01
+    rulings = developable_rulings(rail1, rail2)
+    assert rulings.kind == "developable"
+    u, ww = rulings.uw[:, 0], rulings.uw[:, 1]
+    assert np.abs(ww - 0.5 * (np.sqrt(1 + 8 * u) - 1)).max() < 1e-6
+
+
+def test_developable_rulings_none_and_flat():
+    from core.layout.rulings import developable_rulings
+
+    k = np.array([0, 0, 1, 1], float)
+    saddle = Spline([k, k], np.array([[[0, 0, 0], [0, 1, 0]], [[1, 0, 0], [1, 1, 1]]], float))
+    (strip,) = ruled_approximation(saddle, 1e-6, "v")
+    assert strip.developable_rulings().kind == "none"  # det = -1 everywhere
+    flat = Spline([k, k], np.array([[[0, 0, 0], [0, 1, 0]], [[1, 0, 0], [2, 1, 0]]], float))
+    (strip,) = ruled_approximation(flat, 1e-6, "v")
+    assert strip.developable_rulings().kind == "flat"
+
+
+def test_sphere_bands_are_developable_along_their_rulings():
+    strips = ruled_approximation(sphere(), 0.01)
+    band = strips[5].developable_rulings()
+    assert band.kind == "developable"
+    assert np.abs(band.uw[:, 0] - band.uw[:, 1]).max() < 1e-6  # the meridians themselves
