@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.layout import ruled_approximation, ruled_approximations, sphere  # noqa: E402
-from core.layout.unroll import unroll  # noqa: E402
+from core.layout.unrolling import unroll  # noqa: E402
 from core.layout import paper_layout, pdf_bytes  # noqa: E402
 from core.samples import teapot  # noqa: E402
 

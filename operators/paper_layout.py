@@ -9,6 +9,11 @@ parented to the page), and each strip in 3-D as its own mesh coloured by its twi
 (Lemma 5.1), so the user sees where the paper will crease most. Lengths on paper are mm;
 the sheets are drawn in the scene at the model's scale (mm / scale). The export operator
 and ``layout --pdf/--svg`` write true-scale files. Sources are never modified.
+
+Demo steps (thesis Fig. 5.11): the unit sphere and the teapot as ruled strips within a
+proven tolerance, rendered in 3-D (coloured by twist) and as sheets, and written as
+``sphere_layout.pdf`` / ``teapot_layout.pdf`` with one SVG per sheet beside the renders
+(by the sheets view's ``after`` hook, so ``--no-render`` skips the files).
 """
 from pathlib import Path
 
@@ -16,9 +21,12 @@ import numpy as np
 
 import bpy
 
+from mathutils import Vector
+
 from ..core import colormap
-from ..core.layout import paper_layout, write_pdf, write_svg
+from ..core.layout import paper_layout, sphere, write_pdf, write_svg
 from . import cli, convert, results
+from .demo_scene import SAMPLES_COLLECTION
 from .progress import Progress
 
 KIND_PAGE = "paper_page"
@@ -371,8 +379,6 @@ def _page_option(text):
 
 
 def _command(args):
-    from .analyze import _blend_files
-
     page, width, height = _page_option(args.page)
     options = LayoutOptions(args.tolerance, args.direction,
                             'SCALE' if args.scale is not None else 'SIZE',
@@ -384,7 +390,7 @@ def _command(args):
                            (Path(args.svg) if args.svg else None, "--svg")):
         if folder is not None and not folder.is_dir():  # check before writing anything
             raise cli.CommandError(f"{option}: no folder {str(folder)!r}")
-    files = _blend_files(args.files) if args.files else [None]
+    files = cli.blend_files(args.files) if args.files else [None]
     for path in files:
         if path is not None:
             try:
@@ -431,3 +437,55 @@ cli_commands = (
     cli.Command("layout", "paper craft: ruled strips within a proven tolerance, unrolled, "
                 "tabbed and packed; writes PDF / SVG at true scale", _arguments, _command),
 )
+
+
+# ----------------------------------------------------------------------- demo
+SPHERE_TOLERANCE = 0.01  # Fig. 5.11 and the peer's figure: 1 % of the radius
+TEAPOT_TOLERANCE_OF_DIAGONAL = 0.01
+TOP = Vector((0.0, -0.08, 1.0)).normalized()
+
+
+def _layout_step(run, name, objects, options, label):
+    layout, names, warnings = compute_layout(objects, options)
+    pages = write_layout(run.context, layout, names, label)
+    strips = [ob for ob in bpy.data.objects if ob.get("freeform_source") == label
+              and str(ob.get("freeform_kind", "")).startswith("paper_strip")]
+    run.summary[f"{name}_layout"] = {
+        "strips": layout.strip_count, "pieces": len(layout.pieces), "pages": len(layout.pages),
+        "bound": layout.bound, "tolerance": options.tolerance, "twist": layout.twist,
+        "chord_bound": layout.chord_bound, "edge_error": layout.edge_error,
+        "scale_mm_per_unit": layout.scale, "warnings": warnings}
+
+    def write_files(path):
+        pdf = write_pdf(layout.pages, path.with_name(f"{name}_layout.pdf"))
+        return [pdf, *write_svg(layout.pages, path.parent, f"{name}_layout")]
+
+    title = (f"{layout.strip_count} strips, bound {layout.bound:.3g} <= {options.tolerance:.3g},"
+             f" worst twist {layout.twist:.3g}")
+    run.add_view(f"{name}_strips", strips, title=title)
+    labels = [ob for ob in bpy.data.objects if ob.get("freeform_source") == label
+              and "_label_" in str(ob.get("freeform_kind", ""))]
+    run.add_view(f"{name}_sheets", pages + labels, direction=TOP, after=write_files,
+                 title=f"{len(layout.pages)} sheet(s), scale {layout.scale:.3g} mm per unit")
+
+
+def sphere_layout(run):
+    """The unit sphere (9×5 rational quadratic) at 1 % of its radius, bands along v."""
+    collection = bpy.data.collections[SAMPLES_COLLECTION]
+    obj = convert.surface_object_from_spline("Sphere", [sphere()], collection=collection)
+    obj.location = (-7.0, 6.0, 1.0)
+    run.context.view_layer.update()
+    options = LayoutOptions(SPHERE_TOLERANCE, direction='V', size=100.0)
+    _layout_step(run, "sphere", [obj], options, "Sphere Layout")
+
+
+def teapot_layout(run):
+    """The teapot at 1 % of its bounding-box diagonal, the ruling direction per patch."""
+    teapot, splines = run.sources["Teapot"]
+    pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in splines])
+    tolerance = TEAPOT_TOLERANCE_OF_DIAGONAL * float(np.linalg.norm(np.ptp(pts, axis=0)))
+    options = LayoutOptions(tolerance, direction='AUTO', size=150.0)
+    _layout_step(run, "teapot", [teapot], options, "Teapot Layout")
+
+
+demo_steps = (sphere_layout, teapot_layout)

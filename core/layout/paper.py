@@ -14,7 +14,7 @@ from .pack import Packer, page_size, rotate
 from .ruled import ruled_approximations
 from .seams import find_seams
 from .tabs import tab_section, trim
-from .unroll import FlatPiece, triangle_areas, unroll, unroll_quads
+from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
 
 DIRECTIONS = ("u", "v", "auto")
 LABEL_SIZE = 3.0  # mm, text height of piece numbers and seam labels

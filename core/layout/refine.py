@@ -20,7 +20,7 @@ Everything is vectorised over rails and intervals.
 """
 import numpy as np
 
-from .. import bezier
+from ..spline import bezier
 
 MAX_LEVELS = 40
 

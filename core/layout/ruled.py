@@ -33,9 +33,9 @@ import math
 
 import numpy as np
 
-from .. import basis, bezier
+from ..spline import basis, bezier
 from ..algebra import add, multiply, rational, subtract
-from ..properties import normal_curvature_v
+from ..analysis import normal_curvature_v
 from ..solve import extrema
 from ..spline import Spline
 from .rulings import developable_rulings

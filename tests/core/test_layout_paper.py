@@ -4,7 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
-from shapely.geometry import Polygon, box
+from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
 from core.layout import sphere
@@ -92,7 +92,6 @@ def test_scanline_fill_matches_shapely():
     xs, ys = np.arange(-1, 11, 0.25) + 0.125, np.arange(-1, 11, 0.25) + 0.125
     mask = scanline_fill([loop], xs, ys)
     poly = Polygon(loop)
-    from shapely.geometry import Point
     expected = np.array([[poly.contains(Point(x, y)) for x in xs] for y in ys])
     assert np.array_equal(mask, expected)
 

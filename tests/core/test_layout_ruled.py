@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from core.layout import ruled_approximation, ruled_approximations, ruled_twist, sphere
+from core.layout.rulings import developable_rulings
 from core.samples import teapot, wavy_surface
-from core.spline import Spline
+from core.spline import Spline, bezier
 
 RNG = np.random.default_rng(20261217)
 SAMPLES = 100_000
@@ -204,9 +205,6 @@ def test_not_a_surface():
 def test_developable_rulings_of_a_reparametrised_cylinder():
     """Rails (u, 0, u²) and (φ, 1, φ²) with φ(w) = (w + w²) / 2: a parabolic cylinder,
     developable along C1(u) -- C2(w) with φ(w) = u, twisted along w = u."""
-    from core import bezier
-    from core.layout.rulings import developable_rulings
-
     k2, k4 = np.r_[[0.0] * 3, [1.0] * 3], np.r_[[0.0] * 5, [1.0] * 5]
     rail1 = Spline(k2, np.array([[0, 0, 0], [0.5, 0, 0], [1, 0, 1]], float))  # (u, 0, u²)
     w = np.linspace(0, 1, 5)
@@ -224,8 +222,6 @@ def test_developable_rulings_of_a_reparametrised_cylinder():
 
 
 def test_developable_rulings_none_and_flat():
-    from core.layout.rulings import developable_rulings
-
     k = np.array([0, 0, 1, 1], float)
     saddle = Spline([k, k], np.array([[[0, 0, 0], [0, 1, 0]], [[1, 0, 0], [1, 1, 1]]], float))
     (strip,) = ruled_approximation(saddle, 1e-6, "v")

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
-from core import basis
+from core.spline import basis
 from core.layout import ruled_approximation, sphere
 from core.layout.refine import refine_rails
-from core.layout.unroll import triangle_areas, unroll
+from core.layout.unrolling import triangle_areas, unroll
 from core.samples import teapot, wavy_surface
 from core.spline import Spline
 
