@@ -44,6 +44,7 @@ ACTION_MODULES = [
     "tool_regions",
     "silhouette",
     "to_bezier",
+    "paper_layout",
 ]
 
 # Import names of the wheels bundled in the extension zip (see tools/build.py).
