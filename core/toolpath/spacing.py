@@ -1,0 +1,154 @@
+"""The squared iso-distance Δ²(t) between two isocurves of a surface (Def. 5.4, eq. 5.1),
+as exact Bernstein coefficients, batched over many isocurve pairs (the kernel of Alg. 5.1).
+
+The surface is held as a *running net*: its coefficients in Bézier form along the running
+parameter t (the one an isocurve varies), one block per knot span, and B-spline form
+along the fixed parameter s. An *item* is an isocurve pair (s1, s2) over a sub-interval
+[a, b] (local, in [0, 1]) of one running piece. For each item, C1(t) = S(t, s1) and
+C2(t) = S(t, s2) restricted to [a, b] are Bézier curves (blossoms of the piece), and
+
+- polynomial S: Δ² = ‖C1 − C2‖², the Bernstein product of the difference with itself
+  (eq. 2.12-2.13), degree 2p;
+- rational S (C_i = X_i / w_i): Δ² = ‖X1 w2 − X2 w1‖² / (w1 w2)², numerator N and
+  denominator W both of degree 4p with W's coefficients positive, so
+  min N_j / W_j ≤ Δ² ≤ max N_j / W_j (the rational hull property) and Δ² − δ² has the
+  sign of N − δ² W.
+
+This is the same symbolic object ``dot(subtract(C1, C2), subtract(C1, C2))`` of
+``core.algebra`` builds (tests/core/test_toolpath_isocurves.py checks it pointwise); here
+it is formed for hundreds of pairs in one numpy pass, which Alg. 5.1's recursion needs.
+Shapes: items are arrays of length N; coefficient rows are (N, K).
+"""
+import numpy as np
+
+from .. import basis, bezier
+from ..spline import Spline
+
+
+class RunningNet:
+    """A surface seen along one running direction: Bézier pieces in the running
+    parameter (``pieces`` (P, k, n_f, D)), B-spline in the fixed one."""
+
+    def __init__(self, surface, running_axis):
+        if not isinstance(surface, Spline) or surface.nvar != 2 or surface.dim != 3:
+            raise ValueError("surface must be a 3-D Spline surface (two parameters)")
+        if surface.rational and not np.all(surface.weights > 0):
+            raise ValueError("surface has non-positive weights")
+        s = surface if running_axis == 0 else Spline.trusted(
+            surface.knots[::-1], np.swapaxes(surface.coefs, 0, 1), surface.rational)
+        bez = s.to_bezier()
+        k0, order = bez.knots[0], bez.orders[0]
+        self.breaks = basis.breakpoints(k0, order)
+        mu = np.searchsorted(k0, self.breaks[:-1], side="right") - 1
+        index = (mu - (order - 1))[:, None] + np.arange(order)[None, :]
+        self.pieces = bez.coefs[index]  # (P, k, n_f, D)
+        self.fixed_knots, self.fixed_order = bez.knots[1], bez.orders[1]
+        self.fixed_domain = bez.domain[1]
+        self.running_domain = bez.domain[0]
+        self.rational = surface.rational
+        self.order = order
+        self.surface = surface
+        self.running_axis = running_axis
+        lo, hi = surface.coef_bounds()
+        self.size = float(np.linalg.norm(hi - lo))
+
+    def global_t(self, piece, local):
+        b = self.breaks
+        return b[piece] + (b[piece + 1] - b[piece]) * local
+
+    def isocurve_pieces(self, fixed, piece, a, b):
+        """Homogeneous Bézier coefficients (N, k, D) of S(·, fixed) on [a, b] of ``piece``.
+        The fixed-parameter basis is evaluated once per distinct value (items share
+        their isocurves)."""
+        fixed = np.clip(np.asarray(fixed, dtype=float), *self.fixed_domain)
+        values, inverse = np.unique(fixed, return_inverse=True)
+        B = basis.basis_matrix(self.fixed_knots, self.fixed_order, values)  # (m, n_f)
+        P, k, n_f, D = self.pieces.shape
+        rows = self.pieces[piece]  # (N, k, n_f, D)
+        full = np.einsum("nf,nkfd->nkd", B[inverse], rows)
+        return restrict(full, a, b)
+
+
+def restrict(coefs, a, b):
+    """Bézier rows (N, k, D) on [0, 1] restricted to local [a, b] (exact: blossoms
+    B(a^(p-j), b^j) give the j-th new coefficient)."""
+    N, k, _ = coefs.shape
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if k == 1 or (np.all(a == 0.0) and np.all(b == 1.0)):
+        return coefs
+    p = k - 1
+    j = np.arange(k)
+    args = np.where(np.arange(p)[None, None, :] < (p - j)[None, :, None],
+                    a[:, None, None], b[:, None, None])  # (N, k, p)
+    zeros = np.zeros(N * k)
+    w = bezier.blossom_weights(zeros, zeros + 1.0, args.reshape(N * k, p))
+    return np.einsum("njk,nkd->njd", w.reshape(N, k, k), coefs)
+
+
+_FORMS = {}
+
+
+def _forms():
+    if not _FORMS:
+        dot3 = np.zeros((3, 3, 1))
+        dot3[np.arange(3), np.arange(3), 0] = 1.0
+        cross_w = np.zeros((4, 4, 3))  # X1 w2 - X2 w1 from homogeneous (X1, w1), (X2, w2)
+        for e in range(3):
+            cross_w[e, 3, e] = 1.0
+            cross_w[3, e, e] = -1.0
+        ww = np.zeros((4, 4, 1))
+        ww[3, 3, 0] = 1.0
+        _FORMS.update(dot3=dot3, cross_w=cross_w, ww=ww)
+    return _FORMS
+
+
+def squared_spacing(net, s1, s2, piece, a, b):
+    """Δ² of the items as (N, W): numerator and positive denominator coefficient rows
+    (N, K); W is all ones for a polynomial surface (Def. 5.4, eq. 5.1)."""
+    n = len(np.atleast_1d(s1))
+    H = net.isocurve_pieces(np.r_[s1, s2], np.r_[piece, piece], np.r_[a, a], np.r_[b, b])
+    H1, H2 = H[:n], H[n:]
+    f = _forms()
+    if not net.rational:
+        D = H1 - H2
+        num = bezier.product(D, D, f["dot3"])[..., 0]
+        return num, np.ones_like(num)
+    X = bezier.product(H1, H2, f["cross_w"])
+    w = bezier.product(H1, H2, f["ww"])
+    return bezier.product(X, X, f["dot3"])[..., 0], bezier.product(w, w)[..., 0]
+
+
+def hull(num, den):
+    """Rational hull enclosure (lo, hi) of each row of N / W."""
+    ratio = num / den
+    return ratio.min(axis=1), ratio.max(axis=1)
+
+
+def evaluate_rows(rows, t):
+    """Values of Bernstein rows (N, K) at local t (N,)."""
+    return bezier.evaluate(rows, t)
+
+
+_GAUSS = np.polynomial.legendre.leggauss(16)
+
+
+def lengths(net, fixed, piece, a, b):
+    """Arc lengths of the isocurve pieces (16-point Gauss-Legendre on each item; the
+    integrand is the speed of a polynomial or rational Bézier piece)."""
+    H = net.isocurve_pieces(fixed, piece, a, b)
+    if H.shape[0] == 0:
+        return np.zeros(0)
+    x, wq = _GAUSS
+    t = 0.5 * (x + 1.0)
+    k = H.shape[1]
+    B = bezier.bernstein(k, t)  # (q, k)
+    dB = (k - 1) * (np.pad(bezier.bernstein(k - 1, t), ((0, 0), (1, 0)))
+                    - np.pad(bezier.bernstein(k - 1, t), ((0, 0), (0, 1)))) if k > 1 else 0 * B
+    val = np.einsum("qk,nkd->nqd", B, H)
+    der = np.einsum("qk,nkd->nqd", dB, H)
+    if net.rational:
+        w, dw = val[..., 3:], der[..., 3:]
+        der = (der[..., :3] * w - val[..., :3] * dw) / w ** 2
+    speed = np.linalg.norm(der[..., :3], axis=-1)  # d/d(local)
+    return 0.5 * (speed @ wq)  # d/ds of the restricted piece already holds its width
