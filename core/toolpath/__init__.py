@@ -1,6 +1,20 @@
-"""Milling toolpaths from exact surfaces (thesis 5.2): adaptive isocurves with a proven
-spacing (Alg. 5.1), scallop-height spacing, ball-end finishing on the offset, links,
-roughing, G-code and a height-map simulation. One module per concept."""
-from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
+"""Milling toolpaths from exact surfaces (thesis 5.2), one module per concept:
 
-__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves"]
+- ``isocurves``: adaptive isocurves with a proven spacing (Alg. 5.1, Def. 5.3/5.4), and
+  the uniform complete isocurves with the same guarantee (``spacing``: the batched Δ²);
+- ``scallop``: pass spacing from a scallop height with the curvature bound (5.2.1);
+- ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
+- ``flatten``: curves to polylines within a chord tolerance (hull-proven);
+- ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
+- ``gcode``: LinuxCNC, grbl and ISO/Fanuc programs.
+"""
+from .finishing import Pass, finishing_passes, tool_side
+from .gcode import DIALECTS, gcode, write_gcode
+from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
+from .links import Move, Toolpath, order_passes
+from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
+
+__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
+           "Pass", "finishing_passes", "tool_side", "DIALECTS", "gcode", "write_gcode",
+           "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
+           "scallop_spacing", "spacing_for_scallop"]

@@ -1,0 +1,120 @@
+"""Ball-end 3-axis finishing along adaptive isocurves (thesis 5.2.2).
+
+The tool centre runs on the offset of each surface by the tool radius r (``core.offset``,
+whose proven bound e is added to the reported error), at the parameters of the adaptive
+sub-isocurves of the *source* surface (so the spacing proof of Alg. 5.1 is about the
+contact points), and the tip is centre − r·up. Each pass is the offset's isocurve
+flattened within the chord tolerance (``flatten``: proven by the hull), so every point of
+a cutting move is within e + chord of a point at distance r from the surface.
+
+Tool side: for an open surface, the side of S_u × S_v that faces ``up`` on average (over
+the control net's normals sampled at the Greville grid), or the opposite with ``flip``;
+``side='normal'`` keeps S_u × S_v (the outside of a closed model whose surfaces are
+oriented outwards, as ``core.samples.teapot``).
+"""
+import numpy as np
+
+from ..algebra import cross, derivative
+from ..offset import offset
+from .flatten import flatten
+from .isocurves import adaptive_isocurves
+from .scallop import check_tool, spacing_for_scallop
+
+
+class Pass:
+    """One cutting pass: ``tips`` (n, 3) the tool-tip polyline, ``centres`` (n, 3),
+    ``surface`` (index), ``fixed``, ``span`` (running parameters at the ends, in the
+    order travelled), ``direction``."""
+
+    def __init__(self, tips, centres, surface, fixed, span, direction):
+        self.tips, self.centres = tips, centres
+        self.surface, self.fixed, self.span, self.direction = surface, fixed, span, direction
+
+    @property
+    def length(self):
+        return float(np.linalg.norm(np.diff(self.tips, axis=0), axis=1).sum())
+
+    def reversed(self):
+        return Pass(self.tips[::-1], self.centres[::-1], self.surface, self.fixed,
+                    self.span[::-1], self.direction)
+
+
+def tool_side(surface, up=(0.0, 0.0, 1.0), flip=False, side="up"):
+    """+1 or -1: the sign of the offset distance that puts the tool on the milled side."""
+    if side not in ("up", "normal"):
+        raise ValueError(f"side must be 'up' or 'normal', got {side!r}")
+    sign = 1.0
+    if side == "up":
+        n = cross(derivative(surface, 0), derivative(surface, 1))
+        us = np.linspace(*surface.domain[0], 9)
+        vs = np.linspace(*surface.domain[1], 9)
+        normals = n.grid(us, vs).reshape(-1, 3)
+        lengths = np.linalg.norm(normals, axis=1)
+        facing = (normals @ np.asarray(up, float))[lengths > 0] / lengths[lengths > 0]
+        sign = 1.0 if facing.mean() >= 0 else -1.0
+    return -sign if flip else sign
+
+
+def _shorter_direction(surface, delta):
+    best = None
+    for d in "uv":
+        r = adaptive_isocurves(surface, delta, d)
+        if best is None or r.total_length < best.total_length:
+            best = r
+    return best
+
+
+def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="auto",
+                     up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
+                     chord_tol=None):
+    """Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
+    ``scallop`` (h, turned into δ by the curvature bound, ``core.toolpath.scallop``).
+    Returns (passes, info) with info: delta, max_spacing, offset_bound, chord_tol,
+    direction per surface, curvature bound (scallop mode)."""
+    r, _ = check_tool(radius)
+    if (spacing is None) == (scallop is None):
+        raise ValueError("give exactly one of spacing and scallop")
+    surfaces = list(surfaces)
+    if not surfaces:
+        raise ValueError("surfaces is empty")
+    if direction not in ("u", "v", "auto"):
+        raise ValueError(f"direction must be 'u', 'v' or 'auto', got {direction!r}")
+    info = {}
+    if scallop is not None:
+        check_tool(r, scallop)
+        sp = spacing_for_scallop(surfaces, r, scallop)
+        delta = sp.delta
+        info["curvature_bound"] = sp.curvature
+        info["scallop"] = float(scallop)
+    else:
+        delta = float(spacing)
+        if not np.isfinite(delta) or delta <= 0:
+            raise ValueError(f"spacing must be positive, got {spacing}")
+    size = max(float(np.linalg.norm(np.subtract(*s.coef_bounds()[::-1]))) for s in surfaces)
+    if delta > size:
+        raise ValueError(f"spacing {delta:g} is larger than the model ({size:g})")
+    offset_tol = 1e-3 * r if offset_tol is None else float(offset_tol)
+    chord_tol = 1e-3 * r if chord_tol is None else float(chord_tol)
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    passes, bounds, spacings, directions, offsets = [], [], [], [], []
+    for index, s in enumerate(surfaces):
+        iso = _shorter_direction(s, delta) if direction == "auto" else \
+            adaptive_isocurves(s, delta, direction)
+        sign = tool_side(s, up, flip, side)
+        off, bound = offset(s, sign * r, offset_tol)
+        bounds.append(bound)
+        offsets.append(off)
+        spacings.append(iso.max_spacing)
+        directions.append(iso.direction)
+        fixed_axis = 1 if iso.direction == "u" else 0
+        for c in iso:
+            curve = off.isocurve(fixed_axis, c.fixed)
+            lo, hi = curve.domain[0]
+            if c.span[0] > lo or c.span[1] < hi:
+                curve = curve.subdomain(0, c.span[0], c.span[1])
+            centres, _ = flatten(curve, chord_tol)
+            passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span, iso.direction))
+    info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds),
+                chord_tol=chord_tol, directions=directions, radius=r, offsets=offsets,
+                up=up)
+    return passes, info

@@ -1,0 +1,112 @@
+"""Passes ordered into a zig-zag with links (thesis 5.2, Def. 5.2 counts cutting motion
+only; links and retractions are reported beside it).
+
+Passes are taken per surface in order of their fixed parameter, each travelled in the
+direction whose start is nearer the previous end (alternating on full-width passes).
+Two consecutive passes of one surface that end and start at the same running parameter
+are joined on the surface: along the offset's cross isocurve at that parameter (a feed
+move on the tool-centre surface, so as safe as the passes). Otherwise the tool retracts
+to the safe height, moves there at rapid, and plunges at the plunge feed.
+"""
+import numpy as np
+
+from .flatten import flatten
+
+
+class Move:
+    """``kind``: 'cut' (a pass), 'link' (feed along the surface), 'retract' and 'rapid'
+    (G0), 'plunge' (feed down); ``points`` (n, 3) tool-tip positions, the first being
+    the previous move's last."""
+
+    def __init__(self, kind, points):
+        self.kind, self.points = kind, np.asarray(points, float)
+
+    @property
+    def length(self):
+        return float(np.linalg.norm(np.diff(self.points, axis=0), axis=1).sum())
+
+
+class Toolpath:
+    """Ordered moves with lengths and a time estimate at the feeds."""
+
+    def __init__(self, moves, safe_height, feed, plunge_feed, rapid, info):
+        self.moves, self.safe_height = moves, float(safe_height)
+        self.feed, self.plunge_feed, self.rapid = feed, plunge_feed, rapid
+        self.info = info
+
+    def length(self, *kinds):
+        return float(sum(m.length for m in self.moves if m.kind in kinds))
+
+    @property
+    def cutting_length(self):
+        return self.length("cut", "link")
+
+    @property
+    def air_length(self):
+        return self.length("retract", "rapid", "plunge")
+
+    @property
+    def time(self):
+        """Estimated seconds (lengths in scene units, feeds in scene units per minute)."""
+        return 60.0 * (self.cutting_length / self.feed + self.length("plunge") / self.plunge_feed
+                       + self.length("retract", "rapid") / self.rapid)
+
+    @property
+    def retracts(self):
+        return sum(m.kind == "retract" for m in self.moves)
+
+
+def _surface_link(offset, fixed_axis, t, s0, s1, r, up, chord_tol):
+    lo, hi = sorted((s0, s1))
+    cross = offset.isocurve(1 - fixed_axis, t)  # the other parameter runs
+    centres, _ = flatten(cross.subdomain(0, lo, hi), chord_tol)
+    if s0 > s1:
+        centres = centres[::-1]
+    return centres - r * up
+
+
+def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rapid=None):
+    """Zig-zag order and links of ``finishing_passes`` output. Feeds in scene units per
+    minute; ``safe_height`` (tip z for rapids) defaults to the highest tip plus the tool
+    radius."""
+    if not passes:
+        raise ValueError("no passes to order")
+    r, up = info["radius"], info["up"]
+    top = max(float((p.tips @ up).max()) for p in passes)
+    safe = top + r if safe_height is None else float(safe_height)
+    if safe < top:
+        raise ValueError(f"safe height {safe:g} is below the highest tool tip {top:g}")
+    feed = float(feed)
+    plunge_feed = feed if plunge_feed is None else float(plunge_feed)
+    rapid = 10.0 * feed if rapid is None else float(rapid)
+    if min(feed, plunge_feed, rapid) <= 0:
+        raise ValueError("feeds must be positive")
+    ordered = sorted(passes, key=lambda p: (p.surface, p.fixed, min(p.span)))
+
+    def lift(point):
+        return point + (safe - float(point @ up)) * up
+
+    moves = []
+    prev = None
+    for p in ordered:
+        if prev is not None and np.linalg.norm(p.tips[-1] - prev.tips[-1]) < \
+                np.linalg.norm(p.tips[0] - prev.tips[-1]):
+            p = p.reversed()
+        if prev is None:
+            start = lift(p.tips[0])
+            moves.append(Move("rapid", [start, start]))
+            moves.append(Move("plunge", [start, p.tips[0]]))
+        elif prev.surface == p.surface and prev.span[1] == p.span[0]:
+            fixed_axis = 1 if p.direction == "u" else 0
+            link = _surface_link(info["offsets"][p.surface], fixed_axis, p.span[0], prev.fixed,
+                                 p.fixed, r, up, info["chord_tol"])
+            moves.append(Move("link", link))
+        else:
+            a, b = lift(prev.tips[-1]), lift(p.tips[0])
+            moves += [Move("retract", [prev.tips[-1], a]), Move("rapid", [a, b]),
+                      Move("plunge", [b, p.tips[0]])]
+        moves.append(Move("cut", p.tips))
+        prev = p
+    end = lift(prev.tips[-1])
+    moves.append(Move("retract", [prev.tips[-1], end]))
+    return Toolpath(moves, safe, feed, plunge_feed, rapid, info)
