@@ -28,6 +28,7 @@ ACTION_MODULES = [
     "analyze",
     "tool_regions",
     "silhouette",
+    "toolpath",
 ]
 
 # Import names of the wheels bundled in the extension zip (see tools/build.py).

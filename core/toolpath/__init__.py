@@ -8,13 +8,13 @@
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
 - ``gcode``: LinuxCNC, grbl and ISO/Fanuc programs.
 """
-from .finishing import Pass, finishing_passes, tool_side
+from .finishing import Pass, finishing_passes, tip_curve, tool_side
 from .gcode import DIALECTS, gcode, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
 from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
 
 __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
-           "Pass", "finishing_passes", "tool_side", "DIALECTS", "gcode", "write_gcode",
+           "Pass", "finishing_passes", "tip_curve", "tool_side", "DIALECTS", "gcode", "write_gcode",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
            "scallop_spacing", "spacing_for_scallop"]

@@ -66,9 +66,10 @@ def _shorter_direction(surface, delta):
 
 def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="auto",
                      up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
-                     chord_tol=None):
+                     chord_tol=None, on_surface=None):
     """Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
     ``scallop`` (h, turned into δ by the curvature bound, ``core.toolpath.scallop``).
+    ``on_surface(index)``, when given, is called after each surface (progress).
     Returns (passes, info) with info: delta, max_spacing, offset_bound, chord_tol,
     direction per surface, curvature bound (scallop mode)."""
     r, _ = check_tool(radius)
@@ -114,7 +115,29 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
                 curve = curve.subdomain(0, c.span[0], c.span[1])
             centres, _ = flatten(curve, chord_tol)
             passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span, iso.direction))
+        if on_surface is not None:
+            on_surface(index)
     info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds),
                 chord_tol=chord_tol, directions=directions, radius=r, offsets=offsets,
                 up=up)
     return passes, info
+
+
+def tip_curve(cut, info):
+    """The exact tool-tip curve of a pass: the offset's isocurve at ``cut.fixed`` on its
+    span, translated by −r·up (a Spline; rational when the offset is). Its flattening is
+    ``cut.tips``."""
+    off = info["offsets"][cut.surface]
+    fixed_axis = 1 if cut.direction == "u" else 0
+    curve = off.isocurve(fixed_axis, cut.fixed)
+    lo, hi = curve.domain[0]
+    t0, t1 = sorted(cut.span)
+    if t0 > lo or t1 < hi:
+        curve = curve.subdomain(0, t0, t1)
+    shift = info["radius"] * np.asarray(info["up"], float)
+    coefs = curve.coefs.copy()
+    if curve.rational:
+        coefs[..., :3] -= coefs[..., 3:] * shift
+    else:
+        coefs -= shift
+    return curve.with_coefs(coefs)

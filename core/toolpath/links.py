@@ -16,10 +16,10 @@ from .flatten import flatten
 class Move:
     """``kind``: 'cut' (a pass), 'link' (feed along the surface), 'retract' and 'rapid'
     (G0), 'plunge' (feed down); ``points`` (n, 3) tool-tip positions, the first being
-    the previous move's last."""
+    the previous move's last; ``cut``: the :class:`Pass` of a 'cut' move (as travelled)."""
 
-    def __init__(self, kind, points):
-        self.kind, self.points = kind, np.asarray(points, float)
+    def __init__(self, kind, points, cut=None):
+        self.kind, self.points, self.cut = kind, np.asarray(points, float), cut
 
     @property
     def length(self):
@@ -105,7 +105,7 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
             a, b = lift(prev.tips[-1]), lift(p.tips[0])
             moves += [Move("retract", [prev.tips[-1], a]), Move("rapid", [a, b]),
                       Move("plunge", [b, p.tips[0]])]
-        moves.append(Move("cut", p.tips))
+        moves.append(Move("cut", p.tips, p))
         prev = p
     end = lift(prev.tips[-1])
     moves.append(Move("retract", [prev.tips[-1], end]))

@@ -1,7 +1,6 @@
 """Ball-end finishing, links and G-code: golden files per dialect, an independent
 G-code reader, gouge check of every cutting move against the surface, rapids at the safe
 height, the program re-read into the same polyline, scallop spacing geometry."""
-import re
 from pathlib import Path
 
 import numpy as np
@@ -12,39 +11,11 @@ from core.toolpath.finishing import finishing_passes
 from core.toolpath.gcode import DIALECTS, gcode, write_gcode
 from core.toolpath.links import order_passes
 from core.toolpath.scallop import scallop_height, scallop_spacing
+from tests.helpers.gcode_reader import read_gcode
+from tests.helpers.surface_distance import surface_distance
 from tests.helpers.toolpath_surfaces import wavy_issue
 
 GOLDEN = Path(__file__).parent / "golden"
-
-
-def read_gcode(text):
-    """Independent reader: absolute G0/G1 moves; returns (scale to mm, moves) with moves
-    a list of (mode, (x, y, z)) in program units after each line that moves."""
-    mode, pos, units, moves = None, [0.0, 0.0, 0.0], None, []
-    for raw in text.splitlines():
-        line = re.sub(r"\(.*?\)", "", raw).strip().upper()
-        if not line or line == "%" or line.startswith("O"):
-            continue
-        words = dict()
-        codes = re.findall(r"([A-Z])\s*(-?\d+\.?\d*)", line)
-        moved = False
-        for letter, value in codes:
-            if letter == "G":
-                g = int(float(value))
-                if g in (0, 1):
-                    mode = g
-                elif g in (20, 21):
-                    units = g
-                elif g == 91:
-                    raise AssertionError("relative mode")
-            elif letter in "XYZ":
-                pos["XYZ".index(letter)] = float(value)
-                moved = True
-            words[letter] = value
-        if moved:
-            assert mode in (0, 1), f"motion without G0/G1: {raw}"
-            moves.append((mode, tuple(pos)))
-    return (1.0 if units == 21 else 25.4), moves
 
 
 def plane():
@@ -70,31 +41,6 @@ def test_golden(dialect, units):
     assert text == golden.read_text()
 
 
-def _surface_distance(surface, points):
-    """Distance from points to the surface: nearest of a 41x41 grid, then Gauss-Newton
-    on the foot point (clamped to the domain)."""
-    (u0, u1), (v0, v1) = surface.domain
-    us, vs = np.linspace(u0, u1, 41), np.linspace(v0, v1, 41)
-    grid = surface.grid(us, vs).reshape(-1, 3)
-    U, V = np.meshgrid(us, vs, indexing="ij")
-    U, V = U.ravel(), V.ravel()
-    best = np.empty(len(points), int)
-    for chunk in np.array_split(np.arange(len(points)), max(1, len(points) // 2000)):
-        d = ((points[chunk, None, :] - grid[None]) ** 2).sum(-1)
-        best[chunk] = d.argmin(1)
-    u, v = U[best], V[best]
-    Su, Sv = surface.derivative(0), surface.derivative(1)
-    for _ in range(20):
-        r = surface(u, v) - points
-        a, b = Su(u, v), Sv(u, v)
-        J = np.stack([a, b], -1)  # (n, 3, 2)
-        JTJ = np.einsum("nki,nkj->nij", J, J) + 1e-15 * np.eye(2)
-        step = np.linalg.solve(JTJ, np.einsum("nki,nk->ni", J, r)[..., None])[..., 0]
-        u = np.clip(u - step[:, 0], u0, u1)
-        v = np.clip(v - step[:, 1], v0, v1)
-    return np.linalg.norm(surface(u, v) - points, axis=1)
-
-
 @pytest.fixture(scope="module")
 def wavy_path():
     passes, info = finishing_passes([wavy_issue()], 0.03, spacing=0.04, chord_tol=2e-4)
@@ -115,7 +61,7 @@ def test_gouge_free_and_safe(wavy_path, tmp_path):
     t = np.linspace(0.0, 1.0, 6)[None, :, None]
     samples = (a[feed, None] + t * (b[feed, None] - a[feed, None])).reshape(-1, 3)
     centres = samples + r * np.array([0.0, 0.0, 1.0])
-    dist = _surface_distance(wavy_issue(), centres)
+    dist = surface_distance(wavy_issue(), centres)
     allowed = r - (info["offset_bound"] + info["chord_tol"]) - 2e-7  # 1e-4 mm printing
     # plunges end on the surface's offset; every feed sample keeps the ball off the surface
     assert dist.min() >= allowed, (dist.min(), allowed)

@@ -1,0 +1,395 @@
+"""Milling toolpaths (thesis 5.2): ``freeform.toolpath``, ``freeform.export_gcode`` and the
+CLI subcommand ``toolpath``.
+
+The selected NURBS surfaces are read in world space (lengths in scene units) and milled
+together as one model by a ball-end tool: adaptive isocurves with a proven spacing
+(Alg. 5.1; from the spacing δ or from a scallop height h with the curvature bound), the
+tool centre on the offset by the radius (its guaranteed bound reported), passes in a
+zig-zag joined on the surface or by retract / rapid / plunge (``core.toolpath``). The
+whole plan is computed before anything is written, so a failure leaves the scene and
+the disk as they were; the sources are only read.
+
+G-code coordinates are the tool tip, turned from scene units into mm or inch through the
+scene's unit scale (``unit_settings.scale_length``: 1 unit = 1 m by default), with the
+world origin as work zero. ``freeform.export_gcode`` recomputes the plan stored on a
+toolpath result (its options and sources) at the export's chord tolerance.
+"""
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import bpy
+from bpy_extras.io_utils import ExportHelper
+
+from ..core.offset import OffsetError
+from ..core.toolpath import DIALECTS, finishing_passes, order_passes, write_gcode
+from . import cli, convert, results
+from . import toolpath_write as tw
+from .analyze import _blend_files
+from .progress import Progress
+
+DIRECTIONS = (('AUTO', "Auto", "The direction with the shorter path"),
+              ('U', "U", "Passes run along u (each at a fixed v)"),
+              ('V', "V", "Passes run along v (each at a fixed u)"))
+SIDES = (('UP', "Up", "The side of S_u x S_v that faces up on average (open surfaces)"),
+         ('NORMAL', "Normal", "Along S_u x S_v (the outside of a closed model whose "
+                              "surfaces point out)"))
+CURVES = (('NURBS', "NURBS", "Exact tool-tip curves (the offset's isocurves)"),
+          ('POLY', "Poly", "The polylines that the G-code cuts (within the chord tolerance)"))
+DIALECT_ITEMS = tuple((d.upper(), d.capitalize() if d != "linuxcnc" else "LinuxCNC",
+                       f"{d} dialect") for d in DIALECTS)
+UNIT_ITEMS = (('MM', "mm", "Millimetres (G21)"), ('INCH', "inch", "Inches (G20)"))
+
+
+class ToolpathError(ValueError):
+    """Bad input or a model that cannot be milled; one line naming the cause."""
+
+
+@dataclass
+class Options:
+    """What a toolpath run needs (lengths in scene units, feeds in scene units/min)."""
+    radius: float
+    spacing: float = None
+    scallop: float = None
+    direction: str = "auto"
+    side: str = "up"
+    flip: bool = False
+    feed: float = 1.0
+    plunge_feed: float = None
+    safe_height: float = None
+    chord_tol: float = None
+
+    def to_dict(self):
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(**{k: data[k] for k in cls.__dataclass_fields__ if k in data})
+
+
+@dataclass
+class Plan:
+    """A computed toolpath: the source objects, the core ``Toolpath`` and its info."""
+    objects: list
+    options: Options
+    toolpath: object
+    info: dict
+
+    def message(self):
+        tp, info = self.toolpath, self.info
+        head = self.objects[0].name + (f" (+{len(self.objects) - 1})"
+                                       if len(self.objects) > 1 else "")
+        text = (f"{head} toolpath: {len(tw.ordered_cuts(tp))} passes, cutting "
+                f"{tp.length('cut'):.4g} + links {tp.length('link'):.4g}, air "
+                f"{tp.air_length:.4g} ({tp.retracts} retracts), {tp.time / 60:.3g} min; "
+                f"spacing ≤ {info['max_spacing']:.4g} (δ {info['delta']:.4g}), "
+                f"offset bound {info['offset_bound']:.2g}, chord {info['chord_tol']:.2g}")
+        if "scallop" in info:
+            text += f", scallop ≤ {info['scallop']:.4g}"
+        return text
+
+
+def read_model(objects):
+    """``[(obj, [world-space surface Spline])]``: every object must be a NURBS surface;
+    anything else is a ``ToolpathError`` naming it."""
+    model = []
+    for obj in objects:
+        if obj.type != 'SURFACE':
+            raise ToolpathError(f"object {obj.name!r}: not a NURBS surface ({obj.type})")
+        try:
+            splines = convert.splines_from_object(obj, world=True)
+        except convert.ConversionError as error:
+            raise ToolpathError(str(error)) from None
+        flat = [i for i, s in enumerate(splines) if s.nvar != 2]
+        if flat:
+            raise ToolpathError(f"object {obj.name!r}: spline {flat[0]} has a single row "
+                                "(a surface needs two directions)")
+        model.append((obj, splines))
+    if not model:
+        raise ToolpathError("no NURBS surface selected")
+    return model
+
+
+def plan_toolpath(context, objects, options, progress=None):
+    """Compute the toolpath of ``objects`` (nothing is written). Raises ToolpathError."""
+    model = read_model(objects)
+    surfaces = [s for _, splines in model for s in splines]
+    own = progress is None
+    progress = progress or Progress("toolpath", len(surfaces) + 1, context)
+    if own:
+        progress.__enter__()
+    try:
+        passes, info = finishing_passes(
+            surfaces, options.radius, spacing=options.spacing, scallop=options.scallop,
+            direction=options.direction, side=options.side, flip=options.flip,
+            chord_tol=options.chord_tol,
+            on_surface=lambda i: progress.step(f"surface {i + 1}/{len(surfaces)}"))
+        if not passes:
+            raise ToolpathError("no milling pass on the model")
+        toolpath = order_passes(passes, info, safe_height=options.safe_height,
+                                feed=options.feed, plunge_feed=options.plunge_feed)
+        progress.step("ordered")
+    except (ValueError, OffsetError) as error:
+        if isinstance(error, ToolpathError):
+            raise
+        raise ToolpathError(str(error)) from None
+    finally:
+        if own:
+            progress.__exit__(None, None, None)
+    return Plan([obj for obj, _ in model], options, toolpath, info)
+
+
+def unit_scale(scene):
+    """Metres per scene unit (Blender's unit scale)."""
+    return float(scene.unit_settings.scale_length)
+
+
+def export_gcode(path, plan, scene, dialect="linuxcnc", units="mm"):
+    """Write the plan's program to ``path`` (atomic: no partial file on error)."""
+    try:
+        return write_gcode(str(path), plan.toolpath, dialect=dialect.lower(),
+                           units=units.lower(), unit_scale=unit_scale(scene))
+    except ValueError as error:
+        raise ToolpathError(str(error)) from None
+    except OSError as error:
+        raise ToolpathError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+
+
+# ------------------------------------------------------------------ operators
+def _selected_surfaces(context):
+    """The selected objects that are not Freeform results (the active one first)."""
+    objects = [o for o in context.selected_objects if o.get(results.SOURCE_KEY) is None]
+    active = context.active_object
+    if active in objects:
+        objects.remove(active)
+        objects.insert(0, active)
+    return objects
+
+
+def toolpath_result(context):
+    """The toolpath result of the active or a selected object (a result or a source)."""
+    candidates = [context.active_object] + list(context.selected_objects)
+    for ob in candidates:
+        if ob is None:
+            continue
+        if ob.get(results.KIND_KEY) == "toolpath":
+            return ob
+        source = ob.get(results.SOURCE_KEY, ob.name)
+        for found in results.find_results(context.scene, source, "toolpath"):
+            return found
+    return None
+
+
+class FREEFORM_OT_toolpath(bpy.types.Operator):
+    """Ball-end finishing toolpath of the selected NURBS surfaces with a guaranteed pass
+    spacing (adaptive isocurves, thesis 5.2)"""
+    bl_idname = "freeform.toolpath"
+    bl_label = "Milling Toolpath"
+    bl_options = {'REGISTER', 'UNDO'}
+    freeform_icon = 'MOD_SCREW'
+
+    tool_radius: bpy.props.FloatProperty(
+        name="Tool Radius", default=0.05, min=0.0, subtype='DISTANCE', unit='LENGTH',
+        description="Ball-end radius")
+    use_scallop: bpy.props.BoolProperty(
+        name="From Scallop Height", default=False,
+        description="Derive the spacing from a scallop height (curvature bound, 5.2.1)")
+    spacing: bpy.props.FloatProperty(
+        name="Spacing", default=0.05, min=0.0, subtype='DISTANCE', unit='LENGTH',
+        description="Guaranteed largest 3-D distance between neighbouring passes (δ)")
+    scallop: bpy.props.FloatProperty(
+        name="Scallop Height", default=0.002, min=0.0, subtype='DISTANCE', unit='LENGTH',
+        description="Largest scallop height left between passes")
+    direction: bpy.props.EnumProperty(name="Direction", items=DIRECTIONS, default='AUTO')
+    side: bpy.props.EnumProperty(name="Tool Side", items=SIDES, default='UP')
+    flip: bpy.props.BoolProperty(name="Flip Side", default=False,
+                                 description="Mill the other side")
+    feed: bpy.props.FloatProperty(name="Feed", default=1.0, min=0.0,
+                                  description="Cutting feed, scene units per minute")
+    plunge_feed: bpy.props.FloatProperty(name="Plunge Feed", default=0.5, min=0.0,
+                                         description="Plunge feed, scene units per minute")
+    auto_safe_height: bpy.props.BoolProperty(
+        name="Auto Safe Height", default=True,
+        description="Rapids at the highest tool tip plus the tool radius")
+    safe_height: bpy.props.FloatProperty(name="Safe Height", default=1.0, subtype='DISTANCE',
+                                         unit='LENGTH', description="Tip height of rapids")
+    chord_tolerance: bpy.props.FloatProperty(
+        name="Chord Tolerance", default=1e-4, min=0.0, precision=6, subtype='DISTANCE',
+        unit='LENGTH', description="Largest distance of the cut polylines from the curves")
+    curves: bpy.props.EnumProperty(name="Passes As", items=CURVES, default='NURBS')
+
+    @classmethod
+    def poll(cls, context):
+        return any(o.type == 'SURFACE' for o in context.selected_objects)
+
+    def toolpath_options(self):
+        return Options(radius=self.tool_radius,
+                       spacing=None if self.use_scallop else self.spacing,
+                       scallop=self.scallop if self.use_scallop else None,
+                       direction=self.direction.lower(), side=self.side.lower(),
+                       flip=self.flip, feed=self.feed, plunge_feed=self.plunge_feed,
+                       safe_height=None if self.auto_safe_height else self.safe_height,
+                       chord_tol=self.chord_tolerance)
+
+    def execute(self, context):
+        try:
+            plan = plan_toolpath(context, _selected_surfaces(context),
+                                 self.toolpath_options())
+        except ToolpathError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        tw.write_toolpath(plan, self.curves)
+        self.report({'INFO'}, plan.message())
+        return {'FINISHED'}
+
+
+class FREEFORM_OT_export_gcode(bpy.types.Operator, ExportHelper):
+    """Write the G-code of the selected toolpath (recomputed from its sources at this
+    chord tolerance)"""
+    bl_idname = "freeform.export_gcode"
+    bl_label = "Export G-code"
+    bl_options = {'REGISTER'}
+    freeform_icon = 'EXPORT'
+
+    filename_ext = ".ngc"
+    filter_glob: bpy.props.StringProperty(default="*.ngc;*.nc;*.gcode;*.tap",
+                                          options={'HIDDEN'})
+    dialect: bpy.props.EnumProperty(name="Dialect", items=DIALECT_ITEMS, default='LINUXCNC')
+    units: bpy.props.EnumProperty(name="Units", items=UNIT_ITEMS, default='MM')
+    chord_tolerance: bpy.props.FloatProperty(
+        name="Chord Tolerance", default=1e-4, min=0.0, precision=6, subtype='DISTANCE',
+        unit='LENGTH', description="Largest distance of the cut lines from the curves")
+
+    @classmethod
+    def poll(cls, context):
+        return toolpath_result(context) is not None
+
+    def execute(self, context):
+        result = toolpath_result(context)
+        try:
+            plan = replan(context, result, self.chord_tolerance)
+            path = export_gcode(self.filepath, plan, context.scene, self.dialect, self.units)
+        except ToolpathError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        self.report({'INFO'}, f"wrote {path}: {plan.message()}")
+        return {'FINISHED'}
+
+
+def replan(context, result, chord_tol=None):
+    """The plan of a toolpath result, recomputed from its stored options and sources."""
+    if result is None:
+        raise ToolpathError("no toolpath selected (run Milling Toolpath first)")
+    options = Options.from_dict(json.loads(result["freeform_toolpath_options"]))
+    if chord_tol is not None:
+        options.chord_tol = chord_tol
+    if options.safe_height is None:  # the program rapids where the result says it does
+        options.safe_height = float(result["freeform_safe_height"])
+    names = list(result["freeform_sources"])
+    missing = [n for n in names if n not in bpy.data.objects]
+    if missing:
+        raise ToolpathError(f"{result.name}: source {missing[0]!r} is gone")
+    return plan_toolpath(context, [bpy.data.objects[n] for n in names], options)
+
+
+# ------------------------------------------------------------------ CLI
+def _arguments(parser):
+    parser.add_argument("--tool-radius", type=float, required=True, help="ball-end radius")
+    how = parser.add_mutually_exclusive_group(required=True)
+    how.add_argument("--spacing", type=float, help="guaranteed pass spacing δ")
+    how.add_argument("--scallop", type=float, help="scallop height h (curvature bound)")
+    parser.add_argument("--direction", type=str.lower, choices=["u", "v", "auto"],
+                        default="auto", help="pass direction (auto: the shorter path)")
+    parser.add_argument("--side", type=str.lower, choices=["up", "normal"], default="up",
+                        help="tool side: facing up on average, or along S_u x S_v")
+    parser.add_argument("--flip", action="store_true", help="mill the other side")
+    parser.add_argument("--feed", type=float, default=1.0,
+                        help="cutting feed, scene units per minute (default 1)")
+    parser.add_argument("--plunge-feed", type=float, default=None,
+                        help="plunge feed (default: the feed)")
+    parser.add_argument("--safe-height", type=float, default=None,
+                        help="tip height of rapids (default: highest tip + radius)")
+    parser.add_argument("--chord-tolerance", type=float, default=None,
+                        help="chord tolerance of the cut lines (default radius / 1000)")
+    parser.add_argument("--dialect", type=str.lower, choices=list(DIALECTS),
+                        default="linuxcnc")
+    parser.add_argument("--units", type=str.lower, choices=["mm", "inch"], default="mm")
+    parser.add_argument("--objects", nargs="+", metavar="NAME",
+                        help="surface objects (default: every NURBS surface not a result)")
+    parser.add_argument("--files", nargs="+", metavar="PATH",
+                        help=".blend files or folders of them, one program each")
+    parser.add_argument("--out", default=None, metavar="FILE",
+                        help="G-code file (a folder, or several --files: one <file>.ngc "
+                             "each)")
+    parser.add_argument("--blend", default=None, metavar="FILE",
+                        help="save the scene with the toolpath objects here")
+
+
+def _cli_objects(scene, names, where):
+    if names:
+        missing = [n for n in names if n not in bpy.data.objects]
+        if missing:
+            raise cli.CommandError(f"{where}: no object named "
+                                   + ", ".join(map(repr, missing)))
+        return [bpy.data.objects[n] for n in names]
+    return [ob for ob in scene.objects
+            if ob.type == 'SURFACE' and ob.get(results.SOURCE_KEY) is None]
+
+
+def _program_path(out, stem, several):
+    path = Path(out)
+    if path.is_dir() or str(out).endswith(("/", "\\")):
+        return path / f"{stem}.ngc"
+    if several:
+        return path.with_name(f"{path.stem}_{stem}{path.suffix or '.ngc'}")
+    return path
+
+
+def _command(args):
+    options = Options(radius=args.tool_radius, spacing=args.spacing, scallop=args.scallop,
+                      direction=args.direction, side=args.side, flip=args.flip,
+                      feed=args.feed, plunge_feed=args.plunge_feed,
+                      safe_height=args.safe_height, chord_tol=args.chord_tolerance)
+    files = _blend_files(args.files) if args.files else [None]
+    if args.blend and len(files) > 1:
+        raise cli.CommandError("--blend saves one scene: give one .blend in --files")
+    planned = []
+    for path in files:  # every plan first: an error leaves no program behind
+        if path is not None:
+            try:
+                bpy.ops.wm.open_mainfile(filepath=str(path))
+            except RuntimeError as error:
+                raise cli.CommandError(f"cannot open {str(path)!r}: {error}") from None
+        where = str(path) if path is not None else "scene"
+        scene = bpy.context.scene
+        objects = _cli_objects(scene, args.objects, where)
+        try:
+            plan = plan_toolpath(bpy.context, objects, options)
+        except ToolpathError as error:
+            raise cli.CommandError(f"{where}: {error}") from None
+        print(f"freeform: {plan.message()}", flush=True)
+        stem = Path(path).stem if path is not None else (
+            Path(bpy.data.filepath).stem if bpy.data.filepath else "toolpath")
+        planned.append((stem, plan, unit_scale(scene)))
+        if args.blend and len(files) == 1:
+            tw.write_toolpath(plan)
+            bpy.ops.wm.save_as_mainfile(filepath=args.blend)
+            print(f"freeform: wrote {args.blend}")
+    if args.out:
+        targets = [_program_path(args.out, stem, len(files) > 1) for stem, _, _ in planned]
+        for target, (_, plan, scale) in zip(targets, planned):
+            try:
+                write_gcode(str(target), plan.toolpath, dialect=args.dialect,
+                            units=args.units, unit_scale=scale)
+            except OSError as error:
+                raise cli.CommandError(f"cannot write {str(target)!r}: "
+                                       f"{error.strerror or error}") from None
+            print(f"freeform: wrote {target}")
+    return cli.EXIT_OK
+
+
+classes = (FREEFORM_OT_toolpath, FREEFORM_OT_export_gcode)
+cli_commands = (
+    cli.Command("toolpath", "ball-end finishing toolpath of NURBS surfaces with a "
+                "guaranteed spacing; writes G-code", _arguments, _command),
+)

@@ -1,0 +1,120 @@
+"""Toolpath results in the "Freeform" collection (``freeform.toolpath``):
+
+- "<source> toolpath": the cutting passes, one spline per pass, either the exact tool-tip
+  curves (NURBS: the offset's isocurve moved down by r, ``core.toolpath.tip_curve``) or
+  their flattenings within the chord tolerance (POLY). Spline ``material_index`` k of
+  ``ORDER_BUCKETS`` says when the pass is cut (first passes dark, last bright: the
+  "Freeform Toolpath Order k" materials), so Solid shading with the Material colour
+  shows the order. The run's numbers are its custom properties (see ``properties``).
+- "<source> toolpath links": every non-cutting move (surface links, retract, rapid,
+  plunge) as one POLY curve.
+- "<source> toolpath tool": the ball-end tool (ball and shaft) at the start of the first
+  pass.
+"""
+import json
+
+import numpy as np
+
+import bpy
+
+from ..core import colormap
+from ..core.toolpath import tip_curve
+from . import convert
+
+ORDER_BUCKETS = 8
+ORDER_MATERIAL = "Freeform Toolpath Order {}"
+KINDS = ("toolpath", "toolpath links", "toolpath tool")
+
+
+def order_materials():
+    """The materials of the order buckets (created once; viewport colours from the
+    sequential ramp, linear RGB)."""
+    made = []
+    colours = colormap.ramp(np.linspace(0.0, 1.0, ORDER_BUCKETS))
+    for k, rgb in enumerate(colours):
+        name = ORDER_MATERIAL.format(k)
+        mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+        mat.diffuse_color = (*rgb, 1.0)
+        made.append(mat)
+    return made
+
+
+def ordered_cuts(toolpath):
+    """The cut moves in cutting order (``move.cut`` is the Pass it came from)."""
+    return [m for m in toolpath.moves if m.kind == "cut"]
+
+
+def _pass_splines(plan):
+    """The exact tool-tip curve of every pass, in cutting order."""
+    return [tip_curve(m.cut, plan.info) for m in ordered_cuts(plan.toolpath)]
+
+
+def properties(plan):
+    """The custom properties of the passes object: counts, lengths (scene units), time
+    (seconds at the feeds), the guaranteed spacing and the offset bound."""
+    tp, info = plan.toolpath, plan.info
+    props = {
+        "freeform_passes": len(ordered_cuts(tp)),
+        "freeform_retracts": tp.retracts,
+        "freeform_cutting_length": tp.length("cut"),
+        "freeform_link_length": tp.length("link"),
+        "freeform_air_length": tp.air_length,
+        "freeform_time_s": tp.time,
+        "freeform_delta": info["delta"],
+        "freeform_max_spacing": info["max_spacing"],
+        "freeform_offset_bound": info["offset_bound"],
+        "freeform_chord_tolerance": info["chord_tol"],
+        "freeform_tool_radius": info["radius"],
+        "freeform_safe_height": tp.safe_height,
+        "freeform_directions": "".join(info["directions"]),
+        "freeform_sources": [o.name for o in plan.objects],
+        "freeform_toolpath_options": json.dumps(plan.options.to_dict()),
+    }
+    if "scallop" in info:
+        props["freeform_scallop"] = info["scallop"]
+        props["freeform_curvature_bound"] = info["curvature_bound"]
+    return props
+
+
+def tool_grid(radius, start, shaft=4.0, segments=24):
+    """(n, segments, 3) points of a ball-end tool with its tip at ``start``: a
+    hemisphere of ``radius`` and a shaft of ``shaft`` radii, revolved about z."""
+    polar = np.linspace(0.0, 0.5 * np.pi, 9)
+    profile_r = np.r_[radius * np.sin(polar), radius]
+    profile_z = np.r_[radius * (1.0 - np.cos(polar)), radius * (1.0 + shaft)]
+    angle = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+    x = profile_r[:, None] * np.cos(angle)[None]
+    y = profile_r[:, None] * np.sin(angle)[None]
+    z = np.broadcast_to(profile_z[:, None], x.shape)
+    return np.stack([x, y, z], -1) + np.asarray(start, float)
+
+
+def write_toolpath(plan, curves='NURBS'):
+    """Write the passes, links and tool of a plan (see the module docstring); returns the
+    three objects. Called only after the whole plan was computed."""
+    source = plan.objects[0]
+    name = f"{source.name} toolpath"
+    if curves == 'NURBS':
+        passes = convert.curve_object_from_splines(name, _pass_splines(plan), source=source,
+                                                   kind="toolpath")
+    else:
+        passes = convert.polyline_curve_object(name, [m.points for m in ordered_cuts(
+            plan.toolpath)], source=source, kind="toolpath")
+    materials = passes.data.materials
+    materials.clear()
+    for mat in order_materials():
+        materials.append(mat)
+    count = len(passes.data.splines)
+    bucket = (np.arange(count) * ORDER_BUCKETS) // max(count, 1)
+    for sp, k in zip(passes.data.splines, bucket):
+        sp.material_index = int(k)
+    for key, value in properties(plan).items():
+        passes[key] = value
+    air = [m.points for m in plan.toolpath.moves if m.kind != "cut" and len(m.points) > 1]
+    links = convert.polyline_curve_object(f"{name} links", air, source=source,
+                                          kind="toolpath links")
+    first = ordered_cuts(plan.toolpath)[0].points[0]
+    tool = convert.mesh_object_from_grid(f"{name} tool", tool_grid(plan.info["radius"], first),
+                                         cyclic=(False, True), source=source,
+                                         kind="toolpath tool")
+    return passes, links, tool

@@ -1,0 +1,208 @@
+"""``freeform.toolpath``, ``freeform.export_gcode`` and the CLI ``toolpath`` on real Blender
+objects: the written pass curves ride the offset (ball centre at r from the source), the
+reported spacing is the proven one, the G-code file (re-read by the tests' own parser)
+keeps the ball off the surface, stays in the box and rapids at the safe height, scene
+units go through the unit scale, and bad input writes nothing."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bpy
+
+from nurbs_factory import surface_object
+from tests.helpers.gcode_reader import read_gcode
+from tests.helpers.surface_distance import surface_distance
+
+RADIUS = 0.05
+
+
+def _wavy_spec(nu=6, nv=5, amplitude=0.08):
+    x, y = np.meshgrid(np.linspace(0, 1, nu), np.linspace(0, 1, nv), indexing="ij")
+    z = amplitude * np.sin(3 * x) * np.cos(2 * y)
+    ctrl = np.stack([x, y, z, np.ones_like(x)], axis=-1)
+    return {"ctrl": ctrl, "order": (4, 4), "endpoint": (True, True),
+            "bezier": (False, False), "cyclic": (False, False), "resolution": (6, 6)}
+
+
+def _select_only(ob):
+    for other in bpy.context.view_layer.objects:
+        other.select_set(False)
+    ob.select_set(True)
+    bpy.context.view_layer.objects.active = ob
+
+
+def _points(ob):
+    sp = ob.data.splines[0]
+    co = np.zeros(len(sp.points) * 4, dtype=np.float32)
+    sp.points.foreach_get("co", co)
+    return co.reshape(-1, 4)
+
+
+def _results(source, kind):
+    return [ob for ob in bpy.data.objects
+            if ob.get("freeform_source") == source and ob.get("freeform_kind") == kind]
+
+
+def _source_spline(ob):
+    from freeform.operators import convert
+
+    (spline,) = convert.splines_from_object(ob, world=True)
+    return spline
+
+
+def _check_program(path, spline, result, to_scene, chord=None):
+    """Re-read a written program: feed moves keep the ball at ≥ r − (bound + chord) from
+    the surface, rapids at or above the safe height, everything inside the stock box."""
+    to_mm, moves = read_gcode(Path(path).read_text())
+    pts = np.array([p for _, p in moves]) * to_mm / 1000.0 / to_scene
+    modes = np.array([m for m, _ in moves])
+    a, b = pts[:-1], pts[1:]
+    feed = modes[1:] == 1
+    t = np.linspace(0.0, 1.0, 5)[None, :, None]
+    samples = (a[feed, None] + t * (b[feed, None] - a[feed, None])).reshape(-1, 3)
+    dist = surface_distance(spline, samples + [0.0, 0.0, RADIUS])
+    printing = 1e-4 / 1000.0 / to_scene * 2  # mm at 4 decimals (or inch at 5)
+    chord = result["freeform_chord_tolerance"] if chord is None else chord
+    allowed = RADIUS - (result["freeform_offset_bound"] + chord)
+    assert dist.min() >= allowed - printing, (dist.min(), allowed)
+    safe = result["freeform_safe_height"]
+    assert np.all(b[modes[1:] == 0, 2] >= safe - printing)
+    lo, hi = spline.coef_bounds()
+    assert np.all(pts[:, :2] >= lo[:2] - RADIUS - printing)
+    assert np.all(pts[:, :2] <= hi[:2] + RADIUS + printing)
+    assert np.all(pts[:, 2] <= safe + printing) and np.all(pts[:, 2] >= lo[2] - RADIUS)
+    return pts, modes
+
+
+def test_operator_writes_passes_links_and_tool(freeform):
+    from freeform.operators import convert
+
+    src = surface_object("Wavy", [_wavy_spec()])
+    before = _points(src).copy()
+    _select_only(src)
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08,
+                                     chord_tolerance=1e-4) == {'FINISHED'}
+    (passes,) = _results("Wavy", "toolpath")
+    (links,) = _results("Wavy", "toolpath links")
+    (tool,) = _results("Wavy", "toolpath tool")
+    freeform_collection = bpy.data.collections["Freeform"]
+    assert {passes.name, links.name, tool.name} <= set(freeform_collection.objects.keys())
+    np.testing.assert_array_equal(_points(src), before)  # source untouched
+    assert passes["freeform_max_spacing"] <= 0.08
+    assert 0 < passes["freeform_offset_bound"] <= 1e-3 * RADIUS
+    assert passes["freeform_passes"] == len(passes.data.splines) >= 10
+    assert passes["freeform_cutting_length"] > 10 * 0.9  # >= 10 passes across a unit square
+    assert links.data.splines and all(sp.type == 'POLY' for sp in links.data.splines)
+    assert all(sp.type == 'NURBS' for sp in passes.data.splines)
+    # order buckets: the first pass in bucket 0, the last in the last bucket
+    indices = [sp.material_index for sp in passes.data.splines]
+    assert indices == sorted(indices) and indices[0] == 0 and indices[-1] == 7
+    # the exact tip curves: ball centre (tip + r up) at r from the source everywhere
+    spline = _source_spline(src)
+    curves = convert.splines_from_object(passes)
+    tips = np.concatenate([c(np.linspace(*c.domain[0], 15)) for c in curves])
+    dist = surface_distance(spline, tips + [0.0, 0.0, RADIUS])
+    assert np.abs(dist - RADIUS).max() <= passes["freeform_offset_bound"] + 1e-6
+    # rerun replaces; poly output has the same pass count
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08, curves='POLY') \
+        == {'FINISHED'}
+    (again,) = _results("Wavy", "toolpath")
+    assert len(again.data.splines) == passes_count(again)
+
+
+def passes_count(ob):
+    return int(ob["freeform_passes"])
+
+
+def test_scallop_mode_reports_the_curvature_bound(freeform):
+    src = surface_object("Scallop", [_wavy_spec()])
+    _select_only(src)
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, use_scallop=True,
+                                     scallop=0.002) == {'FINISHED'}
+    (passes,) = _results("Scallop", "toolpath")
+    flat = 2 * np.sqrt(2 * RADIUS * 0.002 - 0.002 ** 2)
+    assert passes["freeform_curvature_bound"] > 0
+    assert passes["freeform_delta"] < flat  # convex parts need closer passes
+    assert passes["freeform_max_spacing"] <= passes["freeform_delta"]
+
+
+def test_export_gcode_rereads_within_tolerance(freeform, tmp_path):
+    src = surface_object("Export", [_wavy_spec()])
+    _select_only(src)
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08) == {'FINISHED'}
+    (passes,) = _results("Export", "toolpath")
+    _select_only(passes)
+    target = tmp_path / "wavy.ngc"
+    assert bpy.ops.freeform.export_gcode(filepath=str(target), dialect='GRBL', units='INCH',
+                                         chord_tolerance=2e-4) == {'FINISHED'}
+    text = target.read_text()
+    assert "G20" in text and text.rstrip().endswith("M2")
+    _check_program(target, _source_spline(src), passes, to_scene=1.0, chord=2e-4)
+
+
+def test_cli_units_files_and_programs(freeform, tmp_path):
+    from freeform.operators import cli
+
+    src = surface_object("Part", [_wavy_spec()])
+    bpy.context.scene.unit_settings.scale_length = 0.001  # 1 unit = 1 mm
+    out = tmp_path / "part.ngc"
+    code = cli.main(["toolpath", "--tool-radius", str(RADIUS), "--scallop", "0.002",
+                     "--objects", "Part", "--dialect", "fanuc", "--out", str(out)])
+    assert code == cli.EXIT_OK and out.exists()
+    assert out.read_text().startswith("%\nO0001")
+    # scene units are millimetres here: program coordinates equal scene coordinates
+    spline = _source_spline(src)
+    to_mm, moves = read_gcode(out.read_text())
+    pts = np.array([p for _, p in moves])
+    assert np.abs(pts[:, :2]).max() <= 1.0 + RADIUS + 1e-4
+    assert not _results("Part", "toolpath")  # the CLI writes the scene only with --blend
+    # --files: one program per .blend into a folder
+    blend = tmp_path / "part.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    folder = tmp_path / "programs"
+    folder.mkdir()
+    saved = tmp_path / "with_toolpath.blend"
+    code = cli.main(["toolpath", "--tool-radius", str(RADIUS), "--spacing", "0.08",
+                     "--files", str(blend), "--out", str(folder), "--blend", str(saved)])
+    assert code == cli.EXIT_OK
+    program = folder / "part.ngc"
+    assert program.exists() and saved.exists()
+    (passes,) = _results("Part", "toolpath")
+    _check_program(program, spline, passes, to_scene=0.001)
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(tool_radius=0.0, spacing=0.05), "tool radius"),
+    (dict(tool_radius=RADIUS, spacing=0.0), "spacing"),
+    (dict(tool_radius=RADIUS, spacing=50.0), "spacing"),
+    (dict(tool_radius=RADIUS, use_scallop=True, scallop=RADIUS), "scallop"),
+    (dict(tool_radius=RADIUS, spacing=0.05, chord_tolerance=0.0), "chord tolerance"),
+])
+def test_bad_input_writes_nothing(freeform, options, message):
+    src = surface_object("Bad", [_wavy_spec()])
+    _select_only(src)
+    before = set(bpy.data.objects.keys())
+    with pytest.raises(RuntimeError, match=message):
+        bpy.ops.freeform.toolpath(**options)
+    assert set(bpy.data.objects.keys()) == before
+
+
+def test_non_nurbs_object_is_named(freeform, tmp_path):
+    from freeform.operators import cli
+
+    src = surface_object("Good", [_wavy_spec()])
+    bpy.ops.mesh.primitive_cube_add()
+    cube = bpy.context.active_object
+    src.select_set(True)
+    before = set(bpy.data.objects.keys())
+    with pytest.raises(RuntimeError, match="'Cube': not a NURBS surface"):
+        bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.05)
+    assert set(bpy.data.objects.keys()) == before
+    out = tmp_path / "x.ngc"
+    assert cli.main(["toolpath", "--tool-radius", str(RADIUS), "--spacing", "0.05",
+                     "--objects", "Good", cube.name, "--out", str(out)]) == cli.EXIT_FAILED
+    assert cli.main(["toolpath", "--tool-radius", "-1", "--spacing", "0.05",
+                     "--out", str(out)]) == cli.EXIT_FAILED
+    assert cli.main(["toolpath", "--tool-radius", "1"]) == cli.EXIT_USAGE  # no spacing
+    assert list(tmp_path.iterdir()) == []
