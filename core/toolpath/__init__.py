@@ -6,15 +6,18 @@
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
 - ``flatten``: curves to polylines within a chord tolerance (hull-proven);
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
-- ``gcode``: LinuxCNC, grbl and ISO/Fanuc programs.
+- ``gcode``: LinuxCNC, grbl and ISO/Fanuc programs;
+- ``simulate``: height-map cut of the stock, remaining scallop and gouges.
 """
 from .finishing import Pass, finishing_passes, tip_curve, tool_side
 from .gcode import DIALECTS, gcode, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
 from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
+from .simulate import Simulation, simulate
 
 __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
-           "Pass", "finishing_passes", "tip_curve", "tool_side", "DIALECTS", "gcode", "write_gcode",
+           "Pass", "finishing_passes", "tip_curve", "tool_side", "DIALECTS", "gcode",
+           "write_gcode",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
-           "scallop_spacing", "spacing_for_scallop"]
+           "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate"]

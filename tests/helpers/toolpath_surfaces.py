@@ -50,3 +50,25 @@ def quarter_cylinder(radius=1.0, length=2.0):
         coefs[:, j, 2] = arc[:, 1] * arc[:, 2]
         coefs[:, j, 3] = arc[:, 2]
     return Spline([np.array([0, 0, 0, 1, 1, 1.0]), np.array([0, 0, 1, 1.0])], coefs, rational=True)
+
+
+def sphere_patch(radius=1.0, polar=(np.radians(15.0), np.radians(55.0))):
+    """A quarter zone of the sphere of ``radius`` about the origin between two polar
+    angles from +z (rational biquadratic, exact: a circular profile arc revolved by a
+    quarter circle); no poles, constant curvature 1/radius."""
+    a, b = polar
+    half = 0.5 * (b - a)
+    mid = 0.5 * (a + b)
+    profile = np.array([[radius * np.sin(a), radius * np.cos(a), 1.0],
+                        [radius * np.sin(mid) / np.cos(half), radius * np.cos(mid) / np.cos(half),
+                         np.cos(half)],
+                        [radius * np.sin(b), radius * np.cos(b), 1.0]])  # (rho, z, w)
+    w = np.sqrt(0.5)
+    around = np.array([[1.0, 0.0, 1.0], [1.0, 1.0, w], [0.0, 1.0, 1.0]])  # (cos, sin, w)
+    rho, z, wp = profile.T
+    c, s, wa = around.T
+    W = wp[:, None] * wa[None]
+    coefs = np.stack([rho[:, None] * c[None] * W, rho[:, None] * s[None] * W,
+                      z[:, None] * np.ones(3)[None] * W, W], -1)
+    knots = np.array([0, 0, 0, 1, 1, 1.0])
+    return Spline([knots, knots.copy()], coefs, rational=True)
