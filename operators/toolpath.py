@@ -19,10 +19,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import bpy
+import numpy as np
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.offset import OffsetError
-from ..core.toolpath import DIALECTS, finishing_passes, order_passes, write_gcode
+from ..core.toolpath import DIALECTS, finishing_passes, order_passes, simulate, write_gcode
 from . import cli, convert, results
 from . import toolpath_write as tw
 from .analyze import _blend_files
@@ -58,6 +59,8 @@ class Options:
     plunge_feed: float = None
     safe_height: float = None
     chord_tol: float = None
+    simulate: bool = False
+    sim_cell: float = None
 
     def to_dict(self):
         return asdict(self)
@@ -74,6 +77,7 @@ class Plan:
     options: Options
     toolpath: object
     info: dict
+    simulation: object = None
 
     def message(self):
         tp, info = self.toolpath, self.info
@@ -86,6 +90,10 @@ class Plan:
                 f"offset bound {info['offset_bound']:.2g}, chord {info['chord_tol']:.2g}")
         if "scallop" in info:
             text += f", scallop ≤ {info['scallop']:.4g}"
+        sim = self.simulation
+        if sim is not None:
+            text += (f"; simulated: scallop {sim.max_scallop:.3g}, gouge {sim.max_gouge:.2g} "
+                     f"({100 * sim.gouge_share:.2g}% of the milled area)")
         return text
 
 
@@ -115,7 +123,8 @@ def plan_toolpath(context, objects, options, progress=None):
     model = read_model(objects)
     surfaces = [s for _, splines in model for s in splines]
     own = progress is None
-    progress = progress or Progress("toolpath", len(surfaces) + 1, context)
+    steps = len(surfaces) + 1 + bool(options.simulate)
+    progress = progress or Progress("toolpath", steps, context)
     if own:
         progress.__enter__()
     try:
@@ -129,6 +138,10 @@ def plan_toolpath(context, objects, options, progress=None):
         toolpath = order_passes(passes, info, safe_height=options.safe_height,
                                 feed=options.feed, plunge_feed=options.plunge_feed)
         progress.step("ordered")
+        simulation = None
+        if options.simulate:
+            simulation = simulate(toolpath, surfaces, options.sim_cell or auto_cell(toolpath))
+            progress.step("simulated")
     except (ValueError, OffsetError) as error:
         if isinstance(error, ToolpathError):
             raise
@@ -136,7 +149,14 @@ def plan_toolpath(context, objects, options, progress=None):
     finally:
         if own:
             progress.__exit__(None, None, None)
-    return Plan([obj for obj, _ in model], options, toolpath, info)
+    return Plan([obj for obj, _ in model], options, toolpath, info, simulation)
+
+
+def auto_cell(toolpath, cells=256):
+    """A simulation cell giving about ``cells`` cells across the path's larger side."""
+    tips = np.concatenate([m.points for m in toolpath.moves if m.kind == "cut"])
+    extent = float(np.ptp(tips[:, :2], axis=0).max()) + 2.0 * toolpath.info["radius"]
+    return extent / cells
 
 
 def unit_scale(scene):
@@ -217,6 +237,12 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
         name="Chord Tolerance", default=1e-4, min=0.0, precision=6, subtype='DISTANCE',
         unit='LENGTH', description="Largest distance of the cut polylines from the curves")
     curves: bpy.props.EnumProperty(name="Passes As", items=CURVES, default='NURBS')
+    simulate: bpy.props.BoolProperty(
+        name="Simulate", default=True,
+        description="Cut a height map of the stock: remaining scallop and gouges as a mesh")
+    sim_cell: bpy.props.FloatProperty(
+        name="Simulation Cell", default=0.0, min=0.0, precision=5, subtype='DISTANCE',
+        unit='LENGTH', description="Height-map cell size (0: 256 cells across)")
 
     @classmethod
     def poll(cls, context):
@@ -229,7 +255,8 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
                        direction=self.direction.lower(), side=self.side.lower(),
                        flip=self.flip, feed=self.feed, plunge_feed=self.plunge_feed,
                        safe_height=None if self.auto_safe_height else self.safe_height,
-                       chord_tol=self.chord_tolerance)
+                       chord_tol=self.chord_tolerance, simulate=self.simulate,
+                       sim_cell=self.sim_cell or None)
 
     def execute(self, context):
         try:
@@ -321,6 +348,10 @@ def _arguments(parser):
     parser.add_argument("--out", default=None, metavar="FILE",
                         help="G-code file (a folder, or several --files: one <file>.ngc "
                              "each)")
+    parser.add_argument("--simulate", action="store_true",
+                        help="height-map simulation: print the remaining scallop and gouge")
+    parser.add_argument("--sim-cell", type=float, default=None,
+                        help="simulation cell size (default: 256 cells across)")
     parser.add_argument("--blend", default=None, metavar="FILE",
                         help="save the scene with the toolpath objects here")
 
@@ -349,7 +380,8 @@ def _command(args):
     options = Options(radius=args.tool_radius, spacing=args.spacing, scallop=args.scallop,
                       direction=args.direction, side=args.side, flip=args.flip,
                       feed=args.feed, plunge_feed=args.plunge_feed,
-                      safe_height=args.safe_height, chord_tol=args.chord_tolerance)
+                      safe_height=args.safe_height, chord_tol=args.chord_tolerance,
+                      simulate=args.simulate, sim_cell=args.sim_cell)
     files = _blend_files(args.files) if args.files else [None]
     if args.blend and len(files) > 1:
         raise cli.CommandError("--blend saves one scene: give one .blend in --files")

@@ -9,7 +9,11 @@
 - "<source> toolpath links": every non-cutting move (surface links, retract, rapid,
   plunge) as one POLY curve.
 - "<source> toolpath tool": the ball-end tool (ball and shaft) at the start of the first
-  pass.
+  pass;
+- "<source> toolpath stock" (when simulated): the milled height field as a mesh coloured
+  by the material left along the normal (``scallop`` attribute; 0 to the scallop height,
+  or to the largest simulated scallop in spacing mode), outside the milled area grey,
+  gouges below the range; with the legend properties of ``ui.legend``.
 """
 import json
 
@@ -19,11 +23,11 @@ import bpy
 
 from ..core import colormap
 from ..core.toolpath import tip_curve
-from . import convert
+from . import convert, results
 
 ORDER_BUCKETS = 8
 ORDER_MATERIAL = "Freeform Toolpath Order {}"
-KINDS = ("toolpath", "toolpath links", "toolpath tool")
+KINDS = ("toolpath", "toolpath links", "toolpath tool", "toolpath stock")
 
 
 def order_materials():
@@ -73,7 +77,37 @@ def properties(plan):
     if "scallop" in info:
         props["freeform_scallop"] = info["scallop"]
         props["freeform_curvature_bound"] = info["curvature_bound"]
+    sim = plan.simulation
+    if sim is not None:
+        props.update(freeform_sim_max_scallop=sim.max_scallop,
+                     freeform_sim_max_gouge=sim.max_gouge,
+                     freeform_sim_gouge_share=sim.gouge_share, freeform_sim_cell=sim.cell,
+                     freeform_sim_grid_tolerance=sim.grid_tolerance)
     return props
+
+
+def write_stock(plan, source):
+    """The simulated stock mesh (see the module docstring), or None."""
+    sim = plan.simulation
+    if sim is None:
+        return None
+    top = plan.info.get("scallop", sim.max_scallop) or 1.0
+    values = np.nan_to_num(sim.remaining, nan=0.0).T  # (nx, ny) like the points
+    colours = colormap.map_values(values, undefined=~sim.milled.T, value_range=(0.0, top))
+    stock = convert.mesh_object_from_grid(
+        f"{source.name} toolpath stock", sim.points(),
+        {"freeform_color": colours.rgba.astype(float), "scallop": values},
+        source=source, kind="toolpath stock")
+    for key, value in {
+        "freeform_legend": True, "freeform_color_range": [0.0, float(top)],
+        "freeform_range": [float(np.nanmin(sim.remaining)), sim.max_scallop],
+        "freeform_value_kind": "sequential", "freeform_unit": "",
+        "freeform_label": "Remaining scallop (scene units)", "freeform_range_mode": "USER",
+        "freeform_max_scallop": sim.max_scallop, "freeform_max_gouge": sim.max_gouge,
+        "freeform_gouge_share": sim.gouge_share, "freeform_cell": sim.cell,
+        "freeform_grid_tolerance": sim.grid_tolerance}.items():
+        stock[key] = value
+    return stock
 
 
 def tool_grid(radius, start, shaft=4.0, segments=24):
@@ -90,8 +124,9 @@ def tool_grid(radius, start, shaft=4.0, segments=24):
 
 
 def write_toolpath(plan, curves='NURBS'):
-    """Write the passes, links and tool of a plan (see the module docstring); returns the
-    three objects. Called only after the whole plan was computed."""
+    """Write the passes, links, tool and simulated stock of a plan (see the module
+    docstring); returns them (the stock None when not simulated). Called only after the
+    whole plan was computed."""
     source = plan.objects[0]
     name = f"{source.name} toolpath"
     if curves == 'NURBS':
@@ -117,4 +152,7 @@ def write_toolpath(plan, curves='NURBS'):
     tool = convert.mesh_object_from_grid(f"{name} tool", tool_grid(plan.info["radius"], first),
                                          cyclic=(False, True), source=source,
                                          kind="toolpath tool")
-    return passes, links, tool
+    stock = write_stock(plan, source)
+    if stock is None:
+        results.remove_results(bpy.context.scene, source.name, "toolpath stock")
+    return passes, links, tool, stock

@@ -27,9 +27,11 @@ _handle = None
 
 # ------------------------------------------------------------------ what to show
 def legend_spec(ob):
-    """Legend of an analysis result object: dict(lo, hi, kind, unit, title, exact,
+    """Legend of an analysis result object (or of any result marked
+    ``freeform_legend``, e.g. a simulated stock): dict(lo, hi, kind, unit, title, exact,
     undefined), or None when ``ob`` is not one."""
-    if ob is None or ob.get(KIND_KEY) != KIND or "freeform_color_range" not in ob:
+    if ob is None or (ob.get(KIND_KEY) != KIND and not ob.get("freeform_legend")) \
+            or "freeform_color_range" not in ob:
         return None
     lo, hi = (float(x) for x in ob["freeform_color_range"])
     exact = [float(x) for x in ob.get("freeform_range", (np.nan, np.nan))]
@@ -50,7 +52,7 @@ def legend_object(context):
     ob = getattr(context, "active_object", None)
     if ob is None:
         return None
-    if ob.get(KIND_KEY) == KIND:
+    if ob.get(KIND_KEY) == KIND or ob.get("freeform_legend"):
         return ob
     scene = getattr(context, "scene", None)
     if scene is None:

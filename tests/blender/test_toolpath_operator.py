@@ -125,6 +125,23 @@ def test_scallop_mode_reports_the_curvature_bound(freeform):
     assert passes["freeform_curvature_bound"] > 0
     assert passes["freeform_delta"] < flat  # convex parts need closer passes
     assert passes["freeform_max_spacing"] <= passes["freeform_delta"]
+    # the simulated stock: a mesh coloured by the remaining scallop, with a legend
+    from freeform.ui import legend
+
+    (stock,) = _results("Scallop", "toolpath stock")
+    assert stock.type == 'MESH' and "scallop" in stock.data.attributes
+    tolerance = passes["freeform_chord_tolerance"] + stock["freeform_grid_tolerance"]
+    assert 0.2 * 0.002 <= stock["freeform_max_scallop"] <= 0.002 + tolerance
+    assert stock["freeform_gouge_share"] == 0.0
+    spec = legend.legend_spec(stock)
+    assert spec["lo"] == 0.0 and spec["hi"] == pytest.approx(0.002)
+    values = np.zeros(len(stock.data.vertices))
+    stock.data.attributes["scallop"].data.foreach_get("value", values)
+    assert values.max() == pytest.approx(stock["freeform_max_scallop"], rel=1e-6)
+    # without simulation a rerun drops the stock
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, use_scallop=True, scallop=0.002,
+                                     simulate=False) == {'FINISHED'}
+    assert not _results("Scallop", "toolpath stock")
 
 
 def test_export_gcode_rereads_within_tolerance(freeform, tmp_path):
