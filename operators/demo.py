@@ -23,7 +23,7 @@ from mathutils import Vector
 from ..core import basis, colormap, samples
 from ..core.colormap import srgb_to_linear
 from ..ui import legend, preferences
-from . import analyze, cli, convert, demo_offset
+from . import analyze, cli, convert, demo_offset, demo_toolpath
 from .progress import Progress
 
 SAMPLES_COLLECTION = "Samples"
@@ -45,7 +45,9 @@ class View:
     ``colors`` (object name -> sRGB (3,)) renders those objects in flat object colours
     instead of their colour attributes (curves and NURBS results have none); ``key``
     ((label, sRGB) pairs) is composited into the corner so the render says what is what;
-    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset)."""
+    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset);
+    ``color_type`` overrides Workbench's colour source (e.g. 'MATERIAL': toolpath passes
+    coloured by their order materials)."""
     name: str
     objects: list
     direction: Vector = VIEW_DIRECTION
@@ -54,6 +56,7 @@ class View:
     key: list = None
     title: str = ""
     xray: float = None
+    color_type: str = None
 
 
 @dataclass
@@ -64,13 +67,15 @@ class DemoRun:
     sources: dict = field(default_factory=dict)    # name -> (source object, list[Spline] written)
     views: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+    out_dir: Path = None  # where steps may write files (G-code); None from the operator
 
     @property
     def scene(self):
         return self.context.scene
 
     def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None, **style):
-        """Ask for a render; ``style`` takes View's colors, key, title and xray."""
+        """Ask for a render; ``style`` takes View's colors, key, title, xray and
+        color_type."""
         self.views.append(View(name, list(objects), direction, after, **style))
 
 
@@ -200,6 +205,7 @@ DEMO_STEPS = [
     add_converted_meshes,
     *demo_offset.DEMO_STEPS,
     *analyze.DEMO_STEPS,
+    *demo_toolpath.DEMO_STEPS,
 ]
 
 
@@ -259,7 +265,7 @@ def frame_camera(camera, objects, direction, aspect):
 def _style_view(scene, view):
     """Workbench colour source and X-ray for one view (see ``View``)."""
     shading = scene.display.shading
-    shading.color_type = 'OBJECT' if view.colors else 'VERTEX'
+    shading.color_type = view.color_type or ('OBJECT' if view.colors else 'VERTEX')
     for obj in view.objects:
         if view.colors and obj.name in view.colors:
             obj.color = (*srgb_to_linear(view.colors[obj.name]), 1.0)
@@ -301,9 +307,10 @@ def render_views(run, out_dir, progress):
 
 
 # ------------------------------------------------------------------- entry points
-def build_demo(context, progress=None):
+def build_demo(context, progress=None, out_dir=None):
     """Run ``DEMO_STEPS`` in the context's scene; returns the :class:`DemoRun`."""
-    run = DemoRun(context=context, samples_per_span=preferences.get(context).samples_per_span)
+    run = DemoRun(context=context, samples_per_span=preferences.get(context).samples_per_span,
+                  out_dir=None if out_dir is None else Path(out_dir))
     for step in DEMO_STEPS:
         started = time.perf_counter()
         step(run)
@@ -322,7 +329,7 @@ def run_demo(out_dir, context=None, render=True):
     started = time.perf_counter()
     # steps, then one render per view (known only after the steps), then the save
     with Progress("demo", total=len(DEMO_STEPS) + 1, context=context) as progress:
-        run = build_demo(context, progress)
+        run = build_demo(context, progress, out_dir)
         progress.add_steps(len(run.views) if render else 0)
         written = render_views(run, out_dir, progress) if render else []
         blend = out_dir / BLEND_NAME

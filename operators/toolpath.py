@@ -23,7 +23,8 @@ import numpy as np
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.offset import OffsetError
-from ..core.toolpath import DIALECTS, finishing_passes, order_passes, simulate, write_gcode
+from ..core.toolpath import (DIALECTS, finishing_passes, order_passes, simulate,
+                             smooth_pieces, write_gcode)
 from . import cli, convert, results
 from . import toolpath_write as tw
 from .analyze import _blend_files
@@ -121,7 +122,8 @@ def read_model(objects):
 def plan_toolpath(context, objects, options, progress=None):
     """Compute the toolpath of ``objects`` (nothing is written). Raises ToolpathError."""
     model = read_model(objects)
-    surfaces = [s for _, splines in model for s in splines]
+    # smooth pieces: the offset needs a continuous normal (Blender's float32 Bézier form)
+    surfaces = [p for _, splines in model for s in splines for p in smooth_pieces(s)[0]]
     own = progress is None
     steps = len(surfaces) + 1 + bool(options.simulate)
     progress = progress or Progress("toolpath", steps, context)

@@ -9,7 +9,7 @@
 - ``gcode``: LinuxCNC, grbl and ISO/Fanuc programs;
 - ``simulate``: height-map cut of the stock, remaining scallop and gouges.
 """
-from .finishing import Pass, finishing_passes, tip_curve, tool_side
+from .finishing import Pass, finishing_passes, smooth_pieces, tip_curve, tool_side
 from .gcode import DIALECTS, gcode, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
@@ -17,7 +17,7 @@ from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_fo
 from .simulate import Simulation, simulate
 
 __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
-           "Pass", "finishing_passes", "tip_curve", "tool_side", "DIALECTS", "gcode",
+           "Pass", "finishing_passes", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
            "write_gcode",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
            "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate"]

@@ -14,6 +14,7 @@ oriented outwards, as ``core.samples.teapot``).
 """
 import numpy as np
 
+from .. import basis
 from ..algebra import cross, derivative
 from ..offset import offset
 from .flatten import flatten
@@ -55,6 +56,66 @@ def tool_side(surface, up=(0.0, 0.0, 1.0), flip=False, side="up"):
     return -sign if flip else sign
 
 
+_ROUNDING = 1e-6  # relative: float32 data (Blender) joins C1 only up to this
+
+
+def _joints(surface, axis):
+    """(knot value, index of the joint control row) of every C⁰ knot of ``axis``
+    (interior multiplicity = degree, the Bézier form Blender data often has)."""
+    knots, order = surface.knots[axis], surface.orders[axis]
+    values, counts = basis.distinct_interior(knots, order)
+    out = []
+    for t, count in zip(values, counts):
+        if order > 2 and count == order - 1:
+            out.append((float(t), int(np.searchsorted(knots, t, side="left")) - 1))
+    return out
+
+
+def smooth_pieces(surface):
+    """The surface in pieces with a continuous normal, as the offset of ch. 3 needs.
+
+    At a C⁰ knot (multiplicity = degree) the rows P[j-1], P[j], P[j+1] around the joint
+    row j decide: when P[j+1] − P[j] = c (P[j] − P[j-1]) with one c > 0 for the whole
+    row (the smooth surface written in Bézier form) up to the data's rounding
+    (``_ROUNDING`` of the coefficients' size, homogeneous coefficients), P[j] is moved
+    onto that relation (a move below the rounding) and the surface stays whole;
+    otherwise (a real crease) it is split there (exact, knot insertion). Returns
+    (pieces, moved): ``moved`` bounds how far the pieces are from the surface (the
+    largest control-point move; to first order over the weights when rational)."""
+    s = surface.clamped()
+    coefs = s.coefs.copy()
+    scale = float(np.abs(coefs).max()) or 1.0
+    cuts = {0: [], 1: []}
+    for axis in range(2):
+        rows = np.moveaxis(coefs, axis, 0)  # a view: writes go into coefs
+        for t, j in _joints(s, axis):
+            before, joint, after = rows[j - 1], rows[j], rows[j + 1]
+            a, b = joint - before, after - joint
+            c = float((a * b).sum() / max((a * a).sum(), 1e-300))
+            fixed = (after + c * before) / (1.0 + c) if c > 0 else joint
+            if c > 0 and np.abs(fixed - joint).max() <= _ROUNDING * scale:
+                rows[j] = fixed
+            else:
+                cuts[axis].append(t)
+    moved = float(np.abs(coefs - s.coefs).max(initial=0.0))
+    if s.rational and moved > 0:
+        w = s.coefs[..., -1]
+        moved *= (1.0 + float(np.abs(s.cartesian_coefs).max())) / float(w.min())
+    pieces = [s.with_coefs(coefs)]
+    for axis in range(2):
+        if not cuts[axis]:
+            continue
+        split = []
+        for piece in pieces:
+            rest = piece
+            for t in cuts[axis]:
+                left, rest = rest.split(axis, t)
+                split.append(left)
+            split.append(rest)
+        pieces = split
+    return pieces, moved
+
+
 def _shorter_direction(surface, delta):
     best = None
     for d in "uv":
@@ -69,7 +130,8 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
                      chord_tol=None, on_surface=None):
     """Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
     ``scallop`` (h, turned into δ by the curvature bound, ``core.toolpath.scallop``).
-    ``on_surface(index)``, when given, is called after each surface (progress).
+    Surfaces are milled in their smooth pieces (``smooth_pieces``; ``Pass.surface``
+    indexes those, and the rounding they remove is added to the offset bound). ``on_surface(index)``, when given, is called after each (progress).
     Returns (passes, info) with info: delta, max_spacing, offset_bound, chord_tol,
     direction per surface, curvature bound (scallop mode)."""
     r, _ = check_tool(radius)
@@ -78,6 +140,10 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
     surfaces = list(surfaces)
     if not surfaces:
         raise ValueError("surfaces is empty")
+    size = max(float(np.linalg.norm(np.subtract(*s.coef_bounds()[::-1]))) for s in surfaces)
+    split = [smooth_pieces(s) for s in surfaces]
+    surfaces = [piece for pieces, _ in split for piece in pieces]
+    moved = max(m for _, m in split)
     if direction not in ("u", "v", "auto"):
         raise ValueError(f"direction must be 'u', 'v' or 'auto', got {direction!r}")
     info = {}
@@ -91,7 +157,6 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
         delta = float(spacing)
         if not np.isfinite(delta) or delta <= 0:
             raise ValueError(f"spacing must be positive, got {spacing}")
-    size = max(float(np.linalg.norm(np.subtract(*s.coef_bounds()[::-1]))) for s in surfaces)
     if delta > size:
         raise ValueError(f"spacing {delta:g} is larger than the model ({size:g})")
     offset_tol = 1e-3 * r if offset_tol is None else float(offset_tol)
@@ -117,7 +182,7 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
             passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span, iso.direction))
         if on_surface is not None:
             on_surface(index)
-    info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds),
+    info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds) + moved,
                 chord_tol=chord_tol, directions=directions, radius=r, offsets=offsets,
                 up=up)
     return passes, info

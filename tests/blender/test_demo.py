@@ -37,7 +37,22 @@ def test_demo_writes_blend_and_renders(demo_output):
     pngs = sorted(demo_output.glob("*.png"))
     names = {p.name for p in pngs}
     assert {"teapot.png", "wavy_surface.png", "teapot_offset.png", "curve_offset_raw.png",
-            "curve_offset_trimmed.png"} <= names
+            "curve_offset_trimmed.png", "wavy_surface_toolpath.png", "wavy_surface_stock.png",
+            "teapot_toolpath.png"} <= names
+
+
+def test_demo_writes_toolpath_programs(demo_output):
+    from tests.helpers.gcode_reader import read_gcode
+
+    summary = json.loads((demo_output / "freeform_demo.json").read_text())
+    for key, stem in (("wavy_toolpath", "wavy_surface"), ("teapot_toolpath", "teapot")):
+        info = summary[key]
+        assert info["gcode"] == f"{stem}.ngc"
+        _, moves = read_gcode((demo_output / info["gcode"]).read_text())
+        assert len(moves) > info["freeform_passes"]
+    wavy = summary["wavy_toolpath"]
+    assert wavy["sim_max_scallop"] <= 0.01 + 1e-3 + 0.02 ** 2 / 0.4  # h + chord + grid
+    assert wavy["sim_gouge_share"] == 0.0
 
 
 @pytest.mark.parametrize("name", ["teapot.png", "wavy_surface.png"])

@@ -89,3 +89,31 @@ def test_bad_cell():
     passes, info = finishing_passes([s], 0.02, spacing=0.02)
     with pytest.raises(ValueError, match="cell"):
         simulate(order_passes(passes, info), [s], 0.0)
+
+
+def test_smooth_pieces_repairs_rounding_and_splits_creases():
+    from core import samples
+    from core.offset import offset
+    from core.toolpath import smooth_pieces
+
+    bezier = samples.wavy_surface().to_bezier()  # C0 knots everywhere, smooth surface
+    rounded = bezier.with_coefs(bezier.coefs.astype(np.float32).astype(float))  # Blender data
+    (whole,), moved = smooth_pieces(rounded)
+    assert 0 < moved <= 1e-6 * np.abs(rounded.coefs).max()
+    u, v = np.random.default_rng(1).random((2, 500))
+    assert np.abs(whole(u, v) - rounded(u, v)).max() <= moved
+    offset(whole, 0.1, 1e-3)
+    with pytest.raises(ValueError, match="crease"):  # what the rounding alone would do
+        offset(rounded, 0.1, 1e-3)
+    # a real crease: a roof of two planes joined C0 along u = 0.5
+    k = np.array([0, 0, 0, 0.5, 0.5, 1, 1, 1.0])
+    x = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+    X, Y = np.meshgrid(x, np.array([0.0, 0.5, 1.0]), indexing="ij")
+    roof = Spline([k, np.array([0, 0, 0, 1, 1, 1.0])],
+                  np.stack([X, Y, 0.3 - 0.6 * np.abs(X - 0.5)], -1))
+    pieces, moved = smooth_pieces(roof)
+    assert len(pieces) == 2 and moved == 0.0
+    assert [p.domain[0] for p in pieces] == [(0.0, 0.5), (0.5, 1.0)]
+    uu = 0.5 * u
+    assert np.allclose(pieces[0](uu, v), roof(uu, v)) and np.allclose(pieces[1](uu + 0.5, v),
+                                                                     roof(uu + 0.5, v))
