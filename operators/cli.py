@@ -16,6 +16,7 @@ import os
 import sys
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 PROG = "blender --command freeform"
@@ -59,6 +60,23 @@ def build_parser(commands):
         command.add_arguments(command_parser)
         command_parser.set_defaults(_command=command)
     return parser
+
+
+def blend_files(items):
+    """The ``.blend`` files named by ``--files`` (files, or folders of them), in order;
+    CommandError for a missing path or when none is found."""
+    files = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise CommandError(f"no such file or folder: {item!r}")
+    if not files:
+        raise CommandError("no .blend files in " + ", ".join(map(repr, items)))
+    return files
 
 
 def _fail(message, code):

@@ -1,14 +1,15 @@
-"""Demo steps for milling toolpaths (thesis 5.2): the wavy surface in scallop mode with its
-simulated stock, and the teapot's 32 patches at a fixed spacing; passes coloured by
-cutting order, links thin, the G-code of each in the demo's folder (``run.out_dir``)."""
+"""Demo steps for milling toolpaths (thesis 5.2), exposed as ``operators.toolpath.
+demo_steps``: the wavy surface in scallop mode with its simulated stock, and the teapot's
+32 patches at a fixed spacing; passes coloured by cutting order, links thin, the G-code of
+each in the demo's folder (``run.out_dir``)."""
 import numpy as np
 
 from ..core import colormap
 from ..core.colormap import linear_to_srgb
 from ..core.toolpath import write_gcode
-from . import toolpath as tp_op
+from . import toolpath_plan as tp_op
 from . import toolpath_write as tw
-from .analyze import _legend_after
+from .rendering import legend_after
 
 WAVY = tp_op.Options(radius=0.1, scallop=0.01, feed=2.0, plunge_feed=0.5, chord_tol=1e-3,
                      simulate=True, sim_cell=0.02)
@@ -47,7 +48,7 @@ def _mill(run, name, options, bevel, summary_key):
         info.update(sim_max_scallop=stock["freeform_max_scallop"],
                     sim_max_gouge=stock["freeform_max_gouge"],
                     sim_gouge_share=stock["freeform_gouge_share"])
-        run.add_view(f"{stem}_stock", [stock], after=_legend_after(stock.name))
+        run.add_view(f"{stem}_stock", [stock], after=legend_after(stock.name))
     run.summary[summary_key] = info
     return plan
 
@@ -61,5 +62,3 @@ def teapot_toolpath(run):
     """Spacing 0.3 on every teapot patch, the tool outside (the patches point out)."""
     _mill(run, "Teapot", TEAPOT, 0.012, "teapot_toolpath")
 
-
-DEMO_STEPS = [wavy_toolpath, teapot_toolpath]

@@ -6,15 +6,18 @@
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
 - ``flatten``: curves to polylines within a chord tolerance (hull-proven);
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
-- ``gcode``: LinuxCNC, grbl and ISO/Fanuc programs;
-- ``simulate``: height-map cut of the stock, remaining scallop and gouges.
+- ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc);
+- ``simulation``: height-map cut of the stock, remaining scallop and gouges.
+
+Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysis``
+(the curvature bound of the scallop spacing).
 """
 from .finishing import Pass, finishing_passes, smooth_pieces, tip_curve, tool_side
-from .gcode import DIALECTS, gcode, write_gcode
+from .program import DIALECTS, gcode, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
 from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
-from .simulate import Simulation, simulate
+from .simulation import Simulation, simulate
 
 __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
            "Pass", "finishing_passes", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",

@@ -14,7 +14,7 @@ oriented outwards, as ``core.samples.teapot``).
 """
 import numpy as np
 
-from .. import basis
+from ..spline import basis
 from ..algebra import cross, derivative
 from ..offset import offset
 from .flatten import flatten

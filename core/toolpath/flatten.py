@@ -5,7 +5,7 @@ hull of its Cartesian control points). Pieces are halved (de Casteljau, batched)
 every piece is that flat; the polyline's vertices are points of the curve."""
 import numpy as np
 
-from .. import bezier
+from ..spline import bezier
 
 _MAX_DEPTH = 40
 

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .. import bezier
+from ..spline import bezier
 from .spacing import RunningNet, evaluate_rows, hull, lengths, squared_spacing
 
 _SPLIT_MARGIN = 1.0 - 1e-7

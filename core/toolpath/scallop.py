@@ -11,12 +11,12 @@ the contact points at angles ±θ, the cusp at R + h on the bisector, and the tr
 
 written below without the cancellation at κ → 0. Convex sections scallop more than flat
 ones and concave ones less, so spacing by the largest principal curvature magnitude over
-the surface (a guaranteed range, ``core.properties.max_curvature``) holds h everywhere
+the surface (a guaranteed range, ``core.analysis.max_curvature``) holds h everywhere
 the ball reaches.
 """
 import numpy as np
 
-from .. import properties
+from ..analysis import max_curvature
 
 
 def check_tool(radius, height=None):
@@ -76,7 +76,7 @@ def spacing_for_scallop(surfaces, radius, height):
     r, h = check_tool(radius, height)
     kappa = 0.0
     for s in surfaces:
-        rng = properties.max_curvature(s).true_range()
+        rng = max_curvature(s).true_range()
         if not np.isfinite(rng.hi):
             raise ValueError("surface curvature is unbounded (a singular point): give a spacing")
         kappa = max(kappa, float(rng.hi))

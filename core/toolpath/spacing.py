@@ -21,8 +21,7 @@ Shapes: items are arrays of length N; coefficient rows are (N, K).
 """
 import numpy as np
 
-from .. import basis, bezier
-from ..spline import Spline
+from ..spline import Spline, basis, bezier
 
 
 class RunningNet:

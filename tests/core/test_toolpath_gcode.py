@@ -8,7 +8,7 @@ import pytest
 
 from core.spline import Spline
 from core.toolpath.finishing import finishing_passes
-from core.toolpath.gcode import DIALECTS, gcode, write_gcode
+from core.toolpath.program import DIALECTS, gcode, write_gcode
 from core.toolpath.links import order_passes
 from core.toolpath.scallop import scallop_height, scallop_spacing
 from tests.helpers.gcode_reader import read_gcode

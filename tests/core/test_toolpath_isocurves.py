@@ -100,7 +100,7 @@ def test_pairs_certificate_holds_on_symbolic_spacing():
                                np.array([0.25]), np.array([0.75]))
     lo, hi = net.breaks[piece], net.breaks[piece + 1]
     t = np.linspace(0, 1, 11)
-    from core.bezier import evaluate
+    from core.spline.bezier import evaluate
     ours = evaluate(np.repeat(num, 11, 0), t) / evaluate(np.repeat(den, 11, 0), t)
     diff = subtract(surface.isocurve(1, 0.1), surface.isocurve(1, 0.3))
     np.testing.assert_allclose(ours, dot(diff, diff)(lo + (hi - lo) * (0.25 + 0.5 * t))[:, 0],
@@ -112,7 +112,7 @@ def test_rational_spacing_matches_algebra():
     net = RunningNet(surface, 1)  # running along the axis y, fixed angle parameter
     num, den = squared_spacing(net, np.array([0.2]), np.array([0.7]), np.array([0]),
                                np.array([0.0]), np.array([1.0]))
-    from core.bezier import evaluate
+    from core.spline.bezier import evaluate
     t = np.linspace(0, 1, 7)
     ours = evaluate(np.repeat(num, 7, 0), t) / evaluate(np.repeat(den, 7, 0), t)
     diff = subtract(surface.isocurve(0, 0.2), surface.isocurve(0, 0.7))

@@ -7,17 +7,17 @@ import pytest
 
 from core.spline import Spline
 from core.toolpath import finishing_passes, order_passes
-from core.toolpath.simulate import _capsule_bottom, mill, simulate
+from core.toolpath.simulation import capsule_bottom, mill, simulate
 from tests.helpers.toolpath_surfaces import sphere_patch, wavy_issue
 
 
-def test_capsule_bottom_is_the_swept_ball():
+def testcapsule_bottom_is_the_swept_ball():
     rng = np.random.default_rng(3)
     r = 0.3
     for _ in range(5):
         a, b = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
         X, Y = rng.uniform(-1.3, 1.3, (2, 1500))
-        exact = _capsule_bottom(X, Y, a, b, r)
+        exact = capsule_bottom(X, Y, a, b, r)
         t = np.linspace(0.0, 1.0, 4001)[:, None]
         c = a + t * (b - a)  # (T, 3) ball centres
         rho2 = (X[None] - c[:, :1]) ** 2 + (Y[None] - c[:, 1:2]) ** 2

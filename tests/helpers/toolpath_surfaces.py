@@ -2,7 +2,8 @@
 teapot's closed rim-and-body, a near-vertical wall and a rational quarter cylinder."""
 import numpy as np
 
-from core import basis, samples
+from core import samples
+from core.spline import basis
 from core.spline import Spline
 
 

@@ -1,0 +1,176 @@
+"""Planning a milling toolpath (thesis 5.2) from Blender objects, shared by
+``freeform.toolpath``, ``freeform.export_gcode``, the CLI ``toolpath`` and its demo steps.
+
+The selected NURBS surfaces are read in world space (lengths in scene units) and milled
+together as one model by a ball-end tool: adaptive isocurves with a proven spacing
+(Alg. 5.1; from the spacing δ or from a scallop height h with the curvature bound), the
+tool centre on the offset by the radius (its guaranteed bound reported), passes in a
+zig-zag joined on the surface or by retract / rapid / plunge (``core.toolpath``). The
+whole plan is computed before anything is written, so a failure leaves the scene and
+the disk as they were; the sources are only read.
+
+G-code coordinates are the tool tip, turned from scene units into mm or inch through the
+scene's unit scale (``unit_settings.scale_length``: 1 unit = 1 m by default), with the
+world origin as work zero.
+"""
+import json
+from dataclasses import asdict, dataclass
+
+import bpy
+import numpy as np
+
+from ..core.offset import OffsetError
+from ..core.toolpath import finishing_passes, order_passes, simulate, smooth_pieces, write_gcode
+from . import convert
+from . import toolpath_write as tw
+from .progress import Progress
+
+
+class ToolpathError(ValueError):
+    """Bad input or a model that cannot be milled; one line naming the cause."""
+
+
+@dataclass
+class Options:
+    """What a toolpath run needs (lengths in scene units, feeds in scene units/min)."""
+    radius: float
+    spacing: float = None
+    scallop: float = None
+    direction: str = "auto"
+    side: str = "up"
+    flip: bool = False
+    feed: float = 1.0
+    plunge_feed: float = None
+    safe_height: float = None
+    chord_tol: float = None
+    simulate: bool = False
+    sim_cell: float = None
+
+    def to_dict(self):
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(**{k: data[k] for k in cls.__dataclass_fields__ if k in data})
+
+
+@dataclass
+class Plan:
+    """A computed toolpath: the source objects, the core ``Toolpath`` and its info."""
+    objects: list
+    options: Options
+    toolpath: object
+    info: dict
+    simulation: object = None
+
+    def message(self):
+        tp, info = self.toolpath, self.info
+        head = self.objects[0].name + (f" (+{len(self.objects) - 1})"
+                                       if len(self.objects) > 1 else "")
+        text = (f"{head} toolpath: {len(tw.ordered_cuts(tp))} passes, cutting "
+                f"{tp.length('cut'):.4g} + links {tp.length('link'):.4g}, air "
+                f"{tp.air_length:.4g} ({tp.retracts} retracts), {tp.time / 60:.3g} min; "
+                f"spacing ≤ {info['max_spacing']:.4g} (δ {info['delta']:.4g}), "
+                f"offset bound {info['offset_bound']:.2g}, chord {info['chord_tol']:.2g}")
+        if "scallop" in info:
+            text += f", scallop ≤ {info['scallop']:.4g}"
+        sim = self.simulation
+        if sim is not None:
+            text += (f"; simulated: scallop {sim.max_scallop:.3g}, gouge {sim.max_gouge:.2g} "
+                     f"({100 * sim.gouge_share:.2g}% of the milled area)")
+        return text
+
+
+def read_model(objects):
+    """``[(obj, [world-space surface Spline])]``: every object must be a NURBS surface;
+    anything else is a ``ToolpathError`` naming it."""
+    model = []
+    for obj in objects:
+        if obj.type != 'SURFACE':
+            raise ToolpathError(f"object {obj.name!r}: not a NURBS surface ({obj.type})")
+        try:
+            splines = convert.splines_from_object(obj, world=True)
+        except convert.ConversionError as error:
+            raise ToolpathError(str(error)) from None
+        flat = [i for i, s in enumerate(splines) if s.nvar != 2]
+        if flat:
+            raise ToolpathError(f"object {obj.name!r}: spline {flat[0]} has a single row "
+                                "(a surface needs two directions)")
+        model.append((obj, splines))
+    if not model:
+        raise ToolpathError("no NURBS surface selected")
+    return model
+
+
+def plan_toolpath(context, objects, options, progress=None):
+    """Compute the toolpath of ``objects`` (nothing is written). Raises ToolpathError."""
+    model = read_model(objects)
+    # smooth pieces: the offset needs a continuous normal (Blender's float32 Bézier form)
+    surfaces = [p for _, splines in model for s in splines for p in smooth_pieces(s)[0]]
+    own = progress is None
+    steps = len(surfaces) + 1 + bool(options.simulate)
+    progress = progress or Progress("toolpath", steps, context)
+    if own:
+        progress.__enter__()
+    try:
+        passes, info = finishing_passes(
+            surfaces, options.radius, spacing=options.spacing, scallop=options.scallop,
+            direction=options.direction, side=options.side, flip=options.flip,
+            chord_tol=options.chord_tol,
+            on_surface=lambda i: progress.step(f"surface {i + 1}/{len(surfaces)}"))
+        if not passes:
+            raise ToolpathError("no milling pass on the model")
+        toolpath = order_passes(passes, info, safe_height=options.safe_height,
+                                feed=options.feed, plunge_feed=options.plunge_feed)
+        progress.step("ordered")
+        simulation = None
+        if options.simulate:
+            simulation = simulate(toolpath, surfaces, options.sim_cell or auto_cell(toolpath))
+            progress.step("simulated")
+    except (ValueError, OffsetError) as error:
+        if isinstance(error, ToolpathError):
+            raise
+        raise ToolpathError(str(error)) from None
+    finally:
+        if own:
+            progress.__exit__(None, None, None)
+    return Plan([obj for obj, _ in model], options, toolpath, info, simulation)
+
+
+def auto_cell(toolpath, cells=256):
+    """A simulation cell giving about ``cells`` cells across the path's larger side."""
+    tips = np.concatenate([m.points for m in toolpath.moves if m.kind == "cut"])
+    extent = float(np.ptp(tips[:, :2], axis=0).max()) + 2.0 * toolpath.info["radius"]
+    return extent / cells
+
+
+def unit_scale(scene):
+    """Metres per scene unit (Blender's unit scale)."""
+    return float(scene.unit_settings.scale_length)
+
+
+def export_gcode(path, plan, scene, dialect="linuxcnc", units="mm"):
+    """Write the plan's program to ``path`` (atomic: no partial file on error)."""
+    try:
+        return write_gcode(str(path), plan.toolpath, dialect=dialect.lower(),
+                           units=units.lower(), unit_scale=unit_scale(scene))
+    except ValueError as error:
+        raise ToolpathError(str(error)) from None
+    except OSError as error:
+        raise ToolpathError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+
+
+def replan(context, result, chord_tol=None):
+    """The plan of a toolpath result, recomputed from its stored options and sources."""
+    if result is None:
+        raise ToolpathError("no toolpath selected (run Milling Toolpath first)")
+    options = Options.from_dict(json.loads(result["freeform_toolpath_options"]))
+    if chord_tol is not None:
+        options.chord_tol = chord_tol
+    if options.safe_height is None:  # the program rapids where the result says it does
+        options.safe_height = float(result["freeform_safe_height"])
+    names = list(result["freeform_sources"])
+    missing = [n for n in names if n not in bpy.data.objects]
+    if missing:
+        raise ToolpathError(f"{result.name}: source {missing[0]!r} is gone")
+    return plan_toolpath(context, [bpy.data.objects[n] for n in names], options)
