@@ -13,8 +13,10 @@ from .rendering import legend_after
 
 WAVY = tp_op.Options(radius=0.1, scallop=0.01, feed=2.0, plunge_feed=0.5, chord_tol=1e-3,
                      simulate=True, sim_cell=0.02)
+# offset tolerance r/100 (the bound is reported): r/1000 made the teapot's offsets six
+# times slower to compute and their tip curves eight times denser to draw
 TEAPOT = tp_op.Options(radius=0.1, spacing=0.3, side="normal", feed=2.0, plunge_feed=0.5,
-                       chord_tol=1e-3)
+                       chord_tol=1e-3, offset_tol=1e-3)
 LINK_SRGB = (0.85, 0.85, 0.85)
 
 
@@ -28,8 +30,9 @@ def _mill(run, name, options, bevel, summary_key):
     source = run.sources[name][0]
     plan = tp_op.plan_toolpath(run.context, [source], options)
     passes, links, tool, stock = tw.write_toolpath(plan)
-    passes.data.bevel_depth = bevel  # curves render only with a bevel
-    links.data.bevel_depth = bevel / 3.0
+    for curve, depth in ((passes, bevel), (links, bevel / 3.0)):
+        curve.data.bevel_depth = depth  # curves render only with a bevel
+        curve.data.bevel_resolution = 0  # a four-sided tube: a round one costs 3x the render
     stem = name.lower().replace(" ", "_")
     info = {k: passes[k] for k in ("freeform_passes", "freeform_cutting_length",
                                    "freeform_air_length", "freeform_time_s",
@@ -39,7 +42,7 @@ def _mill(run, name, options, bevel, summary_key):
         write_gcode(str(program), plan.toolpath, dialect="linuxcnc", units="mm",
                     unit_scale=tp_op.unit_scale(run.scene))
         info["gcode"] = program.name
-    title = (f"{passes['freeform_passes']} passes, spacing <= "
+    title = (f"{passes['freeform_passes']} passes, spacing at most "
              f"{passes['freeform_max_spacing']:.3g}, offset bound "
              f"{passes['freeform_offset_bound']:.1e}")
     run.add_view(f"{stem}_toolpath", [source, passes, links, tool], color_type='MATERIAL',

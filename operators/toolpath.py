@@ -92,6 +92,10 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
     chord_tolerance: bpy.props.FloatProperty(
         name="Chord Tolerance", default=1e-4, min=0.0, precision=6, subtype='DISTANCE',
         unit='LENGTH', description="Largest distance of the cut polylines from the curves")
+    offset_tolerance: bpy.props.FloatProperty(
+        name="Offset Tolerance", default=0.0, min=0.0, precision=6, subtype='DISTANCE',
+        unit='LENGTH', description="Offset approximation tolerance (0: tool radius / 1000); "
+                                   "its proven bound is reported")
     curves: bpy.props.EnumProperty(name="Passes As", items=CURVES, default='NURBS')
     simulate: bpy.props.BoolProperty(
         name="Simulate", default=True,
@@ -111,7 +115,8 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
                        direction=self.direction.lower(), side=self.side.lower(),
                        flip=self.flip, feed=self.feed, plunge_feed=self.plunge_feed,
                        safe_height=None if self.auto_safe_height else self.safe_height,
-                       chord_tol=self.chord_tolerance, simulate=self.simulate,
+                       chord_tol=self.chord_tolerance,
+                       offset_tol=self.offset_tolerance or None, simulate=self.simulate,
                        sim_cell=self.sim_cell or None)
 
     def execute(self, context):
@@ -178,6 +183,8 @@ def _arguments(parser):
                         help="tip height of rapids (default: highest tip + radius)")
     parser.add_argument("--chord-tolerance", type=float, default=None,
                         help="chord tolerance of the cut lines (default radius / 1000)")
+    parser.add_argument("--offset-tolerance", type=float, default=None,
+                        help="offset approximation tolerance (default radius / 1000)")
     parser.add_argument("--dialect", type=str.lower, choices=list(DIALECTS),
                         default="linuxcnc")
     parser.add_argument("--units", type=str.lower, choices=["mm", "inch"], default="mm")
@@ -221,6 +228,7 @@ def _command(args):
                       direction=args.direction, side=args.side, flip=args.flip,
                       feed=args.feed, plunge_feed=args.plunge_feed,
                       safe_height=args.safe_height, chord_tol=args.chord_tolerance,
+                      offset_tol=args.offset_tolerance,
                       simulate=args.simulate, sim_cell=args.sim_cell)
     files = cli.blend_files(args.files) if args.files else [None]
     if args.blend and len(files) > 1:

@@ -43,6 +43,7 @@ class Options:
     plunge_feed: float = None
     safe_height: float = None
     chord_tol: float = None
+    offset_tol: float = None
     simulate: bool = False
     sim_cell: float = None
 
@@ -104,6 +105,7 @@ def read_model(objects):
 
 def plan_toolpath(context, objects, options, progress=None):
     """Compute the toolpath of ``objects`` (nothing is written). Raises ToolpathError."""
+    context.view_layer.update()  # world matrices of objects moved since the last update
     model = read_model(objects)
     # smooth pieces: the offset needs a continuous normal (Blender's float32 Bézier form)
     surfaces = [p for _, splines in model for s in splines for p in smooth_pieces(s)[0]]
@@ -116,7 +118,7 @@ def plan_toolpath(context, objects, options, progress=None):
         passes, info = finishing_passes(
             surfaces, options.radius, spacing=options.spacing, scallop=options.scallop,
             direction=options.direction, side=options.side, flip=options.flip,
-            chord_tol=options.chord_tol,
+            chord_tol=options.chord_tol, offset_tol=options.offset_tol,
             on_surface=lambda i: progress.step(f"surface {i + 1}/{len(surfaces)}"))
         if not passes:
             raise ToolpathError("no milling pass on the model")

@@ -22,11 +22,13 @@ import numpy as np
 import bpy
 
 from ..core import colormap
+from ..core.spline import basis
 from ..core.toolpath import tip_curve
 from . import convert, results
 
 ORDER_BUCKETS = 8
 ORDER_MATERIAL = "Freeform Toolpath Order {}"
+PASS_SAMPLES = 48  # display samples per pass at least (Blender's resolution_u per span)
 KINDS = ("toolpath", "toolpath links", "toolpath tool", "toolpath stock")
 
 
@@ -51,6 +53,14 @@ def ordered_cuts(toolpath):
 def _pass_splines(plan):
     """The exact tool-tip curve of every pass, in cutting order."""
     return [tip_curve(m.cut, plan.info) for m in ordered_cuts(plan.toolpath)]
+
+
+def display_resolution(splines, samples=PASS_SAMPLES, most=12):
+    """Blender ``resolution_u`` (samples per knot span) per curve: about ``samples`` per
+    curve, at least 2 per span. The exact offsets' isocurves have many short spans, and a
+    fixed 12 per span (Blender's default) made millions of vertices once bevelled."""
+    spans = np.array([len(basis.breakpoints(s.knots[0], s.orders[0])) - 1 for s in splines])
+    return np.clip(-(-samples // np.maximum(spans, 1)), 2, most)
 
 
 def properties(plan):
@@ -130,8 +140,10 @@ def write_toolpath(plan, curves='NURBS'):
     source = plan.objects[0]
     name = f"{source.name} toolpath"
     if curves == 'NURBS':
-        passes = convert.curve_object_from_splines(name, _pass_splines(plan), source=source,
-                                                   kind="toolpath")
+        splines = _pass_splines(plan)
+        passes = convert.curve_object_from_splines(name, splines, source=source,
+                                                   kind="toolpath",
+                                                   resolution=display_resolution(splines))
     else:
         passes = convert.polyline_curve_object(name, [m.points for m in ordered_cuts(
             plan.toolpath)], source=source, kind="toolpath")

@@ -105,6 +105,9 @@ def write_gcode(path, toolpath, **options):
     try:
         with io.open(fd, "w", encoding="ascii", newline="\n") as f:
             f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a program is not
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..algebra import derivative
 
-_CHUNK = 2_000_000  # cell-triangle pairs per numpy pass in the rasteriser
+_CHUNK = 2_000_000  # cell-triangle (rasteriser) or cell-segment (mill) pairs per numpy pass
 
 
 class Simulation:
@@ -62,57 +62,83 @@ class Simulation:
 def capsule_bottom(X, Y, a, b, r):
     """Lowest z where vertical lines at (X, Y) enter the capsule of radius r around the
     segment a-b (inf where they miss)."""
+    X, Y = np.asarray(X, float), np.asarray(Y, float)
+    flat = capsule_bottoms(X.reshape(1, -1), Y.reshape(1, -1), np.asarray(a, float)[None],
+                           np.asarray(b, float)[None], r)
+    return flat.reshape(X.shape)
+
+
+def capsule_bottoms(X, Y, a, b, r):
+    """:func:`capsule_bottom` of S segments at once: X, Y (S, P) cell centres, a, b (S, 3)
+    segment ends; returns (S, P). The cylinder part is the lower root of the quadratic
+    |w⊥ + z e⊥|² = r² in z (w = (X, Y, 0) − a, e⊥ = ẑ − d_z d), kept where its axial
+    parameter is in [0, 1]; the end spheres cover the rest."""
+    rr = r * r
     best = np.full(X.shape, np.inf)
-    for end in (a, b):
-        rho2 = (X - end[0]) ** 2 + (Y - end[1]) ** 2
-        hit = rho2 <= r * r
-        best[hit] = np.minimum(best[hit], end[2] - np.sqrt(r * r - rho2[hit]))
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    if length == 0.0:
-        return best
-    d = axis / length
-    e_perp = np.array([0.0, 0.0, 1.0]) - d[2] * d
-    B2 = float(e_perp @ e_perp)
-    if B2 < 1e-12:  # a vertical segment: its lowest point is an end sphere's
-        return best
-    wx, wy, wz = X - a[0], Y - a[1], -a[2]
-    wd = wx * d[0] + wy * d[1] + wz * d[2]
-    Ax, Ay, Az = wx - wd * d[0], wy - wd * d[1], wz - wd * d[2]
-    AB = Ax * e_perp[0] + Ay * e_perp[1] + Az * e_perp[2]
-    A2 = Ax * Ax + Ay * Ay + Az * Az
-    disc = AB * AB - B2 * (A2 - r * r)
-    ok = disc >= 0
-    z = (-AB[ok] - np.sqrt(disc[ok])) / B2
-    t = (wd[ok] + z * d[2]) / length  # axial parameter of the entry point
-    inside = (t >= 0.0) & (t <= 1.0)
-    sub = best[ok]
-    sub[inside] = np.minimum(sub[inside], z[inside])
-    best[ok] = sub
-    return best
+    with np.errstate(invalid="ignore"):
+        for end in (a, b):
+            rho2 = (X - end[:, :1]) ** 2 + (Y - end[:, 1:2]) ** 2
+            z = end[:, 2:3] - np.sqrt(rr - rho2)
+            best = np.where(rho2 <= rr, np.minimum(best, z), best)
+        axis = b - a
+        length = np.linalg.norm(axis, axis=1)
+        d = axis / np.where(length > 0, length, 1.0)[:, None]
+        e_perp = np.array([0.0, 0.0, 1.0]) - d[:, 2:3] * d
+        B2 = np.einsum("si,si->s", e_perp, e_perp)
+        # a vertical (or empty) segment: its lowest points are an end sphere's
+        use = (length > 0) & (B2 >= 1e-12)
+        B2 = np.where(use, B2, 1.0)[:, None]
+        d0, d1, d2 = (d[:, i:i + 1] for i in range(3))
+        wx, wy, wz = X - a[:, :1], Y - a[:, 1:2], -a[:, 2:3]
+        wd = wx * d0 + wy * d1 + wz * d2
+        Ax, Ay, Az = wx - wd * d0, wy - wd * d1, wz - wd * d2
+        AB = Ax * e_perp[:, :1] + Ay * e_perp[:, 1:2] + Az * e_perp[:, 2:3]
+        A2 = Ax * Ax + Ay * Ay + Az * Az
+        disc = AB * AB - B2 * (A2 - rr)
+        z = (-AB - np.sqrt(disc)) / B2
+        t = (wd + z * d2) / np.where(use, length, 1.0)[:, None]  # axial parameter
+        hit = (disc >= 0) & (t >= 0.0) & (t <= 1.0) & use[:, None]
+    return np.where(hit, np.minimum(best, z), best)
 
 
 def mill(height, xs, ys, cell, points, radius):
     """Lower ``height`` (ny, nx) by the ball swept along the polyline ``points`` (n, 3)
-    of tool-tip positions."""
+    of tool-tip positions. Segments are batched by the size of the cell window around
+    them (padded to the batch's largest), about ``_CHUNK`` cells per numpy pass."""
     r = float(radius)
     centres = np.asarray(points, float) + np.array([0.0, 0.0, r])
-    x0, y0 = xs[0], ys[0]
     nx, ny = len(xs), len(ys)
     if len(centres) == 1:
         centres = np.repeat(centres, 2, axis=0)
-    for a, b in zip(centres[:-1], centres[1:]):
-        lo = np.minimum(a, b) - r
-        hi = np.maximum(a, b) + r
-        i0 = max(int(np.ceil((lo[0] - x0) / cell)), 0)
-        i1 = min(int(np.floor((hi[0] - x0) / cell)), nx - 1)
-        j0 = max(int(np.ceil((lo[1] - y0) / cell)), 0)
-        j1 = min(int(np.floor((hi[1] - y0) / cell)), ny - 1)
-        if i0 > i1 or j0 > j1:
-            continue
-        X, Y = np.meshgrid(xs[i0:i1 + 1], ys[j0:j1 + 1], indexing="xy")
-        window = height[j0:j1 + 1, i0:i1 + 1]
-        np.minimum(window, capsule_bottom(X, Y, a, b, r), out=window)
+    a, b = centres[:-1], centres[1:]
+    lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
+    i0 = np.maximum(np.ceil((lo[:, 0] - xs[0]) / cell).astype(int), 0)
+    i1 = np.minimum(np.floor((hi[:, 0] - xs[0]) / cell).astype(int), nx - 1)
+    j0 = np.maximum(np.ceil((lo[:, 1] - ys[0]) / cell).astype(int), 0)
+    j1 = np.minimum(np.floor((hi[:, 1] - ys[0]) / cell).astype(int), ny - 1)
+    keep = (i0 <= i1) & (j0 <= j1)
+    a, b, i0, i1, j0, j1 = a[keep], b[keep], i0[keep], i1[keep], j0[keep], j1[keep]
+    w, h = i1 - i0 + 1, j1 - j0 + 1
+    order = np.lexsort((w, h))  # similar windows together: little padding
+    flat = height.reshape(-1)
+    start = 0
+    while start < len(order):
+        # the batch grows while its padded size (count x largest rows x largest columns) fits
+        rest = order[start:]
+        padded = (np.arange(1, len(rest) + 1) * np.maximum.accumulate(h[rest])
+                  * np.maximum.accumulate(w[rest]))
+        stop = start + max(1, int(np.searchsorted(padded, _CHUNK, side="right")))
+        idx = order[start:stop]
+        hmax, wmax = int(h[idx].max()), int(w[idx].max())
+        jj = j0[idx, None, None] + np.arange(hmax)[None, :, None]
+        ii = i0[idx, None, None] + np.arange(wmax)[None, None, :]
+        inside = (jj <= j1[idx, None, None]) & (ii <= i1[idx, None, None])
+        jj, ii = np.broadcast_arrays(np.minimum(jj, ny - 1), np.minimum(ii, nx - 1))
+        shape = (len(idx), hmax * wmax)
+        z = capsule_bottoms(xs[ii].reshape(shape), ys[jj].reshape(shape), a[idx], b[idx], r)
+        z = np.where(inside.reshape(shape), z, np.inf)
+        np.minimum.at(flat, (jj * nx + ii).reshape(-1), z.reshape(-1))
+        start = stop
     return height
 
 

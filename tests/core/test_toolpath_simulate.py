@@ -11,7 +11,7 @@ from core.toolpath.simulation import capsule_bottom, mill, simulate
 from tests.helpers.toolpath_surfaces import sphere_patch, wavy_issue
 
 
-def testcapsule_bottom_is_the_swept_ball():
+def test_capsule_bottom_is_the_swept_ball():
     rng = np.random.default_rng(3)
     r = 0.3
     for _ in range(5):
