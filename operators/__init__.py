@@ -45,6 +45,7 @@ ACTION_MODULES = [
     "silhouette",
     "to_bezier",
     "paper_layout",
+    "toolpath",
 ]
 
 # Import names of the wheels bundled in the extension zip (see tools/build.py).

@@ -178,9 +178,11 @@ def render_views(run, out_dir, progress):
 
 
 # ------------------------------------------------------------------- entry points
-def build_demo(context, progress=None):
-    """Run every action's demo steps in the context's scene; returns the :class:`DemoRun`."""
-    run = DemoRun(context=context, samples_per_span=preferences.get(context).samples_per_span)
+def build_demo(context, progress=None, out_dir=None):
+    """Run every action's demo steps in the context's scene; returns the :class:`DemoRun`.
+    ``out_dir`` is where steps may write files (G-code); None from the operator."""
+    run = DemoRun(context=context, samples_per_span=preferences.get(context).samples_per_span,
+                  out_dir=None if out_dir is None else Path(out_dir))
     for step in demo_steps_of_actions():
         started = time.perf_counter()
         step(run)
@@ -199,7 +201,7 @@ def run_demo(out_dir, context=None, render=True):
     started = time.perf_counter()
     # steps, then one render per view (known only after the steps), then the save
     with Progress("demo", total=len(demo_steps_of_actions()) + 1, context=context) as progress:
-        run = build_demo(context, progress)
+        run = build_demo(context, progress, out_dir)
         progress.add_steps(len(run.views) if render else 0)
         written = render_views(run, out_dir, progress) if render else []
         blend = out_dir / BLEND_NAME

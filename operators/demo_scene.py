@@ -6,6 +6,7 @@ each registered action module (``operators.ACTION_MODULES``), in registry order 
 for renders with ``run.add_view``.
 """
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import bpy
 from mathutils import Vector
@@ -24,7 +25,9 @@ class View:
     ``colors`` (object name -> sRGB (3,)) renders those objects in flat object colours
     instead of their colour attributes (curves and NURBS results have none); ``key``
     ((label, sRGB) pairs) is composited into the corner so the render says what is what;
-    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset)."""
+    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset);
+    ``color_type`` overrides Workbench's colour source (e.g. 'MATERIAL': toolpath passes
+    coloured by their order materials)."""
     name: str
     objects: list
     direction: Vector = VIEW_DIRECTION
@@ -33,6 +36,7 @@ class View:
     key: list = None
     title: str = ""
     xray: float = None
+    color_type: str = None
 
 
 @dataclass
@@ -43,13 +47,15 @@ class DemoRun:
     sources: dict = field(default_factory=dict)    # name -> (source object, list[Spline] written)
     views: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+    out_dir: Path = None  # where steps may write files (G-code); None from the operator
 
     @property
     def scene(self):
         return self.context.scene
 
     def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None, **style):
-        """Ask for a render; ``style`` takes View's colors, key, title and xray."""
+        """Ask for a render; ``style`` takes View's colors, key, title, xray and
+        color_type."""
         self.views.append(View(name, list(objects), direction, after, **style))
 
 

@@ -1,0 +1,26 @@
+"""Milling toolpaths from exact surfaces (thesis 5.2), one module per concept:
+
+- ``isocurves``: adaptive isocurves with a proven spacing (Alg. 5.1, Def. 5.3/5.4), and
+  the uniform complete isocurves with the same guarantee (``spacing``: the batched Δ²);
+- ``scallop``: pass spacing from a scallop height with the curvature bound (5.2.1);
+- ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
+- ``flatten``: curves to polylines within a chord tolerance (hull-proven);
+- ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
+- ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc);
+- ``simulation``: height-map cut of the stock, remaining scallop and gouges.
+
+Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysis``
+(the curvature bound of the scallop spacing).
+"""
+from .finishing import Pass, finishing_passes, smooth_pieces, tip_curve, tool_side
+from .program import DIALECTS, gcode, write_gcode
+from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
+from .links import Move, Toolpath, order_passes
+from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
+from .simulation import Simulation, simulate
+
+__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
+           "Pass", "finishing_passes", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
+           "write_gcode",
+           "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
+           "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate"]
