@@ -199,55 +199,93 @@ def _corner_values(vals, nvar):
     return take.reshape(take.shape[0], -1)
 
 
-def _minimise(hom, lows, highs, rational, tol, max_depth):
-    """Branch and bound for the minimum of Cartesian values over pieces.
+def _minimise(hom, lows, highs, rational, tol, max_depth, owner=None, count=1):
+    """Branch and bound for the minimum of Cartesian values over pieces, per owner.
 
-    hom: (N, k_0, ..., D) homogeneous coefficients; lows/highs (N, nvar) parameter boxes.
-    Returns (lower bound, best value, best parameters, converged)."""
+    hom: (N, k_0, ..., D) homogeneous coefficients; lows/highs (N, nvar) parameter boxes;
+    ``owner`` (N,) the problem of each piece (default: one problem), ``tol`` one per
+    problem. Returns per problem (count,) arrays: lower bound, best value, best
+    parameters (count, nvar), converged. Each problem's answer does not depend on the
+    others: its pieces keep their relative order, ties go to the first piece as in a
+    lone run, and the halving (``_halve_exact``) rounds each piece on its own."""
     nvar = lows.shape[1]
     orders = hom.shape[1:1 + nvar]
-    best, best_at = np.inf, None
-    converged = True
-    lower = np.inf
+    owner = np.zeros(len(hom), int) if owner is None else np.asarray(owner)
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (count,))
+    best = np.full(count, np.inf)
+    best_at = np.full((count, nvar), np.nan)
+    lower = np.full(count, np.inf)
+    converged = np.ones(count, bool)
     for depth in range(max_depth + 1):
+        if len(hom) == 0:
+            break
         vals = _cartesian(hom, rational)
         flat = vals.reshape(len(vals), -1)
         lb = flat.min(axis=1)
         # achieved values: corners, and the point under the smallest coefficient
         corner = _corner_values(vals, nvar)
         j = corner.argmin(axis=1)
-        i = int(np.argmin(corner[np.arange(len(j)), j]))
-        if corner[i, j[i]] < best:
-            best = float(corner[i, j[i]])
-            bits = [(j[i] >> (nvar - 1 - a)) & 1 for a in range(nvar)]
-            best_at = np.where(bits, highs[i], lows[i])
+        cmin = corner[np.arange(len(j)), j]
+        i, better = _first_min(cmin, owner, best)
+        if i.size:
+            bits = (j[i][:, None] >> (nvar - 1 - np.arange(nvar))) & 1
+            best[owner[i]] = cmin[i]
+            best_at[owner[i]] = np.where(bits, highs[i], lows[i])
         node = np.unravel_index(flat.argmin(axis=1), orders)
         local = np.stack([n / max(o - 1, 1) for n, o in zip(node, orders)], axis=1)
         at = _evaluate_pieces(hom, local, rational)
-        i = int(np.argmin(at))
-        if at[i] < best:
-            best = float(at[i])
-            best_at = lows[i] + local[i] * (highs[i] - lows[i])
-        keep = lb < best - tol
-        if not np.any(keep):
-            lower = min(lower, float(lb.min()))
-            break
+        i, better = _first_min(at, owner, best)
+        if i.size:
+            best[owner[i]] = at[i]
+            best_at[owner[i]] = lows[i] + local[i] * (highs[i] - lows[i])
+        keep = lb < best[owner] - tol[owner]
         # pieces dropped now have lb >= best - tol: they bound the minimum from below
-        lower = min(lower, float(lb[~keep].min())) if np.any(~keep) else lower
-        hom, lows, highs = hom[keep], lows[keep], highs[keep]
-        if depth == max_depth or len(hom) * 2 ** nvar > _MAX_ACTIVE:
-            lower = min(lower, float(lb[keep].min()))
-            converged = False
+        np.minimum.at(lower, owner[~keep], lb[~keep])
+        hom, lows, highs, owner, lb = hom[keep], lows[keep], highs[keep], owner[keep], lb[keep]
+        if len(hom) == 0:
             break
+        over = np.bincount(owner, minlength=count) * 2 ** nvar > _MAX_ACTIVE
+        stop = np.ones(len(hom), bool) if depth == max_depth else over[owner]
+        if np.any(stop):
+            np.minimum.at(lower, owner[stop], lb[stop])
+            converged[owner[stop]] = False
+            go = ~stop
+            hom, lows, highs, owner = hom[go], lows[go], highs[go], owner[go]
         for axis in range(nvar):
-            left, right = subdivide(hom, 1 + axis)
+            left, right = _halve_exact(hom, 1 + axis)
             mid = 0.5 * (lows[:, axis] + highs[:, axis])
             hom = np.concatenate([left, right])
             lows, highs = np.concatenate([lows, lows]), np.concatenate([highs, highs])
+            owner = np.concatenate([owner, owner])
             n = len(mid)
             highs[:n, axis] = mid
             lows[n:, axis] = mid
-    return min(lower, best), best, best_at, converged
+    return np.minimum(lower, best), best, best_at, converged
+
+
+def _first_min(values, owner, best):
+    """Per owner, the first piece holding its least value, where that value improves on
+    ``best``: (piece indices, their owners' mask). The first of equal values wins, as
+    ``np.argmin`` over a lone problem's pieces."""
+    order = np.lexsort((values, owner))  # stable: equal values keep the piece order
+    o = owner[order]
+    head = order[np.r_[True, o[1:] != o[:-1]]]
+    better = values[head] < best[owner[head]]
+    return head[better], better
+
+
+def _halve_exact(coefs, axis):
+    """``subdivide`` (de Casteljau at 1/2) with the sum over the coefficients in a fixed
+    order for every piece (einsum, no BLAS: a BLAS product rounds a piece differently
+    with the batch's size and thread split)."""
+    k = coefs.shape[axis]
+    if k == 1:
+        return coefs.copy(), coefs.copy()
+    moved = np.moveaxis(coefs, axis, -1)
+    both = np.einsum("...k,jk->...j", moved, _half_split(k))
+    left, right = both[..., :k], both[..., k:]
+    right[..., 0] = left[..., -1]
+    return np.moveaxis(left, -1, axis), np.moveaxis(right, -1, axis)
 
 
 def _evaluate_pieces(hom, local, rational):
@@ -279,24 +317,57 @@ def extrema(scalar, tol=None, max_depth=48):
     over the active pieces, the achieved value the least corner or sampled value; pieces
     whose least coefficient is within ``tol`` of the achieved value are dropped, the rest
     are halved along every parameter, until none is left. ``tol`` (absolute, in the units
-    of the function) defaults to 1e-9 times the spread of the coefficients."""
-    check_scalar(scalar, None, "scalar")
-    hom, lows, highs = _pieces_with_boxes(scalar)
-    rational = scalar.rational
-    if not rational:
-        hom = hom[..., :1]
-    vals = _cartesian(hom, rational)
-    spread = float(vals.max() - vals.min())
-    if tol is None:
-        tol = 1e-9 * max(spread, float(np.abs(vals).max()), 1e-300)
-    tol = float(tol)
-    if not tol > 0:
-        raise ValueError(f"tol must be positive, got {tol}")
-    lo, vmin, at_min, ok_min = _minimise(hom, lows, highs, rational, tol, max_depth)
-    neg = hom.copy()
-    neg[..., 0] *= -1.0
-    nhi, nvmax, at_max, ok_max = _minimise(neg, lows, highs, rational, tol, max_depth)
-    return Extrema(lo, vmin, at_min, -nhi, -nvmax, at_max, tol, ok_min and ok_max)
+    of the function) defaults to 1e-9 times the spread of the coefficients.
+
+    ``scalar`` a list (or tuple) of scalar splines: one ``Extrema`` per spline, each equal
+    bit for bit to the lone call's, from one branch and bound over all of them (splines
+    of the same orders, number of parameters and kind share the loop); ``tol`` then a
+    number or one per spline (None: each spline's default)."""
+    if not isinstance(scalar, (list, tuple)):
+        return _extrema_batch([scalar], [tol], max_depth)[0]
+    tols = list(tol) if isinstance(tol, (list, tuple, np.ndarray)) else [tol] * len(scalar)
+    if len(tols) != len(scalar):
+        raise ValueError(f"tol must be one number or {len(scalar)} numbers, got {len(tols)}")
+    return _extrema_batch(list(scalar), tols, max_depth)
+
+
+def _extrema_batch(splines, tols, max_depth):
+    """``extrema`` of every spline: those of one shape of Bezier piece go through one
+    branch and bound for the minima and one for the maxima."""
+    groups = {}
+    prepared = []
+    for i, (s, tol) in enumerate(zip(splines, tols)):
+        check_scalar(s, None, "scalar")
+        hom, lows, highs = _pieces_with_boxes(s)
+        if not s.rational:
+            hom = hom[..., :1]
+        vals = _cartesian(hom, s.rational)
+        spread = float(vals.max() - vals.min())
+        if tol is None:
+            tol = 1e-9 * max(spread, float(np.abs(vals).max()), 1e-300)
+        tol = float(tol)
+        if not tol > 0:
+            raise ValueError(f"tol must be positive, got {tol}")
+        prepared.append((hom, lows, highs, tol))
+        groups.setdefault((hom.shape[1:], s.rational), []).append(i)
+    out = [None] * len(splines)
+    for (_, rational), idx in groups.items():
+        hom = np.concatenate([prepared[i][0] for i in idx])
+        lows = np.concatenate([prepared[i][1] for i in idx])
+        highs = np.concatenate([prepared[i][2] for i in idx])
+        owner = np.repeat(np.arange(len(idx)), [len(prepared[i][0]) for i in idx])
+        tol = np.array([prepared[i][3] for i in idx])
+        lo, vmin, at_min, ok_min = _minimise(hom, lows, highs, rational, tol, max_depth,
+                                             owner, len(idx))
+        neg = hom.copy()
+        neg[..., 0] *= -1.0
+        nhi, nvmax, at_max, ok_max = _minimise(neg, lows, highs, rational, tol, max_depth,
+                                               owner, len(idx))
+        for g, i in enumerate(idx):
+            out[i] = Extrema(float(lo[g]), float(vmin[g]), at_min[g], float(-nhi[g]),
+                             float(-nvmax[g]), at_max[g], float(tol[g]),
+                             bool(ok_min[g] and ok_max[g]))
+    return out
 
 
 def bounds(scalar, tol=None):

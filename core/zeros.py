@@ -15,10 +15,12 @@ values demand. ``crossings`` reads the partition with the sign rule of the conto
 code (values <= 0 count as below); ``zeros`` reads it as roots, adding tangential roots
 at the extrema that touch the level.
 """
+import functools
+
 import numpy as np
 
-from .bounds import (EPS, _binomials, bernstein, scalar_pieces, sign_changes,
-                     subdivide_uniform)
+from .bounds import (EPS, _binomials, _uniform_split, bernstein, scalar_pieces,
+                     sign_changes, subdivide_uniform)
 
 MAX_DEPTH = 60
 
@@ -100,7 +102,8 @@ class Partition:
     ``fa``, ``fb``, ``crit`` (index of the extremum bounding the part, or -1).
     Extrema: ``crit_t`` (row-local), ``crit_row``, ``crit_value``, ``crit_noise`` (bound of
     the rounding error of that value).
-    ``depth_limited``: True when some row hit the depth bound (its items count as noise)."""
+    ``depth_limited``: True when some row hit the depth bound (its items count as noise);
+    ``limited_rows``: those rows."""
 
     def crossing_parts(self, strict):
         """Parts holding one crossing: f changes sign between the part ends (strictly, or
@@ -137,11 +140,16 @@ class Partition:
         return self.to_row(item, self.sa), self.to_row(item, self.sb), self.row[item]
 
 
-def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
+def partition(coefs, err, max_depth=MAX_DEPTH, ways=8, row_exact=False):
     """Partition scalar rows ``coefs`` (N, k), each on [0, 1], into parts of one sign,
     with one Descartes sign change (exactly one root, nonzero ends), or monotone;
     ``err`` (N,) bounds the absolute error of the coefficients. Unresolved items are cut
-    into ``ways`` equal parts at once (one matrix product), so few levels are needed."""
+    into ``ways`` equal parts at once (one matrix product), so few levels are needed.
+
+    ``row_exact``: every row's result is independent, bit for bit, of the other rows in
+    the batch (the cut is an einsum with a fixed summation order; a BLAS product rounds
+    a row differently with the batch's size and thread split), so a batch of problems
+    gives each the answer of its lone call."""
     c = np.asarray(coefs, dtype=float)
     n, k = c.shape
     rows = np.arange(n)
@@ -149,6 +157,7 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
     e = np.broadcast_to(np.asarray(err, dtype=float), (n,)).copy()
     blocks = []
     depth_limited = False
+    limited_rows = np.zeros(0, int)
     depth = 0.0
     step = np.log2(ways)
     frac = np.arange(ways + 1) / ways
@@ -174,6 +183,7 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
             noise = np.maximum(-cr.min(axis=1), cr.max(axis=1)) <= 4 * e[rest]
             if last:
                 depth_limited = bool(np.any(~noise))
+                limited_rows = np.unique(rows[rest[~noise]])
                 noise[:] = True
             kind[rest[noise]] = 1
         split = kind == 3
@@ -184,7 +194,8 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
         blocks.append((c[fin], rows[fin], ia[fin], ib[fin], e[fin], kind[fin]))
         cs = c[split]
         grow = e[split] + 4 * EPS * np.abs(cs).max(axis=1)
-        c = subdivide_uniform(cs, ways).reshape(-1, k)
+        c = (_subdivide_rows(cs, ways) if row_exact else subdivide_uniform(cs, ways)
+             ).reshape(-1, k)
         lo, hi = ia[split], ib[split]
         cuts = lo[:, None] * (1.0 - frac) + hi[:, None] * frac
         ia = cuts[:, :-1].ravel()
@@ -195,6 +206,7 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
 
     part = Partition()
     part.depth_limited = depth_limited
+    part.limited_rows = limited_rows
     if len(blocks) == 1:
         part.coefs, part.row, part.ia, part.ib, e, part.kind = blocks[0]
         part.err = e
@@ -232,6 +244,26 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8):
         part.fa, part.fb = coefs[:, 0], coefs[:, -1]
         part.crit = np.full(one.size, -1)
     return part
+
+
+@functools.lru_cache(maxsize=None)
+def _uniform_split_t(k, m):
+    """``bounds._uniform_split`` transposed, (k, m k), contiguous."""
+    mat = np.ascontiguousarray(_uniform_split(k, m).T)
+    mat.setflags(write=False)
+    return mat
+
+
+def _subdivide_rows(rows, m):
+    """``bounds.subdivide_uniform`` with a summation order fixed per row (einsum, the
+    sum over k in order for every output): each row's parts do not depend on the other
+    rows of the batch."""
+    n, k = rows.shape
+    out = np.einsum("nk,km->nm", rows, _uniform_split_t(k, m)).reshape(n, m, k)
+    out[:, :-1, -1] = out[:, 1:, 0]
+    out[:, 0, 0] = rows[:, 0]
+    out[:, -1, -1] = rows[:, -1]
+    return out
 
 
 def _sign_change_count(d):
@@ -287,7 +319,7 @@ class Zeros:
         return f"Zeros(roots={np.array2string(self.roots, precision=12)}{extra})"
 
 
-def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
+def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH, owner=None):
     """All parameters where the scalar ``curve`` equals ``level`` (Alg. 2.2 with eq. 2.16).
 
     Rational curves are solved on the numerator x - level * w (eq. 2.15; the weights must
@@ -301,17 +333,97 @@ def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
     (coefficients within rounding noise of it) come back as ``Zeros.intervals``.
 
     ``tol`` is absolute, in the units of the curve. Discontinuous curves (knots of full
-    multiplicity) are solved piece by piece: a jump across the level is not a root."""
+    multiplicity) are solved piece by piece: a jump across the level is not a root.
+
+    Batches (many small problems share one subdivision and one Newton loop, a few numpy
+    calls per level instead of one solver run per curve); both return a list of
+    ``Zeros``, each equal to the one-curve call on that problem:
+
+    - ``curve`` a list (or tuple) of scalar curves: one ``Zeros`` per curve;
+    - ``curve`` an array (M, k) of Bernstein rows with ``owner`` (M,) ints: problem o is
+      the curve made of the rows with owner o, in their order, row j of it on the
+      parameter interval [j, j + 1] (one row per problem: [0, 1]); one ``Zeros`` per
+      owner 0 .. max(owner) (an owner without rows has no roots). Without ``owner`` a
+      2-D array is one problem per row."""
+    if isinstance(curve, (list, tuple)):
+        return _zeros_batch([_curve_problem(c, level) for c in curve], tol, max_depth)
+    if isinstance(curve, np.ndarray):
+        return _zeros_batch(_row_problems(curve, owner, level), tol, max_depth)
+    if owner is not None:
+        raise ValueError("owner applies to an array of Bernstein rows only")
+    return _zeros_batch([_curve_problem(curve, level)], tol, max_depth)[0]
+
+
+def _curve_problem(curve, level):
+    """(coefs (S, k), breaks (S + 1,), curve) of one scalar curve (eq. 2.15, 2.16)."""
     coefs, breaks = scalar_pieces(curve, level, 1, "curve")
-    brk = np.asarray(breaks[0], dtype=float)
+    return coefs, np.asarray(breaks[0], dtype=float), curve
+
+
+def _row_problems(rows, owner, level):
+    """Problems (coefs, breaks, None) from Bernstein rows grouped by ``owner``."""
+    rows = np.asarray(rows, dtype=float)
+    if rows.ndim != 2 or rows.shape[1] < 1:
+        raise ValueError(f"curve rows must be an array (M, k), got shape {rows.shape}")
+    if not np.all(np.isfinite(rows)):
+        raise ValueError("curve rows have non-finite coefficients")
+    level = float(level)
+    if not np.isfinite(level):
+        raise ValueError(f"level must be finite, got {level}")
+    m = rows.shape[0]
+    owner = np.arange(m) if owner is None else np.asarray(owner)
+    if owner.shape != (m,) or not np.issubdtype(owner.dtype, np.integer) or (
+            m and owner.min() < 0):
+        raise ValueError(f"owner must be {m} non-negative ints, one per row")
+    count = int(owner.max()) + 1 if m else 0
+    order = np.argsort(owner, kind="stable")
+    cuts = np.searchsorted(owner[order], np.arange(count + 1))
+    c = rows[order] - level
+    return [(c[a:b], np.arange(b - a + 1, dtype=float), None)
+            for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def _zeros_batch(problems, tol, max_depth):
+    """``zeros`` of every problem (coefs (S, k), breaks, curve or None): problems of the
+    same order go through one partition and one Newton solve together."""
+    out = [None] * len(problems)
+    by_order = {}
+    for i, (c, _, _) in enumerate(problems):
+        by_order.setdefault(c.shape[-1], []).append(i)
+    for idx in by_order.values():
+        for i, z in zip(idx, _zeros_same_order([problems[i] for i in idx], tol, max_depth)):
+            out[i] = z
+    return out
+
+
+def _zeros_same_order(problems, tol, max_depth):
+    """The engine of ``zeros`` over problems of one order: every Bezier piece of every
+    problem is a row of one batch; ``cid`` names each row's problem, ``A``, ``B`` its
+    parameter interval, and every threshold is the problem's own (as in a lone call)."""
+    n = len(problems)
+    tol = float(tol)
+    counts = [len(c) for c, _, _ in problems]
+    cid = np.repeat(np.arange(n), counts)
+    coefs = np.concatenate([c for c, _, _ in problems])
+    A = np.concatenate([b[:-1] for _, b, _ in problems])
+    B = np.concatenate([b[1:] for _, b, _ in problems])
     k = coefs.shape[-1]
-    err0 = k * EPS * float(np.abs(coefs).max())
-    flat = np.abs(coefs).max(axis=1) <= 4 * err0
-    intervals = _runs(flat, brk) if flat.any() else []
+    err0 = np.array([k * EPS * float(np.abs(c).max()) if c.size else 0.0
+                     for c, _, _ in problems])
+    maxw = np.array([_max_weight(cv) if cv is not None else 1.0 for _, _, cv in problems])
+    dscale = np.array([4 * EPS * max(float(np.abs(b).max()), b[-1] - b[0])
+                       for _, b, _ in problems])
+    flat = np.abs(coefs).max(axis=1) <= 4 * err0[cid]
+    intervals = [[] for _ in range(n)]
+    if flat.any():
+        first = np.cumsum(counts) - counts
+        for c in np.unique(cid[flat]):
+            intervals[c] = _runs(flat[first[c]:first[c] + counts[c]], problems[c][1])
     live = np.flatnonzero(~flat)
     if live.size == 0:
-        return Zeros(np.zeros(0), np.zeros(0, bool), intervals, False)
-    part = partition(coefs[live], np.full(live.size, err0), max_depth)
+        return [Zeros(np.zeros(0), np.zeros(0, bool), iv, False) for iv in intervals]
+    rcid, A, B = cid[live], A[live], B[live]  # per partition row
+    part = partition(coefs[live], err0[rcid], max_depth, row_exact=True)
 
     roots, tang = [], []
     idx = part.crossing_parts(strict=True)
@@ -322,7 +434,7 @@ def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
         crit = part.crit[idx]
         hits = np.bincount(crit[crit >= 0], minlength=part.crit_t.size)
         near = np.abs(part.crit_value) <= part.crit_noise
-        tol_w = float(tol) * _weight_at(curve, part, live, brk)
+        tol_w = tol * _weights_at(problems, part, rcid, A, B)
         blurred = (hits == 2) & near
         keep = ~((crit >= 0) & blurred[np.maximum(crit, 0)])
         touch = (hits == 0) & ((np.abs(part.crit_value) <= tol_w) | near)
@@ -332,7 +444,7 @@ def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
     roots.append((part.row[part.item[idx[keep]]], part.solve(idx[keep])))
     tang.append(np.zeros(int(keep.sum()), bool))
     za, zb = part.fa == 0, part.fb == 0
-    thr = np.maximum(4 * part.err[part.item], float(tol) * _max_weight(curve))
+    thr = np.maximum(4 * part.err[part.item], tol * maxw[rcid[part.row[part.item]]])
     touchy = np.abs(part.fb) <= thr
     spans, blurs = None, []
     if za.any() or zb.any() or part.kind.max(initial=0) == 1 or touchy.any():
@@ -342,40 +454,44 @@ def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
     row = np.concatenate([r for r, _ in roots]).astype(int)
     local = np.concatenate([t for _, t in roots])
     tg = np.concatenate(tang)
-    piece = live[row]
-    r = brk[piece] * (1.0 - local) + brk[piece + 1] * local
-    order = np.argsort(r, kind="stable")
-    r, tg = r[order], tg[order]
+    r = A[row] * (1.0 - local) + B[row] * local
+    rc = rcid[row]
+    order = np.lexsort((r, rc))  # stable: ties keep their order, as in a lone call
+    r, tg, rc = r[order], tg[order], rc[order]
     for brow, bt, bw in blurs:
-        piece_b = live[brow]
-        centre = brk[piece_b] * (1.0 - bt) + brk[piece_b + 1] * bt
-        half = bw * (brk[piece_b + 1] - brk[piece_b])
-        for cpos, hw in zip(centre, half):
-            r_drop = (np.abs(r - cpos) <= hw) & ~tg
-            r, tg = r[~r_drop], tg[~r_drop]
+        centre = A[brow] * (1.0 - bt) + B[brow] * bt
+        half = bw * (B[brow] - A[brow])
+        for cpos, hw, c in zip(centre, half, rcid[brow]):
+            r_drop = (np.abs(r - cpos) <= hw) & ~tg & (rc == c)
+            r, tg, rc = r[~r_drop], tg[~r_drop], rc[~r_drop]
     if r.size > 1:
-        dup = np.diff(r) <= 4 * EPS * max(float(np.abs(brk).max()), brk[-1] - brk[0])
+        dup = (np.diff(r) <= dscale[rc[1:]]) & (rc[1:] == rc[:-1])
         if dup.any():
             first = np.flatnonzero(np.r_[True, ~dup])
             tg = np.logical_or.reduceat(tg, first)  # a duplicate keeps a tangential flag
-            r = r[first]
+            r, rc = r[first], rc[first]
     if spans is not None and spans[0].size:
         # a crossing just beside a noise run is the same (multiple) root: keep the run's
         sr, sa, sb = spans
-        ga = brk[live[sr]] * (1.0 - sa) + brk[live[sr] + 1] * sa
-        gb = brk[live[sr]] * (1.0 - sb) + brk[live[sr] + 1] * sb
+        ga = A[sr] * (1.0 - sa) + B[sr] * sa
+        gb = A[sr] * (1.0 - sb) + B[sr] * sb
         w = gb - ga
         mids = 0.5 * (ga + gb)
         drop = np.zeros(r.size, bool)
-        for lo, hi, m in zip(ga - w, gb + w, mids):
-            drop |= (r >= lo) & (r <= hi) & (r != m)
-        r, tg = r[~drop], tg[~drop]
-    if intervals:
+        for lo, hi, m, c in zip(ga - w, gb + w, mids, rcid[sr]):
+            drop |= (r >= lo) & (r <= hi) & (r != m) & (rc == c)
+        r, tg, rc = r[~drop], tg[~drop], rc[~drop]
+    if any(intervals):
         inside = np.zeros(r.size, bool)
-        for a, b in intervals:
-            inside |= (r >= a) & (r <= b)
-        r, tg = r[~inside], tg[~inside]
-    return Zeros(r, tg, intervals, part.depth_limited)
+        for c, ivs in enumerate(intervals):
+            for a, b in ivs:
+                inside |= (r >= a) & (r <= b) & (rc == c)
+        r, tg, rc = r[~inside], tg[~inside], rc[~inside]
+    limited = np.zeros(n, bool)
+    limited[rcid[part.limited_rows]] = True
+    cuts = np.searchsorted(rc, np.arange(n + 1))
+    return [Zeros(r[a:b], tg[a:b], intervals[c], bool(limited[c]))
+            for c, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
 
 
 def _exact_and_noise_roots(part, za, zb, tang, thr):
@@ -465,14 +581,20 @@ def _max_weight(curve):
     return float(curve.coefs[..., -1].max()) if curve.rational else 1.0
 
 
-def _weight_at(curve, part, live, brk):
+def _weights_at(problems, part, rcid, A, B):
     """Weight at each extremum (1 for polynomial curves): converts the value tolerance
     of x / w into one on the numerator."""
-    if not curve.rational or part.crit_t.size == 0:
-        return np.ones(part.crit_t.size)
-    piece = live[part.crit_row]
-    t = brk[piece] * (1.0 - part.crit_t) + brk[piece + 1] * part.crit_t
-    return curve.evaluate_homogeneous(t)[:, -1]
+    w = np.ones(part.crit_t.size)
+    rational = [c for c, (_, _, cv) in enumerate(problems) if cv is not None and cv.rational]
+    if not rational or part.crit_t.size == 0:
+        return w
+    row = part.crit_row
+    t = A[row] * (1.0 - part.crit_t) + B[row] * part.crit_t
+    for c in rational:
+        sel = np.flatnonzero(rcid[row] == c)
+        if sel.size:
+            w[sel] = problems[c][2].evaluate_homogeneous(t[sel])[:, -1]
+    return w
 
 
 def _runs(mask, brk):
