@@ -39,3 +39,11 @@ def occt_slprops(surface, weights=None):
         return None
     from tests.helpers.occ import occ_slprops
     return occ_slprops(surface, weights)
+
+
+def versus(label, ms, peer_ms, target_ms, peer="C library", extra_ok=True):
+    """One line: our median beside the peer's figure and the target, with "met" or
+    "missed" (``extra_ok``: a further condition of the target, e.g. a point count)."""
+    peer_txt = f"{peer} {peer_ms:.3f} ms" if peer_ms is not None else f"{peer} n/a"
+    verdict = "met" if ms < target_ms and extra_ok else "missed"
+    print(f"  {label:<44} {ms:8.3f} ms | {peer_txt} | target < {target_ms:g} ms: {verdict}")

@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core import Spline, basis  # noqa: E402
 from core import algebra as A  # noqa: E402
+from bench._common import versus  # noqa: E402
 
 TARGETS_MS = {  # IRIT 11 on this machine (anchors.md)
     "|L^| numerator": 1.94,
@@ -225,6 +226,11 @@ def main():
         tgt = f"{target:8.2f}{warm_bez / target:7.2f}" if target else ""
         print(f"  {name:<24}{warm_min:9.2f}{warm_bez:9.2f}{cold_min:10.2f}{cold_bez:10.2f}{tgt}")
     print("  (ratio = bezier / target; warm = knot plans cached, cold = caches cleared)")
+    # issue 15: composition at the C library's pace (0.18 ms), warm < 0.18 ms, cold < 0.5
+    warm = median_ms(lambda: compose(S, C, True), max(30, args.repeat))
+    cold = median_ms(lambda: compose(S, C, True), max(30, args.repeat), cold=True)
+    versus("compose cubic uv-curve, warm (issue 15)", warm, 0.18, 0.18)
+    versus("compose cubic uv-curve, cold (issue 15)", cold, 0.18, 0.5)
     interp = median_ms(lambda: lhat_interp(S), max(5, args.repeat // 3))
     print(f"  method choice, |L^| chain with every product by interpolation at Greville nodes"
           f" (matrices cached): {interp:.2f} ms; Bernstein route, minimal knots: "

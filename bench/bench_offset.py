@@ -27,6 +27,15 @@ from core import Spline, basis  # noqa: E402
 from core.offset import offset, trimmed_offset  # noqa: E402
 from core.samples import wavy_surface  # noqa: E402
 
+from bench._common import versus  # noqa: E402
+
+# issue 15, measured on this machine: the C library's subdivision offset of this cubic,
+# 0.18 ms at 58 points (its adaptive mode: 32 points, missing the tolerance); targets:
+# < 1 ms at no more control points than before (88), the bound proven; the 10x10 surface
+# refine offset no slower than before (14.1 ms, unloaded machine)
+ISSUE15 = {"curve_ms": 0.18, "curve_target_ms": 1.0, "curve_points": 88,
+           "surface_before_ms": 14.1}
+
 IRIT = {"subdivision": (445, 2.1, "meets tol"),
         "adaptive refinement": (195, 45.0, "misses tol: 3.9e-4 in distance")}
 
@@ -63,10 +72,15 @@ def main():
     print(f"{'method':<28}{'points':>8}{'median ms':>12}{'bound':>11}{'sampled':>11}")
     for name, (pts, ms, note) in IRIT.items():
         print(f"{'IRIT ' + name:<28}{pts:>8}{ms:>12.2f}{'':>11}{'':>11}   {note}")
+    verdicts = []
     for method in ("refine", "perturb"):
         ms, (off, bound) = median_ms(lambda: offset(c, d, tol, method=method), args.repeat)
         err = sampled(c, off, d)
         ok = "ok" if err <= bound <= tol else "FAILED"
+        if method == "refine":
+            verdicts.append(("cubic offset, refine (%d points, bound %s)" % (off.shape[0], ok),
+                             ms, ISSUE15["curve_ms"], ISSUE15["curve_target_ms"],
+                             off.shape[0] <= ISSUE15["curve_points"] and ok == "ok"))
         print(f"{'freeform ' + method:<28}{off.shape[0]:>8}{ms:>12.2f}{bound:>11.3g}"
               f"{err:>11.3g}   {ok}; target < 195 points, < 5 ms")
 
@@ -76,13 +90,19 @@ def main():
     print(f"\nbicubic 10x10 wavy surface, size {size:g}, d = {d:g}, tol = {tol:g}")
     print(f"{'method':<28}{'points':>8}{'median ms':>12}{'bound':>11}{'sampled':>11}")
     for method in ("refine", "perturb"):
-        ms, (off, bound) = median_ms(lambda: offset(s, d, tol, method=method),
-                                     max(3, args.repeat // 4))
+        ms, (off, bound) = median_ms(lambda: offset(s, d, tol, method=method), args.repeat)
         err = sampled(s, off, d)
         ok = "ok" if err <= bound <= tol else "FAILED"
+        if method == "refine":
+            verdicts.append((f"10x10 surface offset, refine (bound {ok})", ms, None,
+                             ISSUE15["surface_before_ms"] * 1.05, ok == "ok"))
         shape = "x".join(map(str, off.shape))
         print(f"{'freeform ' + method:<28}{shape:>8}{ms:>12.1f}{bound:>11.3g}{err:>11.3g}"
               f"   {ok}; target < 1000 ms")
+
+    print("\nissue 15 targets (surface: no slower than before, within 5 % noise):")
+    for label, ms, peer, target, extra in verdicts:
+        versus(label, ms, peer, target, extra_ok=extra)
 
     r2 = np.sqrt(0.5)
     pts = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),

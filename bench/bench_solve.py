@@ -22,6 +22,10 @@ from core.bounds import bernstein  # noqa: E402
 from core.contours import contours  # noqa: E402
 from core.zeros import zeros  # noqa: E402
 from tests.helpers.bernstein_roots import bernstein_from_roots  # noqa: E402
+from bench._common import versus  # noqa: E402
+
+# issue 15: the author's C library on this machine (it misses double roots); the target
+C_LIBRARY_MS = {"12 roots in [0,1] + 18 outside": 0.175}
 
 
 def median_ms(fn, repeat):
@@ -114,10 +118,12 @@ def bench_zeros(repeat):
             0.5 - 0.5 * np.cos((2 * np.arange(30) + 1) / 60 * np.pi))),
     }
     print("zeros of a degree-30 scalar curve (target < 1 ms)")
+    figures = {}
     for name, c in cases.items():
         curve = bezier_curve(c)
         z = zeros(curve)
         ms = median_ms(lambda: zeros(curve), repeat * 20)
+        figures[name] = ms
         # dense sampling: sign changes on a uniform grid, then a secant on each
         n = 100_001
         ts = np.linspace(0.0, 1.0, n)
@@ -136,6 +142,16 @@ def bench_zeros(repeat):
               f"{n - 1:,} steps + secant: {ms_dense:5.2f} ms, {found.size} roots, "
               f"error {err:.0e}")
     print("  (dense sampling misses double roots and pairs closer than its step)")
+    for name, ms in figures.items():
+        versus(f"degree 30, {name}", ms, C_LIBRARY_MS.get(name), 1.0)
+    # the batched engine: a thousand degree-6 problems in one call, against one by one
+    rows = rng.normal(size=(1000, 7))
+    ms_batch = median_ms(lambda: zeros(rows), repeat * 2)
+    singles = [bezier_curve(r) for r in rows]
+    ms_single = median_ms(lambda: [zeros(s) for s in singles], max(3, repeat // 5))
+    print(f"  1000 degree-6 curves: one batched call {ms_batch:.2f} ms, one by one "
+          f"{ms_single:.1f} ms ({ms_single / ms_batch:.0f}x); same results bit for bit "
+          f"(tests/core/test_zeros_batch.py)")
 
 
 def bench_contours(repeat):
