@@ -291,10 +291,13 @@ def offset(spline, distance, tol, method="refine", *, binormal=None, history=Non
         if disp is None or not perturb:
             disp = d_nodes[..., None] * normals
         err = _error_model(layout, work, disp, dist)
-        hull = err.classify(tol, depth=3) if perturb else err.bounds()
+        # refine reads the hull only for the history
+        hull = err.classify(tol, depth=3) if perturb else \
+            err.bounds() if history is not None else None
         step += 1
-        _log(history, step=step, stage="offset", bound=float(hull.max()),
-             points=int(np.prod(work.shape)))
+        if history is not None:
+            _log(history, step=step, stage="offset", bound=float(hull.max()),
+                 points=int(np.prod(work.shape)))
         if perturb and hull.max() > tol:
             carried = step > 1
             disp, err, hull, step, moved = _perturb(layout, work, disp, err, hull, normals,

@@ -28,20 +28,26 @@ def _span_blossoms(knots, mu, args):
     loops over the degree only. Knot intervals of zero length get weight 0 (they only
     occur for parameters outside the span)."""
     m, J, p = args.shape
-    alpha = np.ones((m, J, 1))
+    if p == 0:
+        return np.ones((m, J, 1))
+    # the knots around each span, once: K[:, p - 1 + i] = knots[mu + i], i = 1 - p .. p
+    K = knots[mu[:, None] + np.arange(1 - p, p + 1)][:, None, :]          # (m, 1, 2p)
+    alpha = None
     for r in range(1, p + 1):
-        i = np.arange(1, r + 1)
-        hi = knots[mu[:, None] + i][:, None, :]                         # (m, 1, r)
-        lo = knots[mu[:, None] + i - r][:, None, :]
+        lo, hi = K[..., p - r:p], K[..., p:p + r]                        # (m, 1, r)
         width = hi - lo
         w = args[:, :, r - 1:r] - lo                                    # (m, J, r)
-        if (width > 0).all():
-            w = w / width
+        # w / width, 0 where the width is 0 (only for parameters outside the span)
+        w = np.divide(w, width, out=np.zeros_like(w), where=width > 0)
+        if alpha is None:           # r = 1: alpha = 1
+            new = np.empty((m, J, 2))
+            new[..., :1] = 1.0 - w
+            new[..., 1:] = w
         else:
-            w = np.where(width > 0, w / np.where(width > 0, width, 1.0), 0.0)
-        new = np.zeros((m, J, r + 1))
-        new[..., :r] += alpha * (1.0 - w)
-        new[..., 1:] += alpha * w
+            new = np.empty((m, J, r + 1))
+            new[..., :r] = alpha * (1.0 - w)
+            new[..., r] = 0.0
+            new[..., 1:] += alpha * w
         alpha = new
     return alpha
 
@@ -104,6 +110,10 @@ def _piece_boxes(breaks):
     """Boxes (P, nvar, 2) and span indices (P, nvar) of the tensor grid of pieces over
     per-axis ``breaks``, u-major (the order of ``_extract``)."""
     nvar = len(breaks)
+    if nvar == 1:   # curves: no grid to build
+        brk = breaks[0]
+        return np.stack([brk[:-1], brk[1:]], axis=-1)[:, None, :], \
+            np.arange(len(brk) - 1)[:, None]
     counts = [len(b) - 1 for b in breaks]
     idx = np.stack(np.meshgrid(*[np.arange(c) for c in counts], indexing="ij"),
                    axis=-1).reshape(-1, nvar)
