@@ -12,6 +12,8 @@ the S pieces; flattened Bézier pieces are ``(P, k_0[, k_1], D)``, one row per p
 (patch), P = S_0 [* S_1], with ``box`` (P, nvar, 2) their parameter boxes and ``span``
 (P, nvar) their indices into the per-axis ``breaks``.
 """
+from functools import lru_cache
+
 import numpy as np
 
 from ..spline import basis as _basis
@@ -79,6 +81,30 @@ def _insert_banded(knots, order, coefs, axis, values):
     ``(new_knots, new_coefs)``; new coefficient j is the blossom at t_{j+1} ... t_{j+p}
     of the new knots t (``_span_blossoms``); memory linear in the number of
     coefficients."""
+    t, mu, alpha = _insertion_plan(np.asarray(knots, float).tobytes(), order,
+                                   np.asarray(values, float).ravel().tobytes())
+    p = order - 1
+    moved = np.moveaxis(coefs, axis, 0)
+    local = _gather(moved, mu - p, order, 0)            # (n_new, k, ...)
+    out = np.einsum("jl,jl...->j...", alpha, local)
+    return t, np.moveaxis(out, 0, axis)
+
+
+def _frozen(*arrays):
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+# Knot plans: what depends on the knots alone, cached by the knot vectors (as the
+# algebra caches its plans): repeated offsets of one geometry (other distances or
+# tolerances, a live preview) and the tangent check of the first knot configuration
+# reuse them. Entries are read-only arrays.
+@lru_cache(maxsize=128)
+def _insertion_plan(knots_b, order, values_b):
+    """``_insert_banded``'s knot-only part: (new knots t, span mu, blossom weights
+    alpha (n_new, k)) of inserting ``values`` into ``knots``."""
+    knots, values = np.frombuffer(knots_b), np.frombuffer(values_b)
     t = _basis.merge_knots(knots, values)
     n_new = len(t) - order
     p = order - 1
@@ -86,10 +112,14 @@ def _insert_banded(knots, order, coefs, axis, values):
     mu = _basis.find_spans(knots, order, t[j])
     args = t[j[:, None] + np.arange(1, p + 1)][:, None, :]                # (n_new, 1, p)
     alpha = _span_blossoms(knots, mu, args)[:, 0]
-    moved = np.moveaxis(coefs, axis, 0)
-    local = _gather(moved, mu - p, order, 0)            # (n_new, k, ...)
-    out = np.einsum("jl,jl...->j...", alpha, local)
-    return t, np.moveaxis(out, 0, axis)
+    return _frozen(t, mu, alpha)
+
+
+@lru_cache(maxsize=128)
+def _extraction_plan(knots_b, order, breaks_b):
+    """``_local_extraction`` cached by the knot vector and the breaks."""
+    return _frozen(*_local_extraction(np.frombuffer(knots_b), order,
+                                      np.frombuffer(breaks_b)))
 
 
 def _extract(coefs, locs, firsts):
@@ -126,7 +156,7 @@ def _pieces(spline):
     """Flattened Bézier pieces of ``spline``: ``(pieces (P, k..., D), breaks, box, span)``
     (local extraction, memory linear in the number of coefficients)."""
     breaks = [_basis.breakpoints(k, o) for k, o in zip(spline.knots, spline.orders)]
-    locs, firsts = zip(*[_local_extraction(k, o, b)
+    locs, firsts = zip(*[_extraction_plan(k.tobytes(), o, b.tobytes())
                          for k, o, b in zip(spline.knots, spline.orders, breaks)])
     box, span = _piece_boxes(breaks)
     return _extract(spline.coefs, locs, firsts), breaks, box, span
@@ -147,32 +177,43 @@ class _KnotConfiguration:
     nodes, and the distance's pieces on the same breaks."""
 
     def __init__(self, work, dist):
-        self.nvar = work.nvar
+        if dist.spline is None:
+            # everything but the distance depends on the knots alone: a cached plan
+            plan = _configuration_plan(tuple(k.tobytes() for k in work.knots),
+                                       tuple(work.orders))
+            self.__dict__.update(plan.__dict__)
+            one = np.ones((self.count,) + (1,) * self.nvar)
+            self.dn, self.dw = one * dist.value, one
+            return
+        self._setup(work.knots, work.orders, dist)
+
+    def _setup(self, knots, orders, dist):
+        """The configuration of the knot vectors ``knots`` (per axis) of the given
+        ``orders``, and of the distance ``dist`` (None: constant, not set)."""
+        self.nvar = len(knots)
         self.loc, self.first, self.orders, self.breaks = [], [], [], []
         self.dloc, self.dfirst = [], []
         for axis in range(self.nvar):
-            k, o = work.knots[axis], work.orders[axis]
+            k, o = knots[axis], orders[axis]
             brk = _basis.breakpoints(k, o)
-            if dist.spline is not None:
+            if dist is not None:
                 dk, do = dist.spline.knots[axis], dist.spline.orders[axis]
                 brk = np.union1d(brk, _basis.breakpoints(dk, do))
                 loc, first = _local_extraction(dk, do, brk)
                 self.dloc.append(loc)
                 self.dfirst.append(first)
-            loc, first = _local_extraction(k, o, brk)
+            loc, first = _extraction_plan(k.tobytes(), o, brk.tobytes())
             self.loc.append(loc)
             self.first.append(first)
             self.orders.append(o)
             self.breaks.append(brk)
         self.counts = [len(b) - 1 for b in self.breaks]
         self.box, self.span = _piece_boxes(self.breaks)
-        self.nodes = tuple(work.greville(a) for a in range(self.nvar))
+        self.nodes = tuple(_basis.greville(k, o) for k, o in zip(knots, orders))
         self.node_basis = [self.basis(a, t) for a, t in enumerate(self.nodes)]
+        self.node_slopes = [self.basis(a, t, 1) for a, t in enumerate(self.nodes)]
         self.count = int(np.prod(self.counts))
-        if dist.spline is None:
-            one = np.ones((self.count,) + (1,) * self.nvar)
-            self.dn, self.dw = one * dist.value, one
-        else:
+        if dist is not None:
             flat = _extract(dist.spline.coefs, self.dloc, self.dfirst)
             self.dn = flat[..., 0]
             self.dw = flat[..., 1] if dist.spline.rational else np.ones_like(flat[..., 0])
@@ -197,6 +238,12 @@ class _KnotConfiguration:
             bern *= ((k - 1) / (b - a))[:, None]
         return np.einsum("mj,mjl->ml", bern, self.loc[axis][piece]), self.first[axis][piece]
 
+    def _at(self, axis, t, der):
+        """``basis(axis, t, der)``, taken from the node bases when t are the nodes."""
+        if t is self.nodes[axis]:
+            return (self.node_basis if der == 0 else self.node_slopes)[axis]
+        return self.basis(axis, t, der)
+
     def grid(self, coefs, params, derivs=None):
         """Tensor-grid values of a coefficient array (n_0[, n_1], D) at per-axis
         parameters, with optional per-axis derivative orders (0 or 1)."""
@@ -204,13 +251,11 @@ class _KnotConfiguration:
         val = coefs
         if self.nvar == 1:
             t, der = params[0], derivs[0]
-            weights, first = self.node_basis[0] if (der == 0 and t is self.nodes[0]) \
-                else self.basis(0, t, der)
+            weights, first = self._at(0, t, der)
             local = _gather(val, first, self.orders[0], 0)               # (m, k, D)
             return np.einsum("mk,mkd->md", weights, local)
         for axis, (t, der) in enumerate(zip(params, derivs)):
-            weights, first = self.node_basis[axis] if (der == 0 and t is self.nodes[axis]) \
-                else self.basis(axis, t, der)
+            weights, first = self._at(axis, t, der)
             local = _gather(val, first, self.orders[axis], axis)   # axis -> (m, k)
             local = np.moveaxis(local, (axis, axis + 1), (0, 1))
             val = np.moveaxis(np.einsum("mk,mk...->m...", weights, local), 0, axis)
@@ -224,3 +269,14 @@ class _KnotConfiguration:
         """Values of a coefficient array (n_0[, n_1], ...) at the node grid."""
         return self.grid(coefs, self.nodes)
 
+
+
+@lru_cache(maxsize=64)
+def _configuration_plan(knots_b, orders):
+    """The knot-only part of a :class:`_KnotConfiguration` (constant distance: no
+    distance pieces), cached by the knot vectors; its arrays are read-only."""
+    plan = _KnotConfiguration.__new__(_KnotConfiguration)
+    plan._setup([np.frombuffer(kb) for kb in knots_b], list(orders), None)
+    _frozen(plan.box, plan.span, *plan.nodes, *plan.breaks,
+            *[a for pair in plan.node_basis + plan.node_slopes for a in pair])
+    return plan
