@@ -191,7 +191,7 @@ def _insert(work, disp, knots_per_axis, keep_disp):
             knots[axis], coefs = _insert_banded(knots[axis], work.orders[axis], coefs, axis,
                                                 values)
     D = work.coefs.shape[-1]
-    new = Spline(knots, coefs[..., :D], work.rational)
+    new = Spline.trusted(knots, coefs[..., :D], work.rational)   # knot insertion: valid
     if keep_disp:
         disp = coefs[..., D:-1] / coefs[..., -1:]
     return new, disp

@@ -77,8 +77,8 @@ class _CurveGeometry:
         if len(work.knots[0]) != len(src.knots[0]):
             # refined: refine the source the same way to keep its out-of-plane residue
             extra = _knot_difference(work.knots[0], src.knots[0])
-            src = Spline(*_insert_banded(src.knots[0], src.orders[0], src.coefs, 0, extra),
-                         src.rational)
+            knots, coefs = _insert_banded(src.knots[0], src.orders[0], src.coefs, 0, extra)
+            src = Spline.trusted([knots], coefs, src.rational)   # knot insertion: valid
         cart = src.cartesian_coefs() + disp @ self.frame
         if work.rational:
             w = src.weights

@@ -87,7 +87,7 @@ def _insert_banded(knots, order, coefs, axis, values):
     moved = np.moveaxis(coefs, axis, 0)
     local = _gather(moved, mu - p, order, 0)            # (n_new, k, ...)
     out = np.einsum("jl,jl...->j...", alpha, local)
-    return t, np.moveaxis(out, 0, axis)
+    return t.copy(), np.moveaxis(out, 0, axis)   # the plan's knots stay read-only
 
 
 def _frozen(*arrays):
@@ -165,8 +165,8 @@ def _pieces(spline):
 def _knot_difference(refined, knots):
     """The knot values (with multiplicity) that ``refined`` has beyond ``knots``."""
     values, counts = np.unique(refined, return_counts=True)
-    have = np.array([np.count_nonzero(knots == v) for v in values]) if len(values) < 64 \
-        else np.searchsorted(knots, values, side="right") - np.searchsorted(knots, values)
+    # knot vectors are sorted: the multiplicities are differences of insertion points
+    have = np.searchsorted(knots, values, side="right") - np.searchsorted(knots, values)
     return np.repeat(values, counts - have)
 
 
