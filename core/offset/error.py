@@ -171,7 +171,10 @@ def _error_model(layout, work, disp, dist):
     else:
         ww = np.ones((count,) + (1,) * nvar)
     dn, dw = layout.dn, layout.dw
-    if dist.spline is None:
+    if dist.spline is None and not work.rational:
+        # w = 1: E = ψ − d², D = 1 (the same values as the general line below)
+        E, D = psi - dist.value ** 2, np.ones(psi.shape)
+    elif dist.spline is None:
         E, D = common(psi - dist.value ** 2 * _bez.elevate_to(ww, psi.shape[1:]), ww)
     else:
         dw2 = mul(dw, dw)
