@@ -27,14 +27,19 @@ class BoxBatch:
     """Rows of Bézier coefficient arrays over parameter boxes (see the module docstring).
 
     ``arrays``: list of arrays with N rows (an entry may be None: carried as None);
-    ``box``: (N, nvar, 2); ``carried``: list of (N, ...) arrays kept with their rows."""
+    ``box``: (N, nvar, 2); ``carried``: list of (N, ...) arrays kept with their rows (e.g.
+    an owner index when the rows belong to many problems solved at once);
+    ``row_exact``: halving rounds every row on its own, independently of the other rows
+    (``split_half(row_exact=True)``), so each problem of a batch gets the answer, bit for
+    bit, of its lone run."""
 
-    __slots__ = ("arrays", "box", "carried")
+    __slots__ = ("arrays", "box", "carried", "row_exact")
 
-    def __init__(self, arrays, box, carried=()):
+    def __init__(self, arrays, box, carried=(), row_exact=False):
         self.arrays = list(arrays)
         self.box = box
         self.carried = list(carried)
+        self.row_exact = row_exact
 
     def __len__(self):
         return self.box.shape[0]
@@ -46,7 +51,7 @@ class BoxBatch:
     def take(self, rows):
         """The sub-batch of ``rows`` (boolean mask or indices)."""
         return BoxBatch([None if a is None else a[rows] for a in self.arrays],
-                        self.box[rows], [c[rows] for c in self.carried])
+                        self.box[rows], [c[rows] for c in self.carried], self.row_exact)
 
     @staticmethod
     def concatenate(batches):
@@ -57,12 +62,14 @@ class BoxBatch:
                   for i in range(len(first.arrays))]
         carried = [np.concatenate([b.carried[i] for b in batches])
                    for i in range(len(first.carried))]
-        return BoxBatch(arrays, np.concatenate([b.box for b in batches]), carried)
+        return BoxBatch(arrays, np.concatenate([b.box for b in batches]), carried,
+                        first.row_exact)
 
     def _halves(self, axis):
         """The rows halved along parameter ``axis``: the left halves, then the right, as
         lists of parts (arrays, boxes, carried) to concatenate."""
-        halves = [(None, None) if a is None else split_half(a, axis) for a in self.arrays]
+        halves = [(None, None) if a is None else split_half(a, axis, self.row_exact)
+                  for a in self.arrays]
         mid = 0.5 * (self.box[:, axis, 0] + self.box[:, axis, 1])
         left_box, right_box = self.box.copy(), self.box.copy()
         left_box[:, axis, 1] = mid
@@ -71,7 +78,7 @@ class BoxBatch:
                 [[c, c] for c in self.carried])
 
     @staticmethod
-    def _joined(parts):
+    def _joined(parts, row_exact):
         """One batch from a list of ``_halves`` results (one concatenation per array)."""
         arrays = [None if parts[0][0][i][0] is None
                   else np.concatenate([a for p in parts for a in p[0][i]])
@@ -79,7 +86,7 @@ class BoxBatch:
         box = np.concatenate([b for p in parts for b in p[1]])
         carried = [np.concatenate([c for p in parts for c in p[2][i]])
                    for i in range(len(parts[0][2]))]
-        return BoxBatch(arrays, box, carried)
+        return BoxBatch(arrays, box, carried, row_exact)
 
     def halve(self, axes=None, rows=None):
         """The children of every row (of ``rows`` when given, a mask: the same as
@@ -95,7 +102,8 @@ class BoxBatch:
                 box = box[rows]
                 carried = [c[rows] for c in carried]
             for axis in range(self.nvar):
-                arrays = [None if a is None else np.concatenate(split_half(a, axis))
+                arrays = [None if a is None
+                          else np.concatenate(split_half(a, axis, self.row_exact))
                           for a in arrays]
                 n = len(box)
                 mid = 0.5 * (box[:, axis, 0] + box[:, axis, 1])
@@ -103,9 +111,10 @@ class BoxBatch:
                 box[:n, axis, 1] = mid
                 box[n:, axis, 0] = mid
                 carried = [np.concatenate([c, c]) for c in carried]
-            return BoxBatch(arrays, box, carried)
+            return BoxBatch(arrays, box, carried, self.row_exact)
         return BoxBatch._joined([self.take(axes == axis)._halves(axis)
-                                 for axis in range(self.nvar) if np.any(axes == axis)])
+                                 for axis in range(self.nvar) if np.any(axes == axis)],
+                                self.row_exact)
 
     def corners(self, i, rows=slice(None)):
         """Coefficients of ``arrays[i]`` at the box corners, i.e. the function's exact

@@ -97,18 +97,29 @@ def _cartesian(hom, rational):
     return hom[..., 0] / hom[..., 1] if rational else hom[..., 0]
 
 
-def _minimise(batch, rational, tol, max_depth):
+def _minimise(batch, rational, tol, max_depth, count=1):
     """Branch and bound for the minimum of Cartesian values over a :class:`BoxBatch` of
-    homogeneous pieces (N, k_0, ..., D). Bound mapping: the least Cartesian coefficient
-    of a box; attained values: its corners and the point under its least coefficient;
-    pruning: boxes whose bound is within ``tol`` of the best attained value; halving
-    along every parameter. Stop rule: nothing left, ``max_depth`` or ``_MAX_ACTIVE``.
-    Returns (lower bound, best value, best parameters, converged)."""
+    homogeneous pieces (N, k_0, ..., D), per problem: ``batch.carried[0]`` (N,) is the
+    problem (owner) of each box, ``tol`` one number or one per problem. Bound mapping:
+    the least Cartesian coefficient of a box; attained values: its corners and the point
+    under its least coefficient; pruning: boxes whose bound is within ``tol`` of their
+    problem's best attained value; halving along every parameter. Stop rule, per
+    problem: nothing left, ``max_depth`` or ``_MAX_ACTIVE``.
+
+    Returns per problem (count,) arrays: lower bound, best value, best parameters
+    (count, nvar), converged. A problem's answer does not depend on the others in the
+    batch: its boxes keep their relative order (halving concatenates all left halves,
+    then all right ones), ties go to its first box as in a lone run, and the batch
+    halves each box on its own (``BoxBatch(row_exact=True)``)."""
     nvar = batch.nvar
-    state = {"best": np.inf, "at": None, "lower": np.inf, "converged": True}
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (count,))
+    best = np.full(count, np.inf)
+    best_at = np.full((count, nvar), np.nan)
+    lower = np.full(count, np.inf)
+    converged = np.ones(count, bool)
 
     def assess(batch, fresh, depth):
-        hom, box = batch.arrays[0], batch.box
+        hom, box, owner = batch.arrays[0], batch.box, batch.carried[0]
         orders = hom.shape[1:1 + nvar]
         vals = _cartesian(hom, rational)
         flat = vals.reshape(len(hom), -1)
@@ -116,34 +127,52 @@ def _minimise(batch, rational, tol, max_depth):
         # achieved values: corners, and the point under the smallest coefficient
         corner = corner_coefficients(vals, nvar)
         j = corner.argmin(axis=1)
-        i = int(np.argmin(corner[np.arange(len(j)), j]))
-        if corner[i, j[i]] < state["best"]:
-            state["best"] = float(corner[i, j[i]])
-            bits = [(j[i] >> (nvar - 1 - a)) & 1 for a in range(nvar)]
-            state["at"] = np.where(bits, box[i, :, 1], box[i, :, 0])
+        cmin = corner[np.arange(len(j)), j]
+        i = _first_improving_min(cmin, owner, best, count)
+        if i.size:
+            bits = (j[i][:, None] >> (nvar - 1 - np.arange(nvar))) & 1
+            best[owner[i]] = cmin[i]
+            best_at[owner[i]] = np.where(bits, box[i, :, 1], box[i, :, 0])
         node = np.unravel_index(flat.argmin(axis=1), orders)
         local = np.stack([n / max(o - 1, 1) for n, o in zip(node, orders)], axis=1)
         at = _evaluate_pieces(hom, local, rational)
-        i = int(np.argmin(at))
-        if at[i] < state["best"]:
-            state["best"] = float(at[i])
-            state["at"] = box[i, :, 0] + local[i] * (box[i, :, 1] - box[i, :, 0])
-        keep = lb < state["best"] - tol
+        i = _first_improving_min(at, owner, best, count)
+        if i.size:
+            best[owner[i]] = at[i]
+            best_at[owner[i]] = box[i, :, 0] + local[i] * (box[i, :, 1] - box[i, :, 0])
+        keep = lb < best[owner] - tol[owner]
+        # boxes dropped now have lb >= best - tol: they bound the minimum from below
+        np.minimum.at(lower, owner[~keep], lb[~keep])
         if not np.any(keep):
-            state["lower"] = min(state["lower"], float(lb.min()))
             return None
-        # pieces dropped now have lb >= best - tol: they bound the minimum from below
-        if np.any(~keep):
-            state["lower"] = min(state["lower"], float(lb[~keep].min()))
-        if depth == max_depth or np.count_nonzero(keep) * 2 ** nvar > _MAX_ACTIVE:
-            state["lower"] = min(state["lower"], float(lb[keep].min()))
-            state["converged"] = False
-            return None
+        if depth == max_depth:
+            stop = keep
+        else:
+            over = np.bincount(owner[keep], minlength=count) * 2 ** nvar > _MAX_ACTIVE
+            stop = keep & over[owner]
+        if np.any(stop):
+            np.minimum.at(lower, owner[stop], lb[stop])
+            converged[np.unique(owner[stop])] = False
+            keep = keep & ~stop
+            if not np.any(keep):
+                return None
         return keep, None
 
     branch_and_bound(batch, assess)
-    return (min(state["lower"], state["best"]), state["best"], state["at"],
-            state["converged"])
+    return np.minimum(lower, best), best, best_at, converged
+
+
+def _first_improving_min(values, owner, best, count):
+    """Per problem, the first box holding its least value, where that value improves on
+    the problem's ``best``: indices of those boxes. The first of equal values wins, as
+    ``np.argmin`` over a lone problem's boxes."""
+    if count == 1:
+        i = np.argmin(values)[None]
+    else:
+        order = np.lexsort((values, owner))  # stable: equal values keep the box order
+        o = owner[order]
+        i = order[np.r_[True, o[1:] != o[:-1]]]
+    return i[values[i] < best[owner[i]]]
 
 
 def _evaluate_pieces(hom, local, rational):
@@ -176,24 +205,58 @@ def extrema(scalar, tol=None, max_depth=48):
     over the active pieces, the achieved value the least corner or sampled value; pieces
     whose least coefficient is within ``tol`` of the achieved value are dropped, the rest
     are halved along every parameter, until none is left. ``tol`` (absolute, in the units
-    of the function) defaults to 1e-9 times the spread of the coefficients."""
-    check_scalar(scalar, None, "scalar")
-    hom, box = _pieces_with_boxes(scalar)
-    rational = scalar.rational
-    if not rational:
-        hom = hom[..., :1]
-    vals = _cartesian(hom, rational)
-    spread = float(vals.max() - vals.min())
-    if tol is None:
-        tol = 1e-9 * max(spread, float(np.abs(vals).max()), 1e-300)
-    tol = float(tol)
-    if not tol > 0:
-        raise ValueError(f"tol must be positive, got {tol}")
-    lo, vmin, at_min, ok_min = _minimise(BoxBatch([hom], box), rational, tol, max_depth)
-    neg = hom.copy()
-    neg[..., 0] *= -1.0
-    nhi, nvmax, at_max, ok_max = _minimise(BoxBatch([neg], box), rational, tol, max_depth)
-    return Extrema(lo, vmin, at_min, -nhi, -nvmax, at_max, tol, ok_min and ok_max)
+    of the function) defaults to 1e-9 times the spread of the coefficients.
+
+    ``scalar`` a list (or tuple) of scalar splines: one ``Extrema`` per spline, each equal
+    bit for bit to the lone call's, from one branch and bound over all of them (splines
+    with pieces of the same orders and kind share one :class:`BoxBatch`, an owner index
+    per box); ``tol`` then a number or one per spline (None: each spline's default)."""
+    if not isinstance(scalar, (list, tuple)):
+        return _extrema_batch([scalar], [tol], max_depth)[0]
+    tols = list(tol) if isinstance(tol, (list, tuple, np.ndarray)) else [tol] * len(scalar)
+    if len(tols) != len(scalar):
+        raise ValueError(f"tol must be one number or {len(scalar)} numbers, got {len(tols)}")
+    return _extrema_batch(list(scalar), tols, max_depth)
+
+
+def _extrema_batch(splines, tols, max_depth):
+    """``extrema`` of every spline: those with Bezier pieces of one shape and kind go
+    through one branch and bound for the minima and one for the maxima."""
+    groups = {}
+    prepared = []
+    for i, (s, tol) in enumerate(zip(splines, tols)):
+        check_scalar(s, None, "scalar")
+        hom, box = _pieces_with_boxes(s)
+        if not s.rational:
+            hom = hom[..., :1]
+        vals = _cartesian(hom, s.rational)
+        spread = float(vals.max() - vals.min())
+        if tol is None:
+            tol = 1e-9 * max(spread, float(np.abs(vals).max()), 1e-300)
+        tol = float(tol)
+        if not tol > 0:
+            raise ValueError(f"tol must be positive, got {tol}")
+        prepared.append((hom, box, tol))
+        groups.setdefault((hom.shape[1:], s.rational), []).append(i)
+    out = [None] * len(splines)
+    for (_, rational), idx in groups.items():
+        hom = np.concatenate([prepared[i][0] for i in idx])
+        box = np.concatenate([prepared[i][1] for i in idx])
+        owner = np.repeat(np.arange(len(idx)), [len(prepared[i][0]) for i in idx])
+        tol = np.array([prepared[i][2] for i in idx])
+        lo, vmin, at_min, ok_min = _minimise(
+            BoxBatch([hom], box, [owner], row_exact=True), rational, tol, max_depth,
+            len(idx))
+        neg = hom.copy()
+        neg[..., 0] *= -1.0
+        nhi, nvmax, at_max, ok_max = _minimise(
+            BoxBatch([neg], box, [owner], row_exact=True), rational, tol, max_depth,
+            len(idx))
+        for g, i in enumerate(idx):
+            out[i] = Extrema(float(lo[g]), float(vmin[g]), at_min[g], float(-nhi[g]),
+                             float(-nvmax[g]), at_max[g], float(tol[g]),
+                             bool(ok_min[g] and ok_max[g]))
+    return out
 
 
 def bounds(scalar, tol=None):

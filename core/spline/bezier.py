@@ -355,20 +355,28 @@ def _stacked_halves(k):
     return _frozen(mat)
 
 
-def split_half(pieces, axis=0):
+def split_half(pieces, axis=0, row_exact=False):
     """Split every piece of a batch ``(N, k..[, C])`` in half along parameter ``axis``
     (array axis 1 + axis; de Casteljau at 1/2, one stacked matrix product).
 
     Returns ``(left, right)`` of the same shape; ``right``'s first coefficient along
     ``axis`` is a copy of ``left``'s last, so the two halves agree exactly at the cut (the
-    solvers' subdivision; ``halve`` computes both halves independently)."""
+    solvers' subdivision; ``halve`` computes both halves independently).
+
+    ``row_exact``: each piece's halves do not depend, bit for bit, on the other pieces of
+    the batch (an einsum, summing over the coefficients in one fixed order; a BLAS
+    product rounds a row differently with the batch's size and thread split): batched
+    solves then give every problem the answer of its lone call."""
     array_axis = axis + 1
     k = pieces.shape[array_axis]
     if k == 1:
         return pieces.copy(), pieces.copy()
     last = array_axis == pieces.ndim - 1
     moved = pieces if last else np.moveaxis(pieces, array_axis, -1)
-    both = moved @ _stacked_halves(k).T
+    if row_exact:
+        both = np.einsum("...k,jk->...j", moved, _stacked_halves(k))
+    else:
+        both = moved @ _stacked_halves(k).T
     left, right = both[..., :k], both[..., k:]
     right[..., 0] = left[..., -1]
     if last:
@@ -396,11 +404,22 @@ def _uniform_split(k, m):
     return _frozen(np.concatenate(blocks))
 
 
-def split_uniform(rows, m):
+@lru_cache(maxsize=None)
+def _uniform_split_t(k, m):
+    """``_uniform_split`` transposed, (k, m k), contiguous (the row-exact einsum)."""
+    return _frozen(np.ascontiguousarray(_uniform_split(k, m).T))
+
+
+def split_uniform(rows, m, row_exact=False):
     """Cut every row (N, k) of scalar Bernstein coefficients into m equal parts: returns
-    (N, m, k); neighbouring parts share their end coefficient exactly."""
+    (N, m, k); neighbouring parts share their end coefficient exactly. ``row_exact``:
+    as in ``split_half`` (an einsum with a fixed summation order per row, so each row's
+    parts do not depend on the other rows of the batch)."""
     n, k = rows.shape
-    out = (rows @ _uniform_split(k, m).T).reshape(n, m, k)
+    if row_exact:
+        out = np.einsum("nk,km->nm", rows, _uniform_split_t(k, m)).reshape(n, m, k)
+    else:
+        out = (rows @ _uniform_split(k, m).T).reshape(n, m, k)
     out[:, :-1, -1] = out[:, 1:, 0]
     out[:, 0, 0] = rows[:, 0]
     out[:, -1, -1] = rows[:, -1]
