@@ -16,13 +16,15 @@ import numpy as np
 
 from ..algebra import add, cross, derivative, divide, dot, multiply, subtract
 from ..solve import extrema
-from ..spline import Spline
+from ..spline import Spline, basis
 
 # A numerator whose coefficients are this small relative to |C1'| |D| |C2'| is zero:
 # the strip is developable up to rounding.
 DEVELOPABLE_RTOL = 1e-10
 # max σ² is enclosed to this fraction of its largest coefficient (an upper bound).
 TWIST_RTOL = 1e-4
+# Halvings of every span tried before a ruling normal is taken to vanish (2^6 spans).
+MAX_HALVINGS = 6
 
 
 def _lift(curve, axis_knots):
@@ -62,13 +64,26 @@ def ruled_twist(rail1, rail2):
     ruling_normal = add(a2, multiply(s, subtract(b2, a2)))
     normsq = dot(ruling_normal, ruling_normal)
     num2 = _lift(numerator, np.array([0.0, 1.0]))
-    try:
-        sigma2 = divide(multiply(num2, num2), normsq)
-        if not np.all(sigma2.coefs[..., -1] > 0):
-            return math.inf  # the ruling normal vanishes somewhere: σ is unbounded there
-        coefs = sigma2.coefs[..., 0] / sigma2.coefs[..., -1]
-        # the guaranteed upper end, within TWIST_RTOL of the attained maximum of σ²
-        tol = TWIST_RTOL * max(float(np.abs(coefs).max()), 1e-300)
-        return math.sqrt(max(float(extrema(sigma2, tol=tol).hi), 0.0))
-    except ValueError:  # the ruling normal vanishes somewhere: σ is unbounded there
-        return math.inf
+    sigma2 = _positive_denominator(divide(multiply(num2, num2), normsq))
+    if sigma2 is None:
+        return math.inf  # the ruling normal vanishes somewhere: σ is unbounded there
+    coefs = sigma2.coefs[..., 0] / sigma2.coefs[..., -1]
+    # the guaranteed upper end, within TWIST_RTOL of the attained maximum of σ²
+    tol = TWIST_RTOL * max(float(np.abs(coefs).max()), 1e-300)
+    return math.sqrt(max(float(extrema(sigma2, tol=tol).hi), 0.0))
+
+
+def _positive_denominator(quotient):
+    """``quotient`` (a rational scalar spline whose denominator ‖n_r‖² is a sum of
+    squares) refined by halving every span until all its weights are positive, or None.
+    A positive function's Bernstein coefficients converge to its values under refinement
+    (O(h²)), so a ruling normal that never vanishes passes after a few rounds; one that
+    vanishes somewhere (a singular strip) never does."""
+    for _ in range(MAX_HALVINGS + 1):
+        weights = quotient.coefs[..., -1]
+        if np.all(weights > 0):
+            return quotient
+        for axis in range(quotient.nvar):
+            breaks = basis.breakpoints(quotient.knots[axis], quotient.orders[axis])
+            quotient = quotient.insert_knots(axis, 0.5 * (breaks[:-1] + breaks[1:]))
+    return None

@@ -179,6 +179,31 @@ def test_twist_matches_finite_differences():
     assert twist == pytest.approx(best, rel=1e-3)
 
 
+def _sampled_twist(c1, c2, count=401):
+    """max |σ| = |⟨n_r, R_us⟩| pointwise on a (count x 41) grid of (u, s), from the rails'
+    exact derivatives evaluated at each point."""
+    u = np.linspace(*c1.domain[0], count)
+    d1, d2 = c1.derivative()(u), c2.derivative()(u)
+    gap = c2(u) - c1(u)
+    best = 0.0
+    for sv in np.linspace(0, 1, 41):
+        n = np.cross((1 - sv) * d1 + sv * d2, gap)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        best = max(best, np.abs(np.einsum("ij,ij->i", n, d2 - d1)).max())
+    return best
+
+
+@pytest.mark.parametrize("patch", [18, 19, 20, 21, 22, 23])
+def test_teapot_spout_and_lid_twists_are_finite(patch):
+    """The ruling normal's squared norm has negative Bernstein coefficients there though
+    it never vanishes: the twist comes from the refined quotient, not ``inf``."""
+    for strip in ruled_approximation(teapot()[patch], 0.0828, "v"):
+        best = _sampled_twist(*strip.rails)
+        assert np.isfinite(strip.twist)
+        assert best <= strip.twist * (1 + 1e-6)
+        assert strip.twist == pytest.approx(best, rel=1e-2)
+
+
 def test_flat_surface_is_one_strip():
     k = np.array([0, 0, 0, 1, 1, 1], float)
     g = np.linspace(0, 1, 3)
