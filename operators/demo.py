@@ -159,7 +159,7 @@ def render_views(run, out_dir, progress):
             for obj in scene.objects:
                 obj.hide_render = obj.name not in shown and obj != camera
             style_view(scene, view)
-            frame_camera(camera, view.objects, view.direction, aspect)
+            frame_camera(camera, view.frame or view.objects, view.direction, aspect)
             path = out_dir / f"{view.name}.png"
             scene.render.filepath = str(path)
             bpy.ops.render.render(write_still=True)

@@ -24,7 +24,10 @@ class View:
     ``colors`` (object name -> sRGB (3,)) renders those objects in flat object colours
     instead of their colour attributes (curves and NURBS results have none); ``key``
     ((label, sRGB) pairs) is composited into the corner so the render says what is what;
-    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset)."""
+    ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset);
+    ``flat`` renders material colours under flat light (a drawing seen from above, such
+    as paper sheets, keeps its colours and its text); ``frame`` (objects, default all
+    shown) is what the camera fits, to show a detail of a larger scene."""
     name: str
     objects: list
     direction: Vector = VIEW_DIRECTION
@@ -33,6 +36,8 @@ class View:
     key: list = None
     title: str = ""
     xray: float = None
+    flat: bool = False
+    frame: list = None
 
 
 @dataclass
@@ -49,7 +54,7 @@ class DemoRun:
         return self.context.scene
 
     def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None, **style):
-        """Ask for a render; ``style`` takes View's colors, key, title and xray."""
+        """Ask for a render; ``style`` takes View's colors, key, title, xray, flat and frame."""
         self.views.append(View(name, list(objects), direction, after, **style))
 
 

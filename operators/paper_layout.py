@@ -21,7 +21,7 @@ import numpy as np
 
 import bpy
 
-from mathutils import Vector
+from mathutils import Matrix, Vector
 
 from ..core import colormap
 from ..core.layout import paper_layout, sphere, write_pdf, write_svg
@@ -39,6 +39,15 @@ PAGES = (('A4', "A4", "210 x 297 mm"), ('LETTER', "Letter", "8.5 x 11 in"),
 SIZING = (('SIZE', "Fit Size", "The model's largest side becomes Size mm"),
           ('SCALE', "Scale", "Scale mm per scene unit"))
 PAGE_GAP = 20.0  # mm between sheets laid out in the scene
+# sRGB colours of the sheets: paper pieces, glue tabs, the page, the labels
+PIECE_SRGB = (0.98, 0.84, 0.58)
+TAB_SRGB = (0.55, 0.68, 0.94)
+SHEET_SRGB = (1.0, 1.0, 1.0)
+LABEL_SRGB = (0.08, 0.08, 0.10)
+SINGULAR_SRGB = (1.0, 0.25, 0.85)  # strips whose ruling normal vanishes: twist unbounded
+# A twist below this fraction of the model's size is rounding: such strips show as
+# developable (colour 0) instead of stretching the ramp over noise.
+TWIST_FLOOR = 1e-6
 
 
 class LayoutFailure(ValueError):
@@ -99,9 +108,9 @@ def compute_layout(objects, options):
     return layout, names, warnings
 
 
-def _material(name, color):
+def _material(name, srgb):
     mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
-    mat.diffuse_color = (*color, 1.0)
+    mat.diffuse_color = (*colormap.srgb_to_linear(srgb), 1.0)
     return mat
 
 
@@ -130,14 +139,15 @@ def _page_mesh(name, page, unit, origin):
     me.polygons.foreach_set("material_index", np.array(mats, dtype=np.int32))
     # the same colours as a point attribute, for vertex-colour views (faces share no vertex)
     point_mat = np.repeat(np.array(mats), [len(f) for f in faces])
-    rgba = np.array([(0.93, 0.91, 0.86, 1), (0.55, 0.65, 0.85, 1), (1, 1, 1, 1)])[point_mat]
+    rgb = colormap.srgb_to_linear(np.array([PIECE_SRGB, TAB_SRGB, SHEET_SRGB]))
+    rgba = np.column_stack([rgb, np.ones(3)])[point_mat]
     attr = me.color_attributes.new("paper", 'FLOAT_COLOR', 'POINT')
     attr.data.foreach_set("color", rgba.astype(np.float32).ravel())
     me.color_attributes.active_color = attr
     me.color_attributes.render_color_index = me.color_attributes.find("paper")
-    me.materials.append(_material("Freeform Paper", (0.93, 0.91, 0.86)))
-    me.materials.append(_material("Freeform Paper Tab", (0.55, 0.65, 0.85)))
-    me.materials.append(_material("Freeform Paper Sheet", (1.0, 1.0, 1.0)))
+    me.materials.append(_material("Freeform Paper", PIECE_SRGB))
+    me.materials.append(_material("Freeform Paper Tab", TAB_SRGB))
+    me.materials.append(_material("Freeform Paper Sheet", SHEET_SRGB))
     hinge = {tuple(np.round(p, 6)) for fold in page.folds for p in fold}
     seam = np.zeros(len(me.edges), dtype=bool)
     rounded = [tuple(np.round(v, 6)) for v in verts]
@@ -151,9 +161,11 @@ def _page_mesh(name, page, unit, origin):
 def _label_objects(name, page, unit, origin, collection):
     """Text objects of the page's labels, just above the sheet."""
     made = []
+    ink = _material("Freeform Paper Label", LABEL_SRGB)
     for text, x, y, size, kind in page.labels:
         curve = bpy.data.curves.new(f"{name} {kind} {text}", 'FONT')
         curve.body = text
+        curve.materials.append(ink)
         curve.size = size * unit
         curve.align_x, curve.align_y = 'CENTER', 'CENTER'
         ob = bpy.data.objects.new(curve.name, curve)
@@ -164,18 +176,34 @@ def _label_objects(name, page, unit, origin, collection):
     return made
 
 
-def _strip_object(name, piece, twist, worst):
+def twist_scale(layout):
+    """The twist at the top of the strips' colour ramp: the worst finite twist, at least
+    TWIST_FLOOR times the model's size (below that it is rounding)."""
+    points = np.concatenate([p.points3d for p in layout.pieces])
+    floor = TWIST_FLOOR * float(np.linalg.norm(np.ptp(points, axis=0)))
+    finite = [p.strip.twist for p in layout.pieces if np.isfinite(p.strip.twist)]
+    return max(max(finite, default=0.0), floor, 1e-300)
+
+
+def twist_srgb(twist, top):
+    """sRGB of a strip's twist on the ramp 0 .. top; SINGULAR_SRGB when unbounded."""
+    if not np.isfinite(twist):
+        return np.asarray(SINGULAR_SRGB, dtype=float)
+    return colormap.linear_to_srgb(colormap.ramp(np.array([twist / top]))[0])
+
+
+def _strip_object(name, piece, twist, top):
     pts = piece.points3d
     me = bpy.data.meshes.new(name)
     me.from_pydata(pts.tolist(), [], piece.triangles.tolist())
     me.update(calc_edges=True)
-    rgb = colormap.ramp(np.array([twist / worst if worst > 0 else 0.0]))[0]
+    rgb = colormap.srgb_to_linear(twist_srgb(twist, top))
     attr = me.color_attributes.new("twist", 'FLOAT_COLOR', 'POINT')
     attr.data.foreach_set("color", np.tile([*rgb, 1.0], len(pts)).astype(np.float32))
     me.color_attributes.active_color = attr
     me.color_attributes.render_color_index = me.color_attributes.find("twist")
     ob = bpy.data.objects.new(name, me)
-    ob.color = (*colormap.linear_to_srgb(rgb), 1.0)
+    ob.color = (*rgb, 1.0)
     ob["freeform_twist"] = float(twist)
     return ob
 
@@ -205,9 +233,10 @@ def write_layout(context, layout, names, label):
             text["freeform_kind"] = f"{KIND_PAGE}_{page.number}_label_{i}"
         pages.append(ob)
         x += (page.width + PAGE_GAP) * unit
+    top = twist_scale(layout)
     for number, piece in enumerate(layout.pieces, 1):
         strip = piece.strip
-        ob = _strip_object(f"{label} strip {number}", piece, strip.twist, layout.twist)
+        ob = _strip_object(f"{label} strip {number}", piece, strip.twist, top)
         collection.objects.link(ob)
         ob["freeform_source"], ob["freeform_kind"] = label, f"{KIND_STRIP}_{number}"
         ob["freeform_bound"] = float(strip.bound)
@@ -216,10 +245,15 @@ def write_layout(context, layout, names, label):
 
 
 def summary_line(layout, tolerance):
+    twists = np.array([p.strip.twist for p in layout.pieces])
+    singular = int(np.count_nonzero(~np.isfinite(twists)))
+    worst = float(twists[np.isfinite(twists)].max(initial=0.0))
     line = (f"{layout.strip_count} strips, {len(layout.pieces)} pieces on "
             f"{len(layout.pages)} page(s); bound {layout.bound:.3g} <= tolerance "
-            f"{tolerance:.3g}, worst twist {layout.twist:.3g}, scale "
-            f"{layout.scale:.4g} mm per unit")
+            f"{tolerance:.3g}, worst twist {worst:.3g}")
+    if singular:
+        line += f" ({singular} pieces where the ruling normal vanishes, e.g. at a pole)"
+    line += f", scale {layout.scale:.4g} mm per unit"
     if layout.rulings is not None:
         found = sum(kind != "none" for kind in layout.rulings)
         line += (f"; {found} of {len(layout.rulings)} strips have developable rulings "
@@ -443,6 +477,17 @@ cli_commands = (
 SPHERE_TOLERANCE = 0.01  # Fig. 5.11 and the peer's figure: 1 % of the radius
 TEAPOT_TOLERANCE_OF_DIAGONAL = 0.01
 TOP = Vector((0.0, -0.08, 1.0)).normalized()
+DETAIL_MM = 40.0  # half the width of the sheet detail render, mm on paper
+
+
+class FrameBox:
+    """A box for the camera to fit (what ``rendering.frame_camera`` reads of an object:
+    ``matrix_world`` and the eight ``bound_box`` corners), centred at ``centre``."""
+
+    def __init__(self, centre, half):
+        self.matrix_world = Matrix.Translation(Vector(centre))
+        self.bound_box = [(sx * half[0], sy * half[1], sz * half[2])
+                          for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
 
 
 def _layout_step(run, name, objects, options, label):
@@ -460,13 +505,29 @@ def _layout_step(run, name, objects, options, label):
         pdf = write_pdf(layout.pages, path.with_name(f"{name}_layout.pdf"))
         return [pdf, *write_svg(layout.pages, path.parent, f"{name}_layout")]
 
-    title = (f"{layout.strip_count} strips, bound {layout.bound:.3g} <= {options.tolerance:.3g},"
-             f" worst twist {layout.twist:.3g}")
-    run.add_view(f"{name}_strips", strips, title=title)
+    top = twist_scale(layout)
+    key = [("twist 0: developable", twist_srgb(0.0, top)),
+           (f"twist {top:.2g}", twist_srgb(top, top))]
+    if not np.isfinite(layout.twist):
+        key.append(("ruling normal vanishes (pole)", SINGULAR_SRGB))
+    title = f"{layout.strip_count} strips, bound {layout.bound:.3g}, tolerance {options.tolerance:.3g}"
+    run.add_view(f"{name}_strips", strips, title=title, key=key)
     labels = [ob for ob in bpy.data.objects if ob.get("freeform_source") == label
               and "_label_" in str(ob.get("freeform_kind", ""))]
-    run.add_view(f"{name}_sheets", pages + labels, direction=TOP, after=write_files,
-                 title=f"{len(layout.pages)} sheet(s), scale {layout.scale:.3g} mm per unit")
+    sheet_key = [("piece", PIECE_SRGB), ("glue tab", TAB_SRGB),
+                 ("piece number, seam label", LABEL_SRGB)]
+    run.add_view(f"{name}_sheets", pages + labels, direction=TOP, after=write_files, flat=True,
+                 title=f"{len(layout.pages)} {options.page} sheet(s), "
+                       f"{layout.scale:.3g} mm per unit", key=sheet_key)
+    # a detail of sheet 1 around a piece number, where the 3 mm labels read
+    first = [ob for ob in labels if ob.name.startswith(f"{label} page 1 piece")]
+    if first:
+        half = DETAIL_MM / layout.scale  # scene units
+        window = FrameBox(first[0].location, (half, 0.75 * half, 0.0))
+        run.add_view(f"{name}_sheet_detail", [pages[0]] + labels, direction=TOP, flat=True,
+                     frame=[window], key=sheet_key,
+                     title=f"sheet 1, {2 * DETAIL_MM:g} mm wide detail at piece "
+                           f"{first[0].data.body}")
 
 
 def sphere_layout(run):

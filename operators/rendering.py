@@ -72,7 +72,8 @@ def frame_camera(camera, objects, direction, aspect):
 def style_view(scene, view):
     """Workbench colour source and X-ray for one view (see ``View``)."""
     shading = scene.display.shading
-    shading.color_type = 'OBJECT' if view.colors else 'VERTEX'
+    shading.color_type = 'OBJECT' if view.colors else 'MATERIAL' if view.flat else 'VERTEX'
+    shading.light = 'FLAT' if view.flat else 'STUDIO'
     for obj in view.objects:
         if view.colors and obj.name in view.colors:
             obj.color = (*colormap.srgb_to_linear(view.colors[obj.name]), 1.0)

@@ -38,6 +38,11 @@ def test_demo_writes_blend_and_renders(demo_output):
     names = {p.name for p in pngs}
     assert {"teapot.png", "wavy_surface.png", "teapot_offset.png", "curve_offset_raw.png",
             "curve_offset_trimmed.png"} <= names
+    for model in ("sphere", "teapot"):  # paper craft: strips, sheets, a readable detail
+        assert {f"{model}_strips.png", f"{model}_sheets.png",
+                f"{model}_sheet_detail.png"} <= names
+        assert (demo_output / f"{model}_layout.pdf").is_file()
+        assert list(demo_output.glob(f"{model}_layout_page*.svg"))
 
 
 @pytest.mark.parametrize("name", ["teapot.png", "wavy_surface.png"])

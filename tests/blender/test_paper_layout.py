@@ -104,9 +104,11 @@ def test_layout_cli_bad_input(freeform, tmp_path, capsys):
     surface_object("Ball", [_sphere_spec()])
     assert cli.main(["layout", "--tolerance", "-1"]) == cli.EXIT_FAILED
     assert cli.main(["layout", "--tolerance", "0.05", "--page", "B5"]) == cli.EXIT_FAILED
+    assert cli.main(["layout", "--tolerance", "0.05", "--page", "15x15", "--margin", "10",
+                     "--pdf", str(tmp_path / "b.pdf")]) == cli.EXIT_FAILED
     code = cli.main(["layout", "--tolerance", "0.05", "--pdf", str(tmp_path / "a.pdf"),
                      "--svg", str(tmp_path / "missing")])
     assert code == cli.EXIT_FAILED
     err = capsys.readouterr().err
-    assert "tolerance" in err and "--page" in err and "--svg" in err
+    assert "tolerance" in err and "--page" in err and "margin" in err and "--svg" in err
     assert not list(tmp_path.iterdir())  # nothing written, not even the PDF
