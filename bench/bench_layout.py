@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from core.layout import ruled_approximation, ruled_approximations, sphere  # noqa: E402
 from core.layout.unrolling import unroll  # noqa: E402
 from core.layout import paper_layout, pdf_bytes  # noqa: E402
+from core.layout.paper import directed_strips  # noqa: E402
 from core.samples import teapot  # noqa: E402
 
 IRIT_STRIPS = {"sphere": (16, 32, 3.6), "teapot rim and body": (28, 64, 0.11)}
@@ -95,15 +96,20 @@ def main():
     print(f"whole teapot at 1 % of the diagonal ({tol:.4f}): target < 200 ms")
     for split in ("curvature", "middle", "greedy"):
         strips_row("whole teapot", pot, tol, "u", split, max(1, args.repeat // 2))
+    for split in ("curvature", "middle"):  # auto (the demo's choice): both ways, per patch
+        ms, out = median_ms(lambda: directed_strips(pot, tol, "auto", split),
+                            max(1, args.repeat // 2))
+        print(f"  {'whole teapot':22s} dir auto split {split:9s}: "
+              f"{sum(len(s) for s in out[1]):3d} strips, {ms:8.2f} ms")
     print("end to end (strips, unrolling, seams, tabs, packing on A4, PDF): target < 2 s")
-    for name, surfaces, t, size in (("sphere", [sphere()], 0.01, 100.0),
-                                    ("whole teapot", pot, tol, 150.0)):
-        for split in ("curvature", "middle"):
+    for name, surfaces, t, size, ways in (("sphere", [sphere()], 0.01, 100.0, ("v",)),
+                                          ("whole teapot", pot, tol, 150.0, ("u", "auto"))):
+        for split, way in [(split, way) for way in ways for split in ("curvature", "middle")]:
             ms, out = median_ms(lambda: (lambda L: (L, pdf_bytes(L.pages)))(
-                paper_layout(surfaces, t, "u" if name != "sphere" else "v", size=size,
-                             split=split)), max(1, args.repeat // 3))
+                paper_layout(surfaces, t, way, size=size, split=split)),
+                max(1, args.repeat // 3))
             layout, pdf = out
-            print(f"  {name:14s} split {split:9s}: {layout.strip_count} strips, "
+            print(f"  {name:14s} dir {way:4s} split {split:9s}: {layout.strip_count} strips, "
                   f"{len(layout.pieces)} pieces, {len(layout.pages)} pages, PDF "
                   f"{len(pdf) // 1024} kB, bound {layout.bound:.4f}, twist {layout.twist:.3g}, "
                   f"{ms:8.1f} ms")

@@ -62,7 +62,7 @@ def model_extent(surfaces):
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def _strips(surfaces, tol, direction, split):
+def directed_strips(surfaces, tol, direction, split):
     """``(directions, strips per surface)``; 'auto' takes, per surface, the direction
     with fewer strips (v on a tie)."""
     if direction != "auto":
@@ -149,7 +149,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         raise ValueError(f"scale must be positive mm per unit, got {scale!r}")
     chord_tol = tol if chord_tol is None else chord_tol
 
-    directions, strips = _strips(surfaces, tol, direction, split)
+    directions, strips = directed_strips(surfaces, tol, direction, split)
     pieces = [p for index, st in enumerate(strips) for p in unroll(st, chord_tol, index)]
 
     # pieces larger than the printable area are split along a ruling

@@ -7,9 +7,10 @@ import pytest
 from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
-from core.layout import sphere
+from core.layout import c1_breaks, sphere
 from core.layout.pack import Packer, page_size, scanline_fill
 from core.layout.paper import FOOTER, paper_layout
+from core.layout.unrolling import triangle_areas
 from core.samples import teapot
 from core import planar
 
@@ -62,6 +63,29 @@ def test_teapot_on_letter_without_tabs():
                           tabs=False)
     _check_pages(layout)
     assert all(not page.tabs for page in layout.pages)
+
+
+def test_whole_teapot_with_tabs_as_in_the_demo():
+    """The demo's teapot (1 % of the bounding-box diagonal, A4, tabs): no piece or tab
+    overlaps another (shapely), the flat area is the 3-D triangulated area at scale²."""
+    pot = teapot()
+    pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in pot])
+    tol = 0.01 * float(np.linalg.norm(np.ptp(pts, axis=0)))
+    layout = paper_layout(pot, tol, direction="auto", size=150.0)
+    _check_pages(layout)
+    assert layout.bound <= tol and sum(len(page.tabs) for page in layout.pages) > 0
+    flat = sum(Polygon(p).area for page in layout.pages for p in page.pieces)
+    area3d = sum(triangle_areas(p.points3d, p.triangles).sum() for p in layout.pieces)
+    assert flat == pytest.approx(area3d * layout.scale ** 2, rel=1e-9)
+
+
+def test_tolerance_larger_than_the_model():
+    """The obvious result: one strip per C¹ piece (the sphere has a C⁰ knot at v = 0.5),
+    each within the tolerance, laid out on one page."""
+    layout = paper_layout([sphere()], 10.0, direction="v", size=100.0)
+    assert layout.strip_count == len(c1_breaks(sphere(), 1)) + 1 == 2
+    assert layout.bound <= 10.0 and len(layout.pages) == 1
+    _check_pages(layout)
 
 
 def test_large_piece_is_split_along_a_ruling():

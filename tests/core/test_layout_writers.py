@@ -69,21 +69,30 @@ def test_golden_svg_and_pdf(name, tmp_path):
 
 
 def _marked(page, tag):
-    """Paths (lists of points in PDF points) inside ``/tag BMC ... EMC`` of a page, with
-    the page's cm applied."""
+    """Paths (lists of points in PDF points, the page's own coordinates) inside
+    ``/tag BMC ... EMC`` of a page, through the full ``cm`` matrix in force."""
     ops = ContentStream(page.get_contents(), page.pdf).operations
-    scale, inside, paths, current = 1.0, False, [], []
+    ctm, saved, inside, paths, current = np.eye(3), [], False, [], []
+
+    def to_page(x, y):
+        return tuple((np.array([float(x), float(y), 1.0]) @ ctm)[:2])
+
     for operands, op in ops:
-        if op == b"cm":
-            scale = float(operands[0])
+        if op == b"q":
+            saved.append(ctm)
+        elif op == b"Q":
+            ctm = saved.pop()
+        elif op == b"cm":
+            a, b, c, d, e, f = (float(x) for x in operands)
+            ctm = np.array([[a, b, 0], [c, d, 0], [e, f, 1]]) @ ctm
         elif op == b"BMC":
             inside = operands[0] == "/" + tag
         elif op == b"EMC":
             inside = False
         elif inside and op == b"m":
-            current = [(float(operands[0]) * scale, float(operands[1]) * scale)]
+            current = [to_page(*operands)]
         elif inside and op == b"l":
-            current.append((float(operands[0]) * scale, float(operands[1]) * scale))
+            current.append(to_page(*operands))
         elif inside and op in (b"S", b"f"):
             paths.append(np.array(current))
     return paths
