@@ -27,7 +27,10 @@ class View:
     ((label, sRGB) pairs) is composited into the corner so the render says what is what;
     ``xray`` (alpha in (0, 1)) shows what lies inside (a source within its offset);
     ``color_type`` overrides Workbench's colour source (e.g. 'MATERIAL': toolpath passes
-    coloured by their order materials)."""
+    coloured by their order materials); ``flat`` renders material colours under flat
+    light (a drawing seen from above, such as paper sheets, keeps its colours and its
+    text); ``frame`` (objects, default all shown) is what the camera fits, to show a
+    detail of a larger scene."""
     name: str
     objects: list
     direction: Vector = VIEW_DIRECTION
@@ -37,6 +40,8 @@ class View:
     title: str = ""
     xray: float = None
     color_type: str = None
+    flat: bool = False
+    frame: list = None
 
 
 @dataclass
@@ -54,8 +59,8 @@ class DemoRun:
         return self.context.scene
 
     def add_view(self, name, objects, direction=VIEW_DIRECTION, after=None, **style):
-        """Ask for a render; ``style`` takes View's colors, key, title, xray and
-        color_type."""
+        """Ask for a render; ``style`` takes View's colors, key, title, xray, color_type,
+        flat and frame."""
         self.views.append(View(name, list(objects), direction, after, **style))
 
 
