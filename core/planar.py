@@ -10,7 +10,8 @@ shared manifold3d wheel, so both are supported and told apart by feature, not by
   ``quality: CircularQuality | int`` in the same position, so an int passed positionally
   means the segment count in both.
 
-Everything else used here (``square``, ``translate``, ``batch_boolean``, ``OpType``,
+Everything else used here (``square``, ``translate``, ``batch_boolean``, ``OpType`` (Add,
+Subtract),
 ``to_polygons``, ``area``, ``triangulate``) is the same in both. Loops are (k, 2) arrays of
 (x, y) points, not closed (no repeated end point).
 """
@@ -89,6 +90,22 @@ def offset(section, delta, join="round", segments=0, miter_limit=2.0):
     ("round", "square", "miter", "bevel"); ``segments`` per full circle for round joins
     (0: manifold3d's default)."""
     return section.offset(float(delta), _JOINS[join], float(miter_limit), int(segments))
+
+
+def difference(a, b):
+    """The part of ``a`` outside ``b``."""
+    return CrossSection.batch_boolean([a, b], manifold3d.OpType.Subtract)
+
+
+def covering_offset(section, delta, segments=64):
+    """``section`` grown by ``delta`` > 0 with round joins whose polygon *contains* the
+    exact Minkowski sum with the disc of radius ``delta``: manifold3d inscribes its arcs
+    (chords inside the circle), so the radius is raised to ``delta / cos(π / segments)``,
+    which puts every chord's midpoint on the exact circle or outside it. Returns
+    (section, radius used)."""
+    segments = max(int(segments), 8)
+    radius = float(delta) / np.cos(np.pi / segments)
+    return offset(section, radius, "round", segments), radius
 
 
 def polygons(section):

@@ -7,15 +7,17 @@
 - ``flatten``: curves to polylines within a chord tolerance (hull-proven);
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
 - ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc);
+- ``roughing``: layered pocketing with a flat end mill above an allowance (5.2.3);
 - ``simulation``: height-map cut of the stock, remaining scallop and gouges.
 
 Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysis``
-(the curvature bound of the scallop spacing).
+(the curvature bound of the scallop spacing); roughing uses ``core.planar``.
 """
 from .finishing import Pass, finishing_passes, smooth_pieces, tip_curve, tool_side
 from .program import DIALECTS, gcode, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
+from .roughing import Roughing, rough_passes, stock_box, triangulate_model
 from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
 from .simulation import Simulation, simulate
 
@@ -23,4 +25,5 @@ __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_is
            "Pass", "finishing_passes", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
            "write_gcode",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
-           "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate"]
+           "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate", "Roughing",
+           "rough_passes", "stock_box", "triangulate_model"]

@@ -85,6 +85,37 @@ def test_offset_of_a_square_matches_the_minkowski_sum():
     assert shrunk.area() == pytest.approx((1 - 2 * r) ** 2, rel=1e-9)
 
 
+def test_difference_and_covering_offset_contain_the_exact_minkowski_sum():
+    ring = planar.difference(planar.rectangle(0, 0, 4, 3), planar.rectangle(1, 1, 2, 2))
+    assert ring.area() == pytest.approx(11.0, abs=1e-9)
+    r = 0.3
+    for segments in (8, 24, 64):
+        grown, radius = planar.covering_offset(planar.rectangle(0, 0, 1, 1), r, segments)
+        assert radius == pytest.approx(r / np.cos(np.pi / segments))
+        # the exact sum's boundary: the square's corners swept by the circle of radius r
+        angle = np.linspace(0.0, 2 * np.pi, 4001)
+        circle = r * np.stack([np.cos(angle), np.sin(angle)], -1)
+        corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+        exact = (corners[:, None] + circle[None]).reshape(-1, 2)
+        inside = planar.difference(planar.rectangle(-1, -1, 2, 2), grown)  # the outside
+        loops = planar.polygons(inside)
+        assert inside.area() > 0 and all(not _in_loops(loops, q) for q in exact[::40])
+        # and not much more than it: area within the covering polygon of the circle
+        assert grown.area() <= 1 + 4 * radius + np.pi * radius ** 2 + 1e-9
+
+
+def _in_loops(loops, q):
+    """Even-odd point-in-polygon of q in the loops (a ray to +x)."""
+    count = 0
+    for loop in loops:
+        a, b = loop, np.roll(loop, -1, axis=0)
+        crosses = (a[:, 1] > q[1]) != (b[:, 1] > q[1])
+        x = a[:, 0] + (q[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(
+            crosses, b[:, 1] - a[:, 1], 1.0)
+        count += int(np.sum(crosses & (x > q[0])))
+    return count % 2 == 1
+
+
 def test_circle_is_the_inscribed_polygon():
     c = planar.circle(2.0, 64)
     assert c.area() == pytest.approx(0.5 * 64 * 4.0 * np.sin(2 * np.pi / 64), rel=1e-9)
