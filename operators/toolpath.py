@@ -16,7 +16,7 @@ from . import cli, results
 from . import toolpath_write as tw
 from .demo_toolpath import teapot_toolpath, wavy_toolpath
 from .toolpath_plan import (Options, ToolpathError, export_gcode, plan_toolpath, replan,
-                            unit_scale)
+                            rough_path, unit_scale)
 
 DIRECTIONS = (('AUTO', "Auto", "The direction with the shorter path"),
               ('U', "U", "Passes run along u (each at a fixed v)"),
@@ -96,6 +96,18 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
         name="Offset Tolerance", default=0.0, min=0.0, precision=6, subtype='DISTANCE',
         unit='LENGTH', description="Offset approximation tolerance (0: tool radius / 1000); "
                                    "its proven bound is reported")
+    roughing: bpy.props.BoolProperty(
+        name="Roughing", default=False,
+        description="Also rough the stock in layers with a flat end mill (5.2.3)")
+    stepdown: bpy.props.FloatProperty(name="Stepdown", default=0.05, min=0.0,
+                                      subtype='DISTANCE', unit='LENGTH',
+                                      description="Depth between roughing layers")
+    allowance: bpy.props.FloatProperty(
+        name="Allowance", default=0.005, min=0.0, subtype='DISTANCE', unit='LENGTH',
+        description="Material the roughing leaves at least above the surface")
+    rough_radius: bpy.props.FloatProperty(
+        name="Flat Tool Radius", default=0.0, min=0.0, subtype='DISTANCE', unit='LENGTH',
+        description="Radius of the roughing end mill (0: the ball's radius)")
     curves: bpy.props.EnumProperty(name="Passes As", items=CURVES, default='NURBS')
     simulate: bpy.props.BoolProperty(
         name="Simulate", default=True,
@@ -117,7 +129,9 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
                        safe_height=None if self.auto_safe_height else self.safe_height,
                        chord_tol=self.chord_tolerance,
                        offset_tol=self.offset_tolerance or None, simulate=self.simulate,
-                       sim_cell=self.sim_cell or None)
+                       sim_cell=self.sim_cell or None, roughing=self.roughing,
+                       stepdown=self.stepdown, allowance=self.allowance,
+                       rough_radius=self.rough_radius or None)
 
     def execute(self, context):
         try:
@@ -127,7 +141,10 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
         tw.write_toolpath(plan, self.curves)
-        self.report({'INFO'}, plan.message())
+        message = plan.message()
+        if plan.roughing is not None:
+            message += "; " + plan.rough_message()
+        self.report({'INFO'}, message)
         return {'FINISHED'}
 
 
@@ -199,6 +216,16 @@ def _arguments(parser):
                         help="height-map simulation: print the remaining scallop and gouge")
     parser.add_argument("--sim-cell", type=float, default=None,
                         help="simulation cell size (default: 256 cells across)")
+    parser.add_argument("--roughing", action="store_true",
+                        help="also rough the stock in layers (flat end mill); its program "
+                             "is written beside the finishing one as <name>_rough.ngc")
+    parser.add_argument("--stepdown", type=float, default=None,
+                        help="roughing layer depth (default: the tool radius)")
+    parser.add_argument("--allowance", type=float, default=None,
+                        help="material left above the surface by roughing "
+                             "(default: tool radius / 10)")
+    parser.add_argument("--rough-tool-radius", dest="rough_radius", type=float, default=None,
+                        help="flat end mill radius (default: --tool-radius)")
     parser.add_argument("--blend", default=None, metavar="FILE",
                         help="save the scene with the toolpath objects here")
 
@@ -229,7 +256,9 @@ def _command(args):
                       feed=args.feed, plunge_feed=args.plunge_feed,
                       safe_height=args.safe_height, chord_tol=args.chord_tolerance,
                       offset_tol=args.offset_tolerance,
-                      simulate=args.simulate, sim_cell=args.sim_cell)
+                      simulate=args.simulate, sim_cell=args.sim_cell,
+                      roughing=args.roughing, stepdown=args.stepdown,
+                      allowance=args.allowance, rough_radius=args.rough_radius)
     files = cli.blend_files(args.files) if args.files else [None]
     if args.blend and len(files) > 1:
         raise cli.CommandError("--blend saves one scene: give one .blend in --files")
@@ -248,6 +277,8 @@ def _command(args):
         except ToolpathError as error:
             raise cli.CommandError(f"{where}: {error}") from None
         print(f"freeform: {plan.message()}", flush=True)
+        if plan.roughing is not None:
+            print(f"freeform: {plan.rough_message()}", flush=True)
         stem = Path(path).stem if path is not None else (
             Path(bpy.data.filepath).stem if bpy.data.filepath else "toolpath")
         planned.append((stem, plan, unit_scale(scene)))
@@ -258,13 +289,17 @@ def _command(args):
     if args.out:
         targets = [_program_path(args.out, stem, len(files) > 1) for stem, _, _ in planned]
         for target, (_, plan, scale) in zip(targets, planned):
-            try:
-                write_gcode(str(target), plan.toolpath, dialect=args.dialect,
-                            units=args.units, unit_scale=scale)
-            except OSError as error:
-                raise cli.CommandError(f"cannot write {str(target)!r}: "
-                                       f"{error.strerror or error}") from None
-            print(f"freeform: wrote {target}")
+            programs = [(target, plan.toolpath)]
+            if plan.roughing is not None:
+                programs.append((rough_path(target), plan.roughing))
+            for path, toolpath in programs:
+                try:
+                    write_gcode(str(path), toolpath, dialect=args.dialect,
+                                units=args.units, unit_scale=scale)
+                except OSError as error:
+                    raise cli.CommandError(f"cannot write {str(path)!r}: "
+                                           f"{error.strerror or error}") from None
+                print(f"freeform: wrote {path}")
     return cli.EXIT_OK
 
 

@@ -15,12 +15,14 @@ world origin as work zero.
 """
 import json
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import bpy
 import numpy as np
 
 from ..core.offset import OffsetError
-from ..core.toolpath import finishing_passes, order_passes, simulate, smooth_pieces, write_gcode
+from ..core.toolpath import (finishing_passes, order_passes, rough_passes, simulate,
+                             smooth_pieces, write_gcode)
 from . import convert
 from . import toolpath_write as tw
 from .progress import Progress
@@ -46,6 +48,10 @@ class Options:
     offset_tol: float = None
     simulate: bool = False
     sim_cell: float = None
+    roughing: bool = False
+    stepdown: float = None      # default: the tool radius
+    allowance: float = None     # default: a tenth of the tool radius
+    rough_radius: float = None  # flat end mill; default: the ball's radius
 
     def to_dict(self):
         return asdict(self)
@@ -63,6 +69,14 @@ class Plan:
     toolpath: object
     info: dict
     simulation: object = None
+    roughing: object = None  # a core.toolpath.Roughing when asked for
+
+    def rough_message(self):
+        rp = self.roughing
+        return (f"roughing: {len(rp.layers)} layers, {sum(map(len, rp.loops))} loops, "
+                f"cutting {rp.length('cut'):.4g}, air {rp.air_length:.4g}, "
+                f"{rp.time / 60:.3g} min; allowance ≥ {rp.allowance:.3g} "
+                f"(model bound {rp.tessellation_bound:.2g})")
 
     def message(self):
         tp, info = self.toolpath, self.info
@@ -110,7 +124,7 @@ def plan_toolpath(context, objects, options, progress=None):
     # smooth pieces: the offset needs a continuous normal (Blender's float32 Bézier form)
     surfaces = [p for _, splines in model for s in splines for p in smooth_pieces(s)[0]]
     own = progress is None
-    steps = len(surfaces) + 1 + bool(options.simulate)
+    steps = len(surfaces) + 1 + bool(options.simulate) + bool(options.roughing)
     progress = progress or Progress("toolpath", steps, context)
     if own:
         progress.__enter__()
@@ -129,6 +143,15 @@ def plan_toolpath(context, objects, options, progress=None):
         if options.simulate:
             simulation = simulate(toolpath, surfaces, options.sim_cell or auto_cell(toolpath))
             progress.step("simulated")
+        roughing = None
+        if options.roughing:
+            flat = options.rough_radius or options.radius
+            roughing = rough_passes(
+                surfaces, flat, options.stepdown or options.radius,
+                0.1 * options.radius if options.allowance is None else options.allowance,
+                safe_height=options.safe_height,
+                feed=options.feed, plunge_feed=options.plunge_feed)
+            progress.step("roughed")
     except (ValueError, OffsetError) as error:
         if isinstance(error, ToolpathError):
             raise
@@ -136,7 +159,7 @@ def plan_toolpath(context, objects, options, progress=None):
     finally:
         if own:
             progress.__exit__(None, None, None)
-    return Plan([obj for obj, _ in model], options, toolpath, info, simulation)
+    return Plan([obj for obj, _ in model], options, toolpath, info, simulation, roughing)
 
 
 def auto_cell(toolpath, cells=256):
@@ -151,15 +174,29 @@ def unit_scale(scene):
     return float(scene.unit_settings.scale_length)
 
 
+def rough_path(target):
+    """The roughing program beside the finishing one: ``<stem>_rough<suffix>``."""
+    target = Path(target)
+    return target.with_name(f"{target.stem}_rough{target.suffix or '.ngc'}")
+
+
 def export_gcode(path, plan, scene, dialect="linuxcnc", units="mm"):
-    """Write the plan's program to ``path`` (atomic: no partial file on error)."""
-    try:
-        return write_gcode(str(path), plan.toolpath, dialect=dialect.lower(),
-                           units=units.lower(), unit_scale=unit_scale(scene))
-    except ValueError as error:
-        raise ToolpathError(str(error)) from None
-    except OSError as error:
-        raise ToolpathError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+    """Write the plan's program to ``path``, and its roughing (when planned) to
+    ``rough_path(path)``; atomic: no partial file on error. Returns the paths."""
+    programs = [(path, plan.toolpath)]
+    if plan.roughing is not None:
+        programs.append((rough_path(path), plan.roughing))
+    written = []
+    for target, toolpath in programs:
+        try:
+            written.append(write_gcode(str(target), toolpath, dialect=dialect.lower(),
+                                       units=units.lower(), unit_scale=unit_scale(scene)))
+        except ValueError as error:
+            raise ToolpathError(str(error)) from None
+        except OSError as error:
+            raise ToolpathError(f"cannot write {str(target)!r}: "
+                                f"{error.strerror or error}") from None
+    return written[0] if len(written) == 1 else ", ".join(map(str, written))
 
 
 def replan(context, result, chord_tol=None):

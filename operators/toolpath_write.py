@@ -13,7 +13,9 @@
 - "<source> toolpath stock" (when simulated): the milled height field as a mesh coloured
   by the material left along the normal (``scallop`` attribute; 0 to the scallop height,
   or to the largest simulated scallop in spacing mode), outside the milled area grey,
-  gouges below the range; with the legend properties of ``ui.legend``.
+  gouges below the range; with the legend properties of ``ui.legend``;
+- "<source> toolpath roughing" (with roughing): the flat end mill's layer loops as one
+  POLY curve (tool tips), its numbers as custom properties.
 """
 import json
 
@@ -29,7 +31,8 @@ from . import convert, results
 ORDER_BUCKETS = 8
 ORDER_MATERIAL = "Freeform Toolpath Order {}"
 PASS_SAMPLES = 48  # display samples per pass at least (Blender's resolution_u per span)
-KINDS = ("toolpath", "toolpath links", "toolpath tool", "toolpath stock")
+KINDS = ("toolpath", "toolpath links", "toolpath tool", "toolpath stock",
+         "toolpath roughing")
 
 
 def order_materials():
@@ -167,4 +170,17 @@ def write_toolpath(plan, curves='NURBS'):
     stock = write_stock(plan, source)
     if stock is None:
         results.remove_results(bpy.context.scene, source.name, "toolpath stock")
+    if plan.roughing is not None:
+        rough = convert.polyline_curve_object(
+            f"{name} roughing", [m.points for m in plan.roughing.moves if m.kind == "cut"],
+            source=source, kind="toolpath roughing")
+        for key, value in {"freeform_rough_layers": len(plan.roughing.layers),
+                           "freeform_rough_cutting_length": plan.roughing.length("cut"),
+                           "freeform_rough_air_length": plan.roughing.air_length,
+                           "freeform_rough_allowance": plan.roughing.allowance,
+                           "freeform_rough_model_bound": plan.roughing.tessellation_bound
+                           }.items():
+            rough[key] = value
+    else:
+        results.remove_results(bpy.context.scene, source.name, "toolpath roughing")
     return passes, links, tool, stock

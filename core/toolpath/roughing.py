@@ -165,6 +165,9 @@ def rough_passes(surfaces, radius, stepdown, allowance, stepover=None, stock=Non
     moves, here = [], None
     for z, loops in zip(layers, all_loops):
         for loop in loops:
+            # manifold3d keeps sections on Clipper2's fixed-point grid (~1e-9 off the
+            # rectangle); clamp so the program stays inside the stock exactly
+            loop = np.clip(loop, lo[:2], hi[:2])
             path = np.column_stack([np.vstack([loop, loop[:1]]), np.full(len(loop) + 1, z)])
             top = np.array([path[0, 0], path[0, 1], safe])
             if here is None:

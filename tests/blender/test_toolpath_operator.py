@@ -223,3 +223,34 @@ def test_non_nurbs_object_is_named(freeform, tmp_path):
                      "--out", str(out)]) == cli.EXIT_FAILED
     assert cli.main(["toolpath", "--tool-radius", "1"]) == cli.EXIT_USAGE  # no spacing
     assert list(tmp_path.iterdir()) == []
+
+
+def test_roughing_through_the_operator_and_the_cli(freeform, tmp_path):
+    from freeform.operators import cli
+
+    src = surface_object("Rough", [_wavy_spec()])
+    _select_only(src)
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08, simulate=False,
+                                     roughing=True, stepdown=0.1, allowance=0.01) == {'FINISHED'}
+    (rough,) = _results("Rough", "toolpath roughing")
+    assert rough["freeform_rough_layers"] >= 2 and rough["freeform_rough_allowance"] == pytest.approx(0.01, rel=1e-6)  # float32 prop
+    out = tmp_path / "rough_part.ngc"
+    code = cli.main(["toolpath", "--tool-radius", str(RADIUS), "--spacing", "0.08",
+                     "--objects", "Rough", "--roughing", "--stepdown", "0.1",
+                     "--allowance", "0.01", "--out", str(out)])
+    assert code == cli.EXIT_OK and out.exists()
+    program = tmp_path / "rough_part_rough.ngc"
+    to_mm, moves = read_gcode(program.read_text())
+    pts = np.array([p for _, p in moves]) * to_mm / 1000.0  # scene units (1 unit = 1 m)
+    spline = _source_spline(src)
+    lo, hi = spline.coef_bounds()
+    cuts = pts[np.array([mode for mode, _ in moves]) == 1]
+    # the flat tool's tips stay inside the stock: bounding box + tool radius, down to
+    # the model's lowest control point at most
+    assert np.all(cuts[:, :2] >= lo[:2] - RADIUS - 1e-6)
+    assert np.all(cuts[:, :2] <= hi[:2] + RADIUS + 1e-6)
+    assert np.all(cuts[:, 2] >= lo[2] - 1e-6) and np.all(cuts[:, 2] <= hi[2] + RADIUS)
+    assert cli.main(["toolpath", "--tool-radius", str(RADIUS), "--spacing", "0.08",
+                     "--objects", "Rough", "--roughing", "--stepdown", "-1",
+                     "--out", str(tmp_path / "bad.ngc")]) == cli.EXIT_FAILED
+    assert not (tmp_path / "bad.ngc").exists() and not (tmp_path / "bad_rough.ngc").exists()

@@ -122,12 +122,13 @@ def test_roughing_program_rereads_into_its_moves():
     rough = rough_passes([wavy_issue()], 0.05, stepdown=0.15, allowance=0.02)
     scale, moves = read_gcode(gcode(rough, units="mm"))
     assert scale == 1.0
-    printed = np.round(np.concatenate([m.points[1:] for m in rough.moves]) * 1000.0, 4)
+    mm = np.concatenate([m.points[1:] for m in rough.moves]) * 1000.0
+    text = np.array([[f"{v:.4f}" for v in p] for p in mm])
     # modal words: a position that prints the same as the previous one is not written
-    changed = np.r_[True, np.any(printed[1:] != printed[:-1], axis=1)]
+    changed = np.r_[True, np.any(text[1:] != text[:-1], axis=1)]
     got = np.array([p for _, p in moves])
-    assert got.shape == printed[changed].shape
-    assert np.allclose(got, printed[changed], atol=1e-9)
+    assert got.shape == mm[changed].shape
+    assert np.abs(got - mm[changed]).max() <= 0.5e-4 + 1e-9  # the printed precision
     # every G0 (retracts and rapids) ends at the safe height
     assert all(abs(p[2] - 1000.0 * rough.safe_height) < 1e-3 for mode, p in moves if mode == 0)
 
