@@ -79,23 +79,6 @@ def build_parser(commands):
     return parser
 
 
-def blend_files(items):
-    """The ``.blend`` files named by ``--files`` (files, or folders of them), in order;
-    CommandError for a missing path or when none is found."""
-    files = []
-    for item in items:
-        path = Path(item)
-        if path.is_dir():
-            files += sorted(p for p in path.iterdir() if p.suffix == ".blend")
-        elif path.is_file():
-            files.append(path)
-        else:
-            raise CommandError(f"no such file or folder: {item!r}")
-    if not files:
-        raise CommandError("no .blend files in " + ", ".join(map(repr, items)))
-    return files
-
-
 def _fail(message, code):
     print(f"freeform: error: {message}", file=sys.stderr, flush=True)
     return code
