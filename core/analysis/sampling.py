@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .. import budget
 from ..spline import Spline
 from ..spline import basis as _basis
 from . import properties
@@ -145,6 +146,8 @@ def check_budget(splines, mode, resolution):
             raise AnalysisError(f"{max(nu, nv):,} samples along one direction requested; "
                                 f"the bound is {MAX_PER_AXIS:,}; lower the resolution")
         total += nu * nv
+    budget.check(float(total) * BYTES_PER_VERTEX, f"an analysis mesh of {total:,} vertices",
+                 "lower the resolution")
     if total > MAX_VERTICES:
         raise AnalysisError(
             f"{total:,} vertices requested; the bound is {MAX_VERTICES:,} vertices per run "

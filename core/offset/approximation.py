@@ -32,6 +32,7 @@ Shapes (kept throughout):
 """
 import numpy as np
 
+from .. import budget
 from ..spline import Spline
 from .error import _error_model
 from .geometry import _CurveGeometry, _scale, _SurfaceGeometry
@@ -285,6 +286,7 @@ def offset(spline, distance, tol, method="refine", *, binormal=None, history=Non
     previous = None
     step = 0
     while True:
+        budget.tick("the offset refinement")
         layout = _KnotConfiguration(work, dist)
         normals = geom.normals(work, layout, layout.nodes)
         d_nodes = dist.at_nodes(layout.nodes)

@@ -20,6 +20,7 @@ surfaces), the order of ``core.spline.bezier.corners``.
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import split_half
 
 
@@ -146,6 +147,7 @@ def branch_and_bound(batch, assess, keep_settled=False):
     recorded what they settle); with it they stay, first, and the children follow."""
     fresh, round_ = 0, 0
     while True:
+        budget.tick("a branch and bound search")
         decision = assess(batch, fresh, round_)
         if decision is None:
             return batch

@@ -14,6 +14,7 @@ carry integer boxes on a 2^depth grid per Bezier piece, so neighbour relations a
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein, split_half
 from .roots import crossings
 
@@ -51,6 +52,7 @@ def _subdivide_cells(pieces, flat, zero, max_depth, max_cells, max_active):
     limited = False
     total = 0
     for depth in range(max_depth + 1):
+        budget.tick("the contour subdivision")
         m = len(c)
         flatc = c.reshape(m, -1)
         cmax, cmin = flatc.max(axis=1), flatc.min(axis=1)

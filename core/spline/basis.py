@@ -8,6 +8,8 @@ Conventions (kept everywhere in ``core``):
 """
 import numpy as np
 
+from .. import budget
+
 
 def as_knots(knots):
     knots = np.asarray(knots, dtype=float).ravel()
@@ -50,6 +52,8 @@ def local_basis(knots, order, t, spans=None):
 def basis_matrix(knots, order, t):
     """Dense basis matrix (N, n) with ``B_j(t_i)`` at row i."""
     n = len(knots) - order
+    budget.check(8.0 * np.size(t) * n, f"a basis matrix of {np.size(t):,} x {n:,}",
+                 "fewer samples or control points")
     spans, values = local_basis(knots, order, t)
     mat = np.zeros((values.shape[0], n))
     cols = spans[:, None] - (order - 1) + np.arange(order)
@@ -93,6 +97,8 @@ def refinement_matrix(old_knots, order, new_knots):
     n_old = len(tau) - order
     n_new = len(t) - order
     p = order - 1
+    budget.check(8.0 * n_new * n_old, f"a knot refinement matrix of {n_new:,} x {n_old:,}",
+                 "raise the tolerance or the work budget")
     j = np.arange(n_new)
     mu = find_spans(tau, order, t[j])
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already

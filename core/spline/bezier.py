@@ -39,6 +39,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
+from .. import budget
+
 __all__ = ["binomials", "product_weights", "product", "elevation_matrix", "elevate",
            "derivative", "halving_matrices", "halve", "multiply", "elevate_to",
            "elevate_common", "corners", "bernstein", "split_half", "split_uniform",
@@ -119,6 +121,7 @@ def product(P, Q, form=None):
                              f"{P.shape[-1]} x {Q.shape[-1]}")
         E = form.shape[2]
         Pf = np.tensordot(P, form, axes=([-1], [0]))  # (N, k.., C2, E)
+    _check_product(N, ks, ls, Q.shape[-1], E)
     if nvar == 1:
         (k0,), (l0,) = ks, ls
         C2 = Q.shape[-1]
@@ -143,6 +146,20 @@ def product(P, Q, form=None):
         O = O.reshape(shape[:pos] + (shape[pos] * shape[pos + 1],) + shape[pos + 2:])
         O = np.moveaxis(np.tensordot(O, A, axes=([pos], [0])), -1, pos)
     return O
+
+
+def _check_product(N, ks, ls, C2, E):
+    """Work budget of ``product``: its largest intermediate arrays (per piece: the skew
+    copy X, the matrix product Y and the result R of ``_product2``; the outer product
+    otherwise), estimated before any is allocated."""
+    if len(ks) == 2:
+        (k0, k1), (l0, l1) = ks, ls
+        K0, K1 = k0 + l0 - 1, k1 + l1 - 1
+        per_piece = k0 * E * K1 * (l1 * C2 + l0) + K0 * E * K1
+    else:
+        per_piece = 2 * math.prod(ks) * math.prod(ls) * E * C2
+    budget.check(8.0 * N * per_piece, f"a Bernstein product of {N:,} pieces",
+                 "raise the tolerance or the work budget")
 
 
 # Surface products, measured at the sizes of bench/bench_algebra.py: spreading the v index
@@ -281,6 +298,9 @@ def multiply(f, g):
     Slower than ``product`` on surfaces, but every output coefficient is one weighted
     sum of the exact products f_i g_j (``product`` folds the binomials into the factors
     first, at a few more roundings)."""
+    budget.check(8.0 * f.shape[0] * np.prod(f.shape[1:]) * np.prod(g.shape[1:]) * 2,
+                 f"a Bernstein product of {f.shape[0]:,} pieces",
+                 "raise the tolerance or the work budget")
     if f.ndim == 2:
         ka, kb = f.shape[1], g.shape[1]
         if kb == 1:

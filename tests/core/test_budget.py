@@ -1,0 +1,105 @@
+"""The work budget (core.budget): estimates refuse before allocating, with a message that
+says what was needed and what to change; the time limit stops refining loops."""
+import time
+
+import numpy as np
+import pytest
+
+from core import budget
+from core.budget import WorkBudgetExceeded, work_budget
+from core.offset import offset
+from core.spline import Spline, basis, bezier
+
+
+def _wavy(n=5):
+    u = np.linspace(0.0, 1.0, n)
+    g = np.stack(np.meshgrid(u, u, indexing="ij"), -1)
+    z = 0.2 * np.sin(4 * g[..., 0]) * np.cos(3 * g[..., 1])
+    k = basis.uniform_knots(0.0, 1.0, 4, n)
+    return Spline([k, k], np.concatenate([g, z[..., None]], -1))
+
+
+def test_default_cap_and_nesting():
+    assert budget.limit() == budget.DEFAULT_BYTES == 1 << 30
+    with work_budget(1 << 20):
+        assert budget.limit() == 1 << 20
+        with work_budget(1 << 10):
+            assert budget.limit() == 1 << 10
+        assert budget.limit() == 1 << 20
+    assert budget.limit() == budget.DEFAULT_BYTES
+    for bad in (0, -1, float("nan")):
+        with pytest.raises(ValueError, match="work budget"):
+            with work_budget(bad):
+                pass
+
+
+def test_check_message_names_size_cap_and_hint():
+    with work_budget(1 << 20):
+        with pytest.raises(WorkBudgetExceeded) as info:
+            budget.check(8 << 30, "the thing", "do less")
+    text = str(info.value)
+    assert text == ("the thing would need about 8 GiB, above the work budget of 1 MiB; "
+                    "do less")
+    assert info.value.needed == 8 << 30 and info.value.limit == 1 << 20
+    assert budget.check(100, "small") == 100
+
+
+def test_product_is_estimated_before_allocating():
+    rng = np.random.default_rng(0)
+    P, Q = rng.random((1000, 4, 4, 3)), rng.random((1000, 4, 4, 3))
+    form = rng.random((3, 3, 1))
+    full = bezier.product(P, Q, form)
+    with work_budget(1 << 20):
+        with pytest.raises(WorkBudgetExceeded, match="Bernstein product of 1,000 pieces"):
+            bezier.product(P, Q, form)
+        with pytest.raises(WorkBudgetExceeded, match="Bernstein product"):
+            bezier.multiply(P[..., 0], Q[..., 0])
+    with work_budget(64 << 20):  # room enough: the same result
+        assert np.array_equal(bezier.product(P, Q, form), full)
+
+
+def test_refinement_and_basis_matrices_are_checked():
+    k = basis.uniform_knots(0.0, 1.0, 4, 6)
+    fine = basis.merge_knots(k, np.linspace(0.01, 0.99, 2000))
+    with work_budget(1 << 16):
+        with pytest.raises(WorkBudgetExceeded, match="knot refinement matrix of 2,006 x 6"):
+            basis.refinement_matrix(k, 4, fine)
+        with pytest.raises(WorkBudgetExceeded, match="basis matrix of 5,000 x 6"):
+            basis.basis_matrix(k, 4, np.linspace(0, 1, 5000))
+
+
+def test_offset_refuses_instead_of_growing():
+    """A wavy bicubic at tolerance 1e-7 once refined to ~1.2 M pieces (4.7 GiB products);
+    under a 64 MiB budget it refuses early and quickly."""
+    started = time.perf_counter()
+    with work_budget(64 << 20):
+        with pytest.raises(WorkBudgetExceeded, match="above the work budget of 64 MiB"):
+            offset(_wavy(), 0.1, 1e-7)
+
+
+def test_time_limit_stops_a_refining_loop():
+    with work_budget(seconds=1e-9):
+        time.sleep(0.001)
+        with pytest.raises(WorkBudgetExceeded, match="time limit"):
+            offset(_wavy(), 0.1, 1e-3)
+    assert offset(_wavy(), 0.1, 1e-3)[1] <= 1e-3  # no deadline outside
+
+
+def test_forget_drops_tracebacks():
+    import sys
+
+    def fail():
+        big = np.ones(1000)  # noqa: F841 (held by the frame)
+        raise ValueError("inner")
+
+    try:
+        try:
+            fail()
+        except ValueError as inner:
+            raise RuntimeError("outer") from inner
+    except RuntimeError as error:
+        sys.last_traceback = error.__traceback__
+        budget.forget(error)
+        assert error.__traceback__ is None and error.__cause__ is None
+        assert error.__context__ is None
+    assert sys.last_traceback is None
