@@ -21,6 +21,8 @@ def trichotomy_regions(scene, source_name, analysis):
     parts = {name: [] for name in REGION_CLASSES}
     lines, closed = [], []
     for i, sample in enumerate(analysis.samples):
+        if sample.prop.degenerate:  # no normal, no classes (warned by the analysis)
+            continue
         spline, forms = sample.spline, sample.prop.forms
         verdict = developable(forms)
         pieces, breaks = am.piece_array(forms.Lh)
@@ -68,7 +70,7 @@ def slope_bands(scene, source_name, analysis, angles):
     lines, closed, counts = [], [], {}
     for angle in angles:
         n = 0
-        for sample in analysis.samples:
+        for sample in (s for s in analysis.samples if not s.prop.degenerate):
             # the up axis in the frame the forms were built in (Live moves rigidly)
             sides = []
             fn = am.slope_band_function(sample.prop.forms,

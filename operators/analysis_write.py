@@ -55,6 +55,8 @@ def color_range(analysis):
     if mode == "USER":
         return (float(analysis.options.range_min), float(analysis.options.range_max))
     lo, hi = analysis.true_range
+    if np.isnan(lo) or np.isnan(hi):  # every spline degenerate (warned per spline)
+        return analysis.sampled_range()
     if not (np.isfinite(lo) and np.isfinite(hi)):
         analysis.warnings.append(
             f"{analysis.source}: the exact range [{lo:g}, {hi:g}] is unbounded; colours "
@@ -187,12 +189,19 @@ def stored_range(analysis):
 
 def _set_range_properties(ob, analysis, coloured):
     lo, hi = stored_range(analysis)
-    ob["freeform_enclosure"] = [float(x) for x in analysis.true_range]
+    # undefined (every spline degenerate): no range is stored, never NaN
+    undefined = bool(np.isnan(lo) or np.isnan(hi))
+    ob["freeform_range_undefined"] = undefined
+    for key in ("freeform_enclosure", "freeform_range"):
+        if undefined and key in ob:
+            del ob[key]
+    if not undefined:
+        ob["freeform_enclosure"] = [float(x) for x in analysis.true_range]
+        ob["freeform_range"] = [float(lo), float(hi)]
     ob["freeform_property"] = analysis.prop_id
     ob["freeform_label"] = analysis.spec.label
     ob["freeform_unit"] = analysis.spec.unit
     ob["freeform_value_kind"] = analysis.spec.kind
-    ob["freeform_range"] = [float(lo), float(hi)]
     ob["freeform_range_bounded"] = bool(analysis.bounded)
     ob["freeform_range_tight"] = bool(analysis.tight)
     ob["freeform_range_excludes_poles"] = bool(analysis.excluded)

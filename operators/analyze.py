@@ -28,7 +28,7 @@ from ..core import colormap
 from ..core.analysis import PROPERTIES
 from ..ui import legend
 from . import analysis_mesh as am
-from . import cli, convert, live
+from . import cli, convert, limits, live, selection
 from .analysis_extras import set_extras_properties, write_extras
 from .demo_scene import fresh_collection, hide_in_viewport
 from .progress import Progress
@@ -48,7 +48,7 @@ class SourceResult:
 
     def summary(self):
         a = self.analysis
-        lo, hi = self.object["freeform_range"]
+        lo, hi = self.object.get("freeform_range", (np.nan, np.nan))
         e_lo, e_hi = a.true_range
         finite = lambda x: float(x) if np.isfinite(x) else None  # JSON has no inf
         out = {
@@ -83,11 +83,17 @@ class AnalyzeRun:
         unit = colormap.unit_label(spec.unit)
         parts = []
         for r in self.results:
-            lo, hi = r.object["freeform_range"]
             s_lo, s_hi = r.analysis.sampled_range()
-            text = (f"{r.source}: exact [{colormap.format_value(lo)}, "
-                    f"{colormap.format_value(hi)}]{unit}, sampled "
-                    f"[{colormap.format_value(s_lo)}, {colormap.format_value(s_hi)}]")
+            if "freeform_range" in r.object:
+                lo, hi = r.object["freeform_range"]
+                text = (f"{r.source}: exact [{colormap.format_value(lo)}, "
+                        f"{colormap.format_value(hi)}]{unit}, sampled "
+                        f"[{colormap.format_value(s_lo)}, {colormap.format_value(s_hi)}]")
+            else:
+                text = f"{r.source}: range undefined"
+            if r.analysis.degenerate:
+                text += (" (degenerate spline " + ", ".join(map(str, r.analysis.degenerate))
+                         + ": normal vanishes identically)")
             undefined = int(r.object["freeform_undefined"])
             if undefined:
                 text += f", {undefined} undefined"
@@ -98,7 +104,7 @@ class AnalyzeRun:
             if "regions" in r.extras:
                 shares = [f"{name} {100 * v['share']:.1f}%"
                           for name, v in r.extras["regions"].items() if v["share"] > 0]
-                text += " (" + ", ".join(shares) + ")"
+                text += " (" + ", ".join(shares) + ")" if shares else ""
             parts.append(text)
         return f"{spec.label}: " + "; ".join(parts)
 
@@ -124,8 +130,11 @@ def run_analysis(context, objects, options, progress=None):
     if own:
         progress.__enter__()
     try:
-        for obj, splines in pairs:
-            analysis = am.analyze_splines(obj.name, splines, options, progress)
+        # every analysis first, then the writing: a refusal or Ctrl-C while computing
+        # leaves the scene as it was
+        analyses = [(obj, am.analyze_splines(obj.name, splines, options, progress))
+                    for obj, splines in pairs]
+        for obj, analysis in analyses:
             ob = am.create_result(context, analysis)
             run.warnings += analysis.warnings
             extras, made = write_extras(scene, obj.name, analysis)
@@ -165,8 +174,7 @@ class FREEFORM_OT_analyze(bpy.types.Operator):
     property: bpy.props.EnumProperty(name="Property", items=PROPERTY_ITEMS, default='GAUSSIAN')
     resolution_mode: bpy.props.EnumProperty(name="Resolution", items=RESOLUTION_ITEMS,
                                             default='SPAN')
-    resolution: bpy.props.IntProperty(name="Samples", default=12, min=1, soft_max=128,
-                                      max=am.MAX_PER_AXIS)
+    resolution: bpy.props.IntProperty(name="Samples", default=12, soft_min=1, soft_max=128)
     range_mode: bpy.props.EnumProperty(name="Range", items=RANGE_ITEMS, default='AUTO')
     range_min: bpy.props.FloatProperty(name="Min", default=-1.0)
     range_max: bpy.props.FloatProperty(name="Max", default=1.0)
@@ -176,7 +184,7 @@ class FREEFORM_OT_analyze(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        return selection.poll_surfaces(cls, context, "analyse")
 
     def invoke(self, context, event):
         settings = scene_settings(context)
@@ -187,9 +195,13 @@ class FREEFORM_OT_analyze(bpy.types.Operator):
     def execute(self, context):
         objects = selected_or_active(context)
         try:
-            run = run_analysis(context, objects, _options_from(self))
+            with limits.run_budget(context):
+                run = run_analysis(context, objects, _options_from(self))
         except (am.AnalysisError, convert.ConversionError) as error:
             self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        except limits.WorkBudgetExceeded as error:
+            self.report({'ERROR'}, limits.refusal(error, "analysis"))
             return {'CANCELLED'}
         for warning in run.warnings:
             self.report({'WARNING'}, warning)
@@ -324,9 +336,12 @@ def _analyze_command(args):
         if stems[stem] > 1:
             stem = f"{stem}_{stems[stem]}"
         try:
-            run = run_analysis(context, objects, options)
+            with limits.run_budget(context):
+                run = run_analysis(context, objects, options)
         except (am.AnalysisError, convert.ConversionError) as error:
             raise cli.CommandError(f"{path or 'scene'}: {error}") from None
+        except limits.WorkBudgetExceeded as error:
+            raise cli.CommandError(limits.refusal(error, str(path or 'scene'))) from None
         for warning in run.warnings:
             print(f"freeform: warning: {warning}", flush=True)
         print(f"freeform: {run.message()}", flush=True)

@@ -84,7 +84,7 @@ def main(argv):
         return done.code if isinstance(done.code, int) else EXIT_OK
     if args.command is None:
         parser.print_help()
-        return EXIT_USAGE
+        return _fail(f"no subcommand given (see '{PROG} --help')", EXIT_USAGE)
     command = args._command
     try:
         code = command.run(args)
@@ -92,10 +92,25 @@ def main(argv):
         return _fail(f"{command.name}: {error}", EXIT_FAILED)
     except KeyboardInterrupt:
         return _fail(f"{command.name}: interrupted", EXIT_FAILED)
+    except MemoryError as error:  # core.budget.WorkBudgetExceeded, or a real one
+        _forget(error)
+        return _fail(f"{command.name}: {error or 'out of memory'}", EXIT_FAILED)
     except Exception as error:
         if os.environ.get("FREEFORM_TRACEBACK"):
             traceback.print_exc()
-        return _fail(f"{command.name}: {type(error).__name__}: {error}", EXIT_FAILED)
+        message = f"{command.name}: {type(error).__name__}: {error}".splitlines()[0]
+        _forget(error)
+        return _fail(message, EXIT_FAILED)
     finally:
         sys.stdout.flush()
-    return EXIT_OK if code is None else int(code)
+    code = EXIT_OK if code is None else int(code)
+    if code != EXIT_OK:  # every non-zero exit says why, in one line
+        return _fail(f"{command.name}: failed (exit code {code})", code)
+    return code
+
+
+def _forget(error):
+    """Drop the failed call's frames (``core.budget.forget``): nothing large stays alive."""
+    from ..core import budget
+
+    budget.forget(error)

@@ -16,7 +16,7 @@ from mathutils import Vector
 from ..core.spline import Spline, basis
 from ..core.offset import OffsetError, distance_function, offset_self_intersection, trimmed_offset
 from ..core.offset import offset as core_offset
-from . import cli, convert, results
+from . import cli, convert, limits, results, selection
 from .demo_scene import SAMPLES_COLLECTION
 from .progress import Progress
 
@@ -46,8 +46,42 @@ def offset_spline(spline, label, distance, tolerance, method='REFINE', trim=Fals
         off, bound = core_offset(spline, distance, tolerance, method=how)
     except (ValueError, OffsetError) as error:
         raise OffsetFailure(f"{label}: {error}") from None
-    folds = offset_self_intersection(spline, off) if spline.nvar == 2 else None
+    except limits.WorkBudgetExceeded as error:
+        raise OffsetFailure(limits.refusal(error, f"{label}: offset at tolerance {tolerance:g}",
+                                           _coarser(spline, tolerance, error.needed))) from None
+    try:
+        folds = offset_self_intersection(spline, off) if spline.nvar == 2 else None
+    except limits.WorkBudgetExceeded as error:
+        raise OffsetFailure(limits.refusal(error, f"{label}: self-intersection test")) from None
     return [off], bound, folds
+
+
+def _coarser(spline, tolerance, needed):
+    """What a coarser tolerance would need: the offset error falls as h² (Alg. 3.1), so
+    the pieces per direction scale as tol^(-1/2) and a step's size as tol^(-nvar/2)."""
+    if not needed:
+        return "; raise the tolerance"
+    factor = 100.0
+    smaller = needed / factor ** (spline.nvar / 2.0)
+    return (f"; a tolerance of {tolerance * factor:g} needs about "
+            f"{limits.budget.format_bytes(smaller)}")
+
+
+FLT_MAX = float(np.finfo(np.float32).max)  # what a float property turns inf into
+
+
+def _finite(value):
+    return bool(np.isfinite(value)) and abs(value) < FLT_MAX
+
+
+def check_numbers(distance, tolerance, distance_end=None):
+    """Refuse NaN, inf (or the FLT_MAX a float property stores for it) and a tolerance
+    that is not positive: never clamped."""
+    for name, value in (("distance", distance), ("distance end", distance_end)):
+        if value is not None and not _finite(value):
+            raise OffsetFailure(f"{name} must be a finite number, got {value}")
+    if not (_finite(tolerance) and tolerance > 0):
+        raise OffsetFailure(f"tolerance must be a positive finite number, got {tolerance}")
 
 
 def _polylines(contours):
@@ -88,10 +122,24 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
     """Offset every spline of ``objects``; returns (summaries, warnings). Raises
     ``OffsetFailure`` before touching the scene when a spline cannot be offset. The
     results are "<source> <kind>", one per (source, kind)."""
+    check_numbers(distance, tolerance, distance_end if ramp != 'NONE' else None)
     found, warnings = convert.collect_splines(objects, world=True)
     for obj in objects:
         if obj.type not in {'SURFACE', 'CURVE'}:
             warnings.append(f"{obj.name}: not a NURBS surface or curve, skipped")
+    kept = []
+    for obj, splines in found:
+        if obj.type == 'SURFACE':  # a POLY or single-row spline in a surface object
+            flat = [i for i, s in enumerate(splines) if s.nvar != 2]
+            if flat:
+                warnings.append(f"{obj.name}: {len(flat)} spline(s) with one row "
+                                f"(spline {', '.join(map(str, flat))}) skipped: a surface "
+                                "offset needs two directions")
+            splines = [s for s in splines if s.nvar == 2]
+        splines = selection.skip_degenerate(obj.name, splines, warnings, "offset direction")
+        if splines:
+            kept.append((obj, splines))
+    found = kept
     planned = []
     total = sum(len(splines) for _, splines in found)
     with Progress("offset", total, context=context) as progress:
@@ -149,7 +197,7 @@ class FREEFORM_OT_offset(bpy.types.Operator):
         description="Distance at the far end of the ramp (variable-distance offset)")
     ramp: bpy.props.EnumProperty(name="Variable Distance", items=RAMPS, default='NONE')
     tolerance: bpy.props.FloatProperty(
-        name="Tolerance", default=1e-3, min=1e-9, soft_min=1e-6, precision=6,
+        name="Tolerance", default=1e-3, soft_min=1e-6, precision=6,
         subtype='DISTANCE', unit='LENGTH',
         description="Guaranteed bound on | |O - C| - d | everywhere, in scene units")
     method: bpy.props.EnumProperty(name="Method", items=METHODS, default='REFINE')
@@ -159,21 +207,26 @@ class FREEFORM_OT_offset(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return any(o.type in {'SURFACE', 'CURVE'} for o in context.selected_objects)
+        if any(o.type in {'SURFACE', 'CURVE'} for o in context.selected_objects):
+            return True
+        cls.poll_message_set("Select a NURBS surface or a curve to offset")
+        return False
 
     def execute(self, context):
         objects = [o for o in context.selected_objects]
         try:
-            summaries, warnings = offset_objects(
-                context, objects, self.distance, self.tolerance, self.method,
-                self.distance_end, self.ramp, self.trim)
+            with limits.run_budget(context):
+                summaries, warnings = offset_objects(
+                    context, objects, self.distance, self.tolerance, self.method,
+                    self.distance_end, self.ramp, self.trim)
         except OffsetFailure as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
         for text in warnings:
             self.report({'WARNING'}, text)
         if not summaries:
-            self.report({'ERROR'}, "no NURBS surface or curve could be offset")
+            self.report({'ERROR'}, "no NURBS surface or curve could be offset"
+                        + (f"; {warnings[-1]}" if warnings else ""))
             return {'CANCELLED'}
         for s in summaries:
             self.report({'INFO'}, f"{s['result']}: bound {s['bound']:.3g} ≤ tolerance "
@@ -196,8 +249,9 @@ def _arguments(parser):
 
 
 def _command(args):
-    if not args.tolerance > 0:
-        raise cli.CommandError(f"--tolerance must be positive, got {args.tolerance}")
+    if not (np.isfinite(args.tolerance) and args.tolerance > 0):
+        raise cli.CommandError(f"--tolerance must be a positive finite number, got "
+                               f"{args.tolerance}")
     scene = bpy.context.scene
     if args.objects:
         missing = [n for n in args.objects if n not in bpy.data.objects]
@@ -208,10 +262,14 @@ def _command(args):
         freeform = results.result_collection(scene)
         objects = [o for o in scene.objects if o.type in {'SURFACE', 'CURVE'}
                    and o.name not in freeform.objects]
+    if not objects:
+        raise cli.CommandError("no NURBS surface or curve to offset (the scene has none"
+                               + (")" if not args.objects else "; see --objects)"))
     try:
-        summaries, warnings = offset_objects(
-            bpy.context, objects, args.distance, args.tolerance, args.method.upper(),
-            args.distance_end, args.ramp or 'NONE', not args.no_trim)
+        with limits.run_budget(bpy.context):
+            summaries, warnings = offset_objects(
+                bpy.context, objects, args.distance, args.tolerance, args.method.upper(),
+                args.distance_end, args.ramp or 'NONE', not args.no_trim)
     except OffsetFailure as error:
         raise cli.CommandError(str(error)) from None
     for text in warnings:
@@ -222,7 +280,10 @@ def _command(args):
     if args.out:
         bpy.ops.wm.save_as_mainfile(filepath=args.out)
         print(f"freeform: wrote {args.out}")
-    return cli.EXIT_OK if summaries else cli.EXIT_FAILED
+    if not summaries:
+        raise cli.CommandError("no NURBS surface or curve could be offset"
+                               + (f"; {warnings[-1]}" if warnings else ""))
+    return cli.EXIT_OK
 
 
 classes = (FREEFORM_OT_offset,)

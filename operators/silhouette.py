@@ -18,7 +18,7 @@ import numpy as np
 from ..core.analysis import fundamental_forms
 from ..core.spline import Spline
 from . import analysis_mesh as am
-from . import selection, settings
+from . import limits, selection, settings
 from .progress import Progress
 
 KIND = "silhouette"
@@ -105,6 +105,10 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
         items=[('VIEW', "View", "The active 3D view's direction (Z in background)")]
         + settings.AXIS_ITEMS)
 
+    @classmethod
+    def poll(cls, context):
+        return selection.poll_surfaces(cls, context, "draw its silhouette")
+
     def invoke(self, context, event):
         settings = settings.scene_settings(context)
         if settings is not None and not self.properties.is_property_set("direction"):
@@ -121,17 +125,33 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
         direction, eye, note = view_direction(context, self.direction)
         if note:
             warnings.append(note)
-        made = []
-        with Progress("silhouette", sum(len(s) for _, s in pairs), context) as progress:
-            for obj, splines in pairs:
-                ob = silhouette(context.scene, obj.name, splines, direction, eye, progress)
-                if ob is not None:
-                    made.append(ob)
+        try:
+            made = _silhouettes(context, pairs, direction, eye, warnings)
+        except limits.WorkBudgetExceeded as error:
+            self.report({'ERROR'}, limits.refusal(error, "silhouette"))
+            return {'CANCELLED'}
         for warning in warnings:
             self.report({'WARNING'}, warning)
         count = sum(len(ob.data.splines) for ob in made)
         self.report({'INFO'}, f"Silhouette: {count} curve(s) on {len(made)} object(s)")
         return {'FINISHED'}
+
+
+def _silhouettes(context, pairs, direction, eye, warnings):
+    """Silhouette objects of every (object, splines) pair, computed under the work
+    budget; degenerate splines are skipped with a warning."""
+    made = []
+    with limits.run_budget(context), \
+            Progress("silhouette", sum(len(s) for _, s in pairs), context) as progress:
+        for obj, splines in pairs:
+            splines = selection.skip_degenerate(obj.name, splines, warnings,
+                                                "normal, no silhouette")
+            if not splines:
+                continue
+            ob = silhouette(context.scene, obj.name, splines, direction, eye, progress)
+            if ob is not None:
+                made.append(ob)
+    return made
 
 
 classes = (FREEFORM_OT_silhouette,)

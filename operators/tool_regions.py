@@ -27,7 +27,7 @@ import numpy as np
 from ..core import colormap
 from ..core.analysis import build_property, fundamental_forms
 from . import analysis_mesh as am
-from . import selection, settings
+from . import limits, selection, settings
 from .progress import Progress
 
 KIND_PREFIX = "tool region"
@@ -145,8 +145,11 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
                                     description="Ball-end radii in scene units, e.g. '2 1 0.5'")
     resolution_mode: bpy.props.EnumProperty(name="Resolution", items=settings.RESOLUTION_ITEMS,
                                             default='SPAN')
-    resolution: bpy.props.IntProperty(name="Samples", default=12, min=1, soft_max=128,
-                                      max=am.MAX_PER_AXIS)
+    resolution: bpy.props.IntProperty(name="Samples", default=12, soft_min=1, soft_max=128)
+
+    @classmethod
+    def poll(cls, context):
+        return selection.poll_surfaces(cls, context, "split into tool regions")
 
     def invoke(self, context, event):
         settings = settings.scene_settings(context)
@@ -171,15 +174,27 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
             am.check_budget([s for _, sp in pairs for s in sp], self.resolution_mode,
                             self.resolution)
             done = []
-            with Progress("tool regions", sum(len(s) for _, s in pairs), context) as progress:
+            with limits.run_budget(context), \
+                    Progress("tool regions", sum(len(s) for _, s in pairs), context) as progress:
                 for obj, splines in pairs:
+                    splines = selection.skip_degenerate(obj.name, splines, warnings,
+                                                        "curvature, no tool regions")
+                    if not splines:
+                        continue
                     done.append(tool_regions(context.scene, obj.name, splines, radii,
                                              self.resolution_mode, self.resolution, progress))
         except am.AnalysisError as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
+        except limits.WorkBudgetExceeded as error:
+            self.report({'ERROR'}, limits.refusal(error, "tool regions"))
+            return {'CANCELLED'}
         for warning in warnings:
             self.report({'WARNING'}, warning)
+        if not done:
+            self.report({'ERROR'}, "no tool regions: every selected surface is degenerate"
+                        + (f"; {warnings[0]}" if warnings else ""))
+            return {'CANCELLED'}
         self.report({'INFO'}, "Tool regions: " + "; ".join(r.message() for r in done))
         return {'FINISHED'}
 

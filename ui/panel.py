@@ -108,16 +108,20 @@ class FREEFORM_PT_analysis(bpy.types.Panel):
         row.prop(settings, "silhouette_axis", text="")
         row.operator("freeform.silhouette", icon='MOD_OUTLINE')
         result = _analysis_result(context)
-        if result is None or "freeform_range" not in result:
+        if result is None or not ("freeform_range" in result
+                                  or result.get("freeform_range_undefined")):
             return
         info = layout.box().column(align=True)
         unit = result.get("freeform_unit", "")
         info.label(text=f"{result.get('freeform_label', '')} of {result.get('freeform_source', '')}")
-        lo, hi = result["freeform_range"]
+        lo, hi = result.get("freeform_range", (float("nan"), float("nan")))
         stale = " (updating)" if result.get("freeform_range_stale") else ""
         spec = PROPERTIES.get(result.get("freeform_property"))
         what = spec.range_label if spec is not None else "Exact"
-        info.label(text=f"{what}: [{_fmt(lo)}, {_fmt(hi)}] {unit}{stale}")
+        if result.get("freeform_range_undefined"):
+            info.label(text=f"{what}: undefined (degenerate surface)", icon='ERROR')
+        else:
+            info.label(text=f"{what}: [{_fmt(lo)}, {_fmt(hi)}] {unit}{stale}")
         s_lo, s_hi = result.get("freeform_sampled_range", (0.0, 0.0))
         info.label(text=f"Sampled: [{_fmt(s_lo)}, {_fmt(s_hi)}] {unit}")
         undefined = int(result.get("freeform_undefined", 0))

@@ -15,10 +15,24 @@ class FREEFORM_preferences(bpy.types.AddonPreferences):
         description="Density of analysis meshes: samples along each parameter in every knot span",
         default=12, min=2, max=128,
     )
+    work_budget_mib: bpy.props.IntProperty(
+        name="Work Budget (MiB)",
+        description="Largest allocation one step of an operator or CLI command may make; "
+                    "a step that would need more refuses and says what it needed",
+        default=1024, min=16, soft_max=16384,
+    )
+    time_limit: bpy.props.FloatProperty(
+        name="Time Limit (s)",
+        description="Wall time after which a refining run stops with a message "
+                    "(0: no limit)",
+        default=0.0, min=0.0, soft_max=3600.0,
+    )
 
     def draw(self, context):
         layout = self.layout
         layout.prop(self, "samples_per_span")
+        layout.prop(self, "work_budget_mib")
+        layout.prop(self, "time_limit")
         if operators.missing_wheels:
             draw_missing_wheels(layout)
 

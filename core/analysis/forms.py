@@ -235,6 +235,39 @@ class SurfaceForms:
             nn = nn / self.w.grid(us, vs)[..., 0] ** 6
         return float(nn.max())
 
+    @cached_property
+    def degenerate(self):
+        """Why the normal n̂ = S_u × S_v vanishes identically, or None (eq. 4.1): on the
+        33×33 grid of ``normsq_reference``, max ‖n̂‖² is at most DEGENERATE_SIN2 times
+        max ‖S_u‖² · max ‖S_v‖² (the normal's direction is rounding noise: all control
+        points equal, a collinear net, duplicated rows), or a scale under- or overflows.
+        Every property built on the normal is then undefined on the whole surface."""
+        if self.size == 0.0:
+            return "all control points coincide"
+        (u0, u1), (v0, v1) = self.surface.domain
+        us, vs = np.linspace(u0, u1, 33), np.linspace(v0, v1, 33)
+        with np.errstate(all="ignore"):
+            su = np.einsum("...k,...k->...", *(2 * [self.A_u.grid(us, vs)]))
+            sv = np.einsum("...k,...k->...", *(2 * [self.A_v.grid(us, vs)]))
+            if self.rational:
+                w4 = self.w.grid(us, vs)[..., 0] ** 4
+                su, sv = su / w4, sv / w4
+            tangents = float(su.max()) * float(sv.max())
+            normal = self.normsq_reference
+        if not (np.isfinite(tangents) and np.isfinite(normal)):
+            return "its coordinates overflow in the fundamental forms (scale it down)"
+        if not normal > DEGENERATE_SIN2 * tangents:
+            if tangents == 0.0 and min(float(su.max()), float(sv.max())) > 0.0:
+                return "its scale underflows in the fundamental forms (scale it up)"
+            return ("the surface normal S_u x S_v vanishes identically (a collinear net "
+                    "or duplicated rows of control points)")
+        return None
+
+
+# the normal's direction is noise when sin² of the angle between S_u and S_v stays below
+# this everywhere (float32 control points round at ~1e-7, sin² ~1e-14)
+DEGENERATE_SIN2 = 1e-12
+
 
 def fundamental_forms(surface):
     """The :class:`SurfaceForms` of a surface (passes a SurfaceForms through)."""

@@ -112,7 +112,7 @@ def trichotomy(surface, flat_tol=DEFAULT_FLAT_TOL, eps=DEFAULT_EPS):
     evaluated, compared pointwise. true_range: the range of |L| itself (lo < 0: saddle
     points exist; hi > 0: convex or concave ones)."""
     f = fundamental_forms(surface)
-    thresh = flat_tol / max(f.size, 1e-300) ** 2
+    thresh = flat_tol / max(f.size, 1e-100) ** 2  # 1e-300 ** 2 underflows to 0
 
     def combine(g):
         K = g["Kn"] / g["nn"] ** 2

@@ -356,8 +356,20 @@ def _maxk_point(c):
 # ====================================================================== the range of a property
 
 
+def undefined_range(domain):
+    """The range of a property undefined everywhere (a degenerate surface): NaN ends,
+    unbounded, the whole domain excluded, ``method == "undefined"``."""
+    (u0, u1), (v0, v1) = domain
+    nan = float("nan")
+    return TrueRange(lo=nan, hi=nan, attained_lo=nan, attained_hi=nan,
+                     attained_lo_at=(nan, nan), attained_hi_at=(nan, nan), tight=False,
+                     bounded=False, excluded=True, excluded_fraction=1.0,
+                     excluded_boxes=np.array([[u0, u1, v0, v1]], dtype=float),
+                     method="undefined")
+
+
 def _natural_scale(unit, size):
-    size = max(size, 1e-300)
+    size = max(size, 1e-100)  # 1e-300 ** 2 underflows to 0 (ZeroDivisionError)
     return {"1/m": 1.0 / size, "1/m²": 1.0 / size ** 2, "m": size, "degrees": 90.0}.get(unit, 1.0)
 
 

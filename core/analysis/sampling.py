@@ -75,6 +75,10 @@ class Options:
         if bad:
             raise AnalysisError(f"slope angle {bad[0]:g}: must lie strictly between 0 and "
                                 "90 degrees")
+        bad = [a for a in [self.range_min, self.range_max, *self.slope_angles]
+               if not np.isfinite(float(a))]
+        if bad:
+            raise AnalysisError(f"{bad[0]!r} is not a finite number (range or slope angle)")
         if self.range_mode == "USER" and not self.range_max > self.range_min:
             raise AnalysisError(f"user range needs min < max, got [{self.range_min:g}, "
                                 f"{self.range_max:g}]")
@@ -212,6 +216,7 @@ class SourceAnalysis:
     excluded: bool = False
     verdicts: list = field(default_factory=list)   # DEVELOPABILITY: one per spline
     warnings: list = field(default_factory=list)
+    degenerate: list = field(default_factory=list)  # indices of degenerate splines
 
     @property
     def prop_id(self):
@@ -269,11 +274,18 @@ def compute_true_range(analysis):
     analysis.excluded = False
     for sample in analysis.samples:
         rng = sample.prop.true_range(analysis.options.range_tol)
+        if rng.method == "undefined":  # a degenerate spline: its points are all undefined
+            analysis.excluded = True
+            continue
         los.append(rng.lo)
         his.append(rng.hi)
         analysis.bounded &= bool(rng.bounded)
         analysis.tight &= bool(rng.tight)
         analysis.excluded |= bool(rng.excluded)
+    if not los:  # every spline degenerate: the range is undefined
+        analysis.true_range = (float("nan"), float("nan"))
+        analysis.bounded = analysis.tight = False
+        return analysis.true_range
     analysis.true_range = (float(min(los)), float(max(his)))
     return analysis.true_range
 
@@ -285,11 +297,15 @@ def analyze_splines(source_name, splines, options, progress=None, true_range=Tru
     samples = build_samples(splines, options)
     analysis = SourceAnalysis(source_name, options, samples)
     for i, sample in enumerate(samples):
+        if sample.prop.degenerate:
+            analysis.degenerate.append(i)
+            analysis.warnings.append(f"{source_name}, spline {i}: {sample.prop.degenerate}; "
+                                     f"{options.spec.label} is undefined on all its points")
         sample.evaluate()
         if progress is not None:
             progress.step(f"{source_name} spline {i}")
     if "developability_verdict" in options.spec.outputs:
-        analysis.verdicts = [s.prop.verdict for s in samples]
+        analysis.verdicts = [s.prop.verdict for s in samples if not s.prop.degenerate]
     if true_range:
         compute_true_range(analysis)
     return analysis

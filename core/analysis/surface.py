@@ -24,6 +24,11 @@ surface (:attr:`SurfaceForms.normsq_reference`), the normal and everything built
 undefined: poles and collapsed edges. ``evaluate_grid`` returns that mask (values there
 are NaN, class -1 for the trichotomy); properties that do not use the normal (speed, total
 twist) are defined everywhere. Ranges: :mod:`core.analysis.ranges`.
+
+Degenerate surfaces (``SurfaceForms.degenerate``: the normal vanishes identically, e.g.
+all control points equal or a collinear net): a property built on the normal has
+``degenerate`` set to the reason; every point is undefined, ``true_range`` is undefined
+(NaN, ``method == "undefined"``) and ``exact`` refuses with the reason.
 """
 from dataclasses import dataclass
 from functools import cached_property
@@ -32,7 +37,7 @@ import numpy as np
 
 from ..algebra import rational
 from ..spline import basis as _basis
-from .ranges import guaranteed_range
+from .ranges import guaranteed_range, undefined_range
 
 DEFAULT_EPS = 1e-8      # undefined where ‖n̂‖² < DEFAULT_EPS · max ‖n̂‖²
 
@@ -103,6 +108,7 @@ class PropertySurface:
         self.pointwise = pointwise
         self.options = dict(options or {})
         self.eps = self.options.get("eps", DEFAULT_EPS)
+        self.degenerate = forms.degenerate if needs_normal else None
         self._cache = BasisCache()
         self._ranges = {}
 
@@ -114,6 +120,9 @@ class PropertySurface:
     def exact(self):
         """The exact property spline (rational where a quotient), or its exact square /
         bound, see ``exact_is``; ``exact.numerator()``, ``exact.denominator()``."""
+        if self.degenerate:
+            raise ValueError(f"{self.label}: undefined on a degenerate surface "
+                             f"({self.degenerate})")
         return self._exact()
 
     @cached_property
@@ -137,6 +146,8 @@ class PropertySurface:
             nn = g["nn"] if "nn" in g else np.einsum("...k,...k->...", g["N"], g["N"])
             normsq = nn if g["w"] is None else nn / g["w"] ** 6
             undefined = ~(normsq >= self.eps * self.forms.normsq_reference)
+            if self.degenerate:
+                undefined = np.ones(shape, dtype=bool)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             values = self._combine(g)
         if values.dtype.kind in "iu":
@@ -183,6 +194,8 @@ class PropertySurface:
         key = (float(tol), float(exclude_size), float(budget))
         if key in self._ranges:
             return self._ranges[key]
+        if self.degenerate:
+            return undefined_range(self.forms.surface.domain)
         out = guaranteed_range(self._range, self.forms, self.needs_normal, self.eps,
                                self.unit, tol, exclude_size, budget)
         self._ranges[key] = out
