@@ -34,7 +34,7 @@ import numpy as np
 
 from ..core.analysis import build_property
 from . import analysis_mesh as am
-from . import convert, results
+from . import convert, limits, results
 from .analysis_extras import set_extras_properties, write_extras
 
 IDLE_DELAY = 0.4
@@ -252,9 +252,11 @@ def _timer():
     due = [n for n, t in _pending.items() if now - t >= IDLE_DELAY]
     if due:
         try:
-            flush(bpy.context.scene, due)
+            with limits.run_budget():
+                flush(bpy.context.scene, due)
         except Exception as error:
             print(f"freeform: live refresh failed: {type(error).__name__}: {error}")
+            limits.budget.forget(error)
     return 0.2 if _pending else None
 
 

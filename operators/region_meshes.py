@@ -11,6 +11,7 @@ import numpy as np
 
 import bpy
 
+from ..core import budget
 from ..core.spline import basis as _basis
 from . import convert, results
 from .analysis_write import (COLOR_ATTR, SPLINE_ATTR, UV_ATTR, analysis_material, new_mesh,
@@ -32,9 +33,14 @@ def _densify(spline, uv, tol3, max_passes=16):
     """Insert (u, v) midpoints until every 3-D chord is within ``tol3`` of the lifted
     midpoint (a straight (u, v) segment is a curve on the surface)."""
     xyz = lift(spline, uv)
+    per_point = 8.0 * 4 * int(np.prod(spline.orders)) * spline.coefs.shape[-1]
     for _ in range(max_passes):
         if len(uv) < 2:
             break
+        # each pass may double the points (16 passes: x65536 near a cusp or a pole)
+        budget.tick("lifting contours onto the surface")
+        budget.check(per_point * len(uv), f"lifting a contour of {len(uv):,} points",
+                     "raise the contour tolerance or the work budget")
         mid = 0.5 * (uv[1:] + uv[:-1])
         pm = lift(spline, mid)
         dev = np.linalg.norm(pm - 0.5 * (xyz[1:] + xyz[:-1]), axis=1)

@@ -87,6 +87,7 @@ def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", res
         tol = am.contour_tolerance(spline)
         previous = None
         for k, r in enumerate(radii):
+            limits.budget.tick("tool regions")
             sides = []
             fn = am.level_function(xi, 1.0 / r ** 2, sides=sides)
             regs = am.zero_regions(fn, tol)

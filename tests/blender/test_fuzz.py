@@ -1,0 +1,315 @@
+"""Seeded fuzz test (issue 14): random Blender NURBS objects, as a new user might make
+them, through ``analyze`` (every property in turn), ``offset``, ``silhouette`` and, on
+every third object, ``tool_regions``. Fails on any crash (an uncaught exception: Blender's "Python: Traceback"),
+hang (a run past the per-run limit), NaN or inf in a result, a changed source, or an
+object outside the "Freeform" collection touched.
+
+The objects: every endpoint/bezier/cyclic combination and order (``nurbs_factory``),
+weights 1e-4..1e4, poles (a row collapsed to a point), duplicated and all-equal points,
+collinear nets, coordinates scaled by 1e6 and 1e-6, negative object scale, POLY and
+BEZIER curve splines and POLY splines inside surface objects, empty objects and a mesh
+selected by mistake. Runs go under a 256 MiB work budget and a 5 s time limit (the
+add-on preferences); the per-run limit that counts as a hang is 20 s.
+
+Counts per operator (runs, finished, clean refusals, crashes, hangs), the process's peak
+resident memory and the run that raised it most (``resource.getrusage``) are printed
+(``pytest -s``).
+"""
+import os
+import signal
+import sys
+import time
+import resource
+import types
+
+import bpy
+import numpy as np
+import pytest
+
+import nurbs_factory as nf
+
+SEED = 14
+OBJECTS = 130
+TOOL_EVERY = 3   # tool regions (the heaviest: contours and area meshes) on every 3rd object
+HANG_SECONDS = 20
+OPERATORS = ("analyze", "offset", "tool_regions", "silhouette")
+
+
+class _Hang(BaseException):
+    """Raised by the alarm: a run past HANG_SECONDS (BaseException: no handler eats it)."""
+
+
+def _alarm(signum, frame):
+    raise _Hang()
+
+
+# ------------------------------------------------------------------ random objects
+def _direction(rng):
+    """(n, order, endpoint, bezier, cyclic), valid for Blender, small enough to keep the
+    whole test within a minute or two (orders 2-5, at most order + 3 points)."""
+    while True:
+        k = int(rng.integers(2, 6))
+        n = int(rng.integers(k, k + 4))
+        flags = bool(rng.random() < 0.5), bool(rng.random() < 0.4), bool(rng.random() < 0.3)
+        if nf.blender_valid(n, k, flags[1], flags[2], flags[0]):
+            return (n, k) + flags
+
+
+def _surface_spec(rng):
+    du, dv = _direction(rng), _direction(rng)
+    u, v = np.meshgrid(np.linspace(0, 1, du[0]), np.linspace(0, 1, dv[0]), indexing="ij")
+    xyz = np.stack([u, v, 0.3 * rng.normal(0, 1, u.shape)], axis=-1)
+    xyz = 10.0 ** rng.uniform(-1, 1) * (xyz + rng.normal(0, 0.3, xyz.shape))
+    w = np.ones(u.shape + (1,)) if rng.random() < 0.5 else rng.uniform(0.3, 3.0, u.shape + (1,))
+    return {"ctrl": np.concatenate([xyz, w], axis=-1), "order": (du[1], dv[1]),
+            "endpoint": (du[2], dv[2]), "bezier": (du[3], dv[3]), "cyclic": (du[4], dv[4]),
+            "resolution": (2, 2)}
+
+
+def _mutate(rng, spec):
+    ctrl = spec["ctrl"]
+    kind = rng.integers(0, 10)
+    if kind == 0:
+        ctrl[..., :3] = ctrl[0, 0, :3]                              # all equal
+    elif kind == 1:
+        t = rng.random(ctrl.shape[:2])[..., None]
+        ctrl[..., :3] = t * rng.normal(0, 1, 3)                     # collinear net
+    elif kind == 2:
+        ctrl[:, -1, :3] = ctrl[:, -1, :3].mean(axis=0)              # a pole (collapsed row)
+    elif kind == 3:
+        ctrl[1:2] = ctrl[0:1]                                       # duplicated row
+    elif kind == 4:
+        ctrl[..., 3] = 10.0 ** rng.uniform(-4, 4, ctrl.shape[:2])  # extreme weights
+    elif kind == 5:
+        ctrl[..., :3] *= 10.0 ** rng.choice([-6, 6])                # tiny or huge
+    elif kind == 6:
+        ctrl[0, 0, :3] = ctrl[0, 1, :3]                             # duplicate point
+    return spec
+
+
+def _make_object(rng, index):
+    """A random object (and sometimes a bystander selected with it); returns the list to
+    select."""
+    name = f"Fuzz{index}"
+    roll = rng.random()
+    if roll < 0.06:
+        ob = bpy.data.objects.new(name, None)                       # an empty
+        bpy.context.scene.collection.objects.link(ob)
+        return [ob]
+    if roll < 0.12:
+        ob = bpy.data.objects.new(name, bpy.data.meshes.new(name))  # a mesh, by mistake
+        bpy.context.scene.collection.objects.link(ob)
+        return [ob]
+    if roll < 0.24:
+        specs = [nf.random_curve_spec(rng) for _ in range(rng.integers(1, 3))]
+        ob = nf.curve_object(name, specs, dimensions=str(rng.choice(['2D', '3D'])))
+    else:
+        specs = [_mutate(rng, _surface_spec(rng)) for _ in range(rng.integers(1, 3))]
+        ob = nf.surface_object(name, specs)
+        if rng.random() < 0.1:                                      # a POLY spline inside
+            poly = ob.data.splines.new('POLY')
+            poly.points.add(2)
+            poly.points.foreach_set("co", rng.normal(0, 1, 12).astype(np.float32))
+    if rng.random() < 0.15:
+        ob.scale = (-1.0, 1.0, 1.0)                                  # negative scale
+        bpy.context.view_layer.update()                              # matrix_world follows
+    objects = [ob]
+    if rng.random() < 0.1:
+        mesh = bpy.data.objects.new(name + " mesh", bpy.data.meshes.new(name + " mesh"))
+        bpy.context.scene.collection.objects.link(mesh)
+        objects.append(mesh)
+    return objects
+
+
+def _size(objects):
+    sizes = []
+    for ob in objects:
+        if ob.type in {'SURFACE', 'CURVE'}:
+            for sp in ob.data.splines:
+                pts = [tuple(p.co)[:3] for p in sp.points] or \
+                    [tuple(p.co) for p in sp.bezier_points]
+                if pts:
+                    pts = np.asarray(pts, dtype=float)
+                    sizes.append(float(np.ptp(pts, axis=0).max()))
+    size = max(sizes, default=1.0)
+    return size if np.isfinite(size) and size > 0 else 1.0
+
+
+# ------------------------------------------------------------------ state checks
+def _fingerprint(ob):
+    out = [ob.name, ob.type, tuple(round(x, 12) for row in ob.matrix_world for x in row)]
+    if ob.type in {'SURFACE', 'CURVE'}:
+        for sp in ob.data.splines:
+            co = [tuple(p.co) for p in sp.points] + \
+                [tuple(p.co) + tuple(p.handle_left) + tuple(p.handle_right)
+                 for p in sp.bezier_points]
+            out.append((sp.type, sp.order_u, sp.order_v, sp.use_cyclic_u, sp.use_cyclic_v,
+                        sp.use_endpoint_u, sp.use_bezier_u, tuple(co)))
+    elif ob.type == 'MESH':
+        out.append(len(ob.data.vertices))
+    return tuple(out)
+
+
+def _outside_freeform():
+    freeform = bpy.data.collections.get("Freeform")
+    inside = set(freeform.all_objects.keys()) if freeform is not None else set()
+    return {ob.name: _fingerprint(ob) for ob in bpy.data.objects if ob.name not in inside}
+
+
+UNBOUNDED_KEYS = ("freeform_range", "freeform_enclosure")  # ±inf when a range is unbounded
+
+
+def _non_finite(ob):
+    """What in a result object holds NaN (or inf, but in a range reported unbounded), or
+    None."""
+    unbounded = not ob.get("freeform_range_bounded", True)
+    for key in ob.keys():
+        value = ob[key]
+        values = value.to_list() if hasattr(value, "to_list") else [value]
+        flat = [v for v in np.asarray(values, dtype=object).ravel() if isinstance(v, float)]
+        if any(np.isnan(v) for v in flat):
+            return f"{ob.name}[{key!r}] holds NaN"
+        if any(np.isinf(v) for v in flat) and not (unbounded and key in UNBOUNDED_KEYS):
+            return f"{ob.name}[{key!r}] holds inf"
+    if ob.type == 'MESH':
+        co = np.empty(len(ob.data.vertices) * 3, dtype=np.float32)
+        ob.data.vertices.foreach_get("co", co)
+        if not np.all(np.isfinite(co)):
+            return f"{ob.name}: non-finite vertex"
+        for attr in ob.data.attributes:
+            if attr.data_type == 'FLOAT' and len(attr.data):
+                vals = np.empty(len(attr.data), dtype=np.float32)
+                attr.data.foreach_get("value", vals)
+                if not np.all(np.isfinite(vals)):
+                    return f"{ob.name}: non-finite attribute {attr.name}"
+    if ob.type in {'SURFACE', 'CURVE'}:
+        for sp in ob.data.splines:
+            co = np.empty(len(sp.points) * 4, dtype=np.float32)
+            sp.points.foreach_get("co", co)
+            if not np.all(np.isfinite(co)):
+                return f"{ob.name}: non-finite control point"
+    return None
+
+
+def _clear_scene():
+    for ob in list(bpy.data.objects):
+        bpy.data.objects.remove(ob)
+    for pool in (bpy.data.curves, bpy.data.meshes, bpy.data.materials):
+        for block in list(pool):
+            if block.users == 0:
+                pool.remove(block)
+
+
+# ------------------------------------------------------------------ the runs
+def _calls(rng, index, size):
+    from freeform.core.analysis import PROPERTIES
+
+    props = list(PROPERTIES)
+    tol = float(size * 10.0 ** rng.uniform(-4, -1))
+    return {
+        "analyze": lambda: bpy.ops.freeform.analyze(
+            property=props[index % len(props)], resolution=int(rng.integers(1, 4)),
+            range_mode=str(rng.choice(['AUTO', 'TRUE']))),
+        "offset": lambda: bpy.ops.freeform.offset(
+            distance=float(size * rng.choice([-0.1, 0.05, 0.3])), tolerance=tol,
+            method=str(rng.choice(['REFINE', 'PERTURB'])), trim=bool(rng.random() < 0.5)),
+        "tool_regions": lambda: bpy.ops.freeform.tool_regions(
+            radii=" ".join(f"{size * r:.6g}" for r in (0.5, 0.1)), resolution=2),
+        "silhouette": lambda: bpy.ops.freeform.silhouette(
+            direction=str(rng.choice(['X', 'Y', 'Z']))),
+    }
+
+
+@pytest.fixture
+def fuzz_budget(freeform, monkeypatch):
+    prefs = types.SimpleNamespace(work_budget_mib=256, time_limit=1.0, samples_per_span=12)
+    monkeypatch.setattr(freeform.ui.preferences, "get", lambda context=None: prefs)
+    return prefs
+
+
+def test_fuzz_operators(freeform, fuzz_budget, capsys):
+    rng = np.random.default_rng(SEED)
+    counts = {op: dict(runs=0, finished=0, refused=0, crashes=0, hangs=0) for op in OPERATORS}
+    problems = []
+    worst = (0, "")
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    started = time.perf_counter()
+    try:
+        for index in range(OBJECTS):
+            _clear_scene()
+            selected = _make_object(rng, index)
+            size = _size(selected)
+            calls = _calls(rng, index, size)
+            for op in OPERATORS:
+                if op == "tool_regions" and index % TOOL_EVERY:
+                    continue
+                for ob in bpy.context.scene.objects:
+                    if ob is not None and ob not in selected:
+                        ob.select_set(False)
+                for ob in selected:
+                    ob.select_set(True)
+                bpy.context.view_layer.objects.active = selected[0]
+                before = _outside_freeform()
+                count = counts[op]
+                count["runs"] += 1
+                label = f"object {index} {op}"
+                rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+                t0 = time.perf_counter()
+                signal.alarm(HANG_SECONDS)
+                try:
+                    calls[op]()
+                    count["finished"] += 1
+                except _Hang:
+                    count["hangs"] += 1
+                    problems.append(f"{label}: hang (> {HANG_SECONDS} s)")
+                except RuntimeError as error:
+                    text = str(error)
+                    if "Traceback" in text or "Python:" in text:
+                        count["crashes"] += 1
+                        problems.append(f"{label}: crash: {text.strip().splitlines()[-1]}")
+                    else:
+                        count["refused"] += 1
+                        if os.environ.get("FREEFORM_FUZZ_LOG"):
+                            print(f"fuzz-refusal: {op}: {text.strip()[:160]}",
+                                  file=sys.__stderr__, flush=True)
+                except Exception as error:  # noqa: BLE001 (a crash, whatever it is)
+                    count["crashes"] += 1
+                    problems.append(f"{label}: crash: {type(error).__name__}: {error}")
+                finally:
+                    signal.alarm(0)
+                if os.environ.get("FREEFORM_FUZZ_LOG"):
+                    print(f"fuzz: {label} {selected[0].type} {time.perf_counter() - t0:.2f} s "
+                          f"{counts[op]}", file=sys.__stderr__, flush=True)
+                grew = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss
+                if grew > worst[0]:
+                    worst = (grew, label)
+                after = _outside_freeform()
+                if after != before:
+                    changed = sorted(set(before) ^ set(after)) or \
+                        sorted(k for k in before if before[k] != after.get(k))
+                    problems.append(f"{label}: touched outside Freeform: {changed[:3]}")
+                freeform_collection = bpy.data.collections.get("Freeform")
+                for ob in (freeform_collection.all_objects if freeform_collection else ()):
+                    bad = _non_finite(ob)
+                    if bad:
+                        problems.append(f"{label}: {bad}")
+            capsys.readouterr()  # the operators' own reports: keep the log small
+            if index % 20 == 19:
+                with capsys.disabled():
+                    print(f"fuzz: {index + 1} objects, {time.perf_counter() - started:.0f} s",
+                          flush=True)
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+    seconds = time.perf_counter() - started
+    with capsys.disabled():
+        print(f"\nfuzz: seed {SEED}, {OBJECTS} objects, {seconds:.0f} s")
+        print(f"{'operator':<14}{'runs':>6}{'finished':>10}{'refused':>9}{'crashes':>9}"
+              f"{'hangs':>7}")
+        for op, c in counts.items():
+            print(f"{op:<14}{c['runs']:>6}{c['finished']:>10}{c['refused']:>9}"
+                  f"{c['crashes']:>9}{c['hangs']:>7}")
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"peak RSS of the process {peak:.0f} MiB; the largest rise in one run "
+              f"{worst[0] / 1024:.0f} MiB ({worst[1] or 'none'})")
+    assert not problems, "\n".join(problems[:30])
+    assert sum(c["finished"] for c in counts.values()) > OBJECTS  # the runs do real work
