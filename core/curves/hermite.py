@@ -8,22 +8,26 @@ speeds a, b of the end tangents (sec. 6.1):
     B = [P0, P0 + a T0 / 3, P3 - b T1 / 3, P3],   T0 = C'(t0) (t1 - t0),  T1 = C'(t1) (t1 - t0)
 
 a = b = 1 is the source's own speed (the thesis' choice). The thesis names optimising the
-speeds as open; here they minimise the largest parametric error ‖C(t) − B(v)‖ over a
-sample of the piece by Lawson's iteratively re-weighted least squares (the error is
-affine in (a, b), so each step is a 2 x 2 solve per piece, batched). The samples only
-*choose* the speeds; the error of the chosen cubic is then proven by ``distance``.
+speeds as open; here they minimise the largest distance from samples of the source to
+the cubic by Lawson's iteratively re-weighted least squares with tangent-distance steps
+(``fit_pieces``), and a reparametrisation phi of the cubic follows the foot points, so
+that the parametric proof of ``distance`` measures nearly the distance itself. The
+samples only *choose* the speeds and phi; the error is then proven by ``distance``.
 
-Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2).
+Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2); phi (G, 8).
 """
 import numpy as np
 
 from ..spline import bezier
 
-# Speeds are relative to the source's; outside this range the cubic would fold back on
-# its control polygon, and never approximates better there.
-SPEED_RANGE = (0.05, 20.0)
+# Speeds are relative to the source's. Beyond this range the cubic's parametrisation
+# strays so far from the source's (s(v) ~ 1 - sqrt(1 - v) near a slow end) that no
+# polynomial phi follows it and the parametric proof turns loose; on the random test
+# curves the range also gives fewer pieces than (0.05, 20).
+SPEED_RANGE = (0.2, 5.0)
 _SAMPLES = np.sin(0.5 * np.pi * np.linspace(-1.0, 1.0, 26)[1:-1]) * 0.5 + 0.5  # Chebyshev-like
-_LAWSON_STEPS = 8
+_LAWSON_STEPS = 6
+_FOOT_STEPS = 3     # Newton steps for the foot points when the speeds are fixed
 
 
 def ends(source, t0, t1):
@@ -41,110 +45,174 @@ def cubics(p0, tan0, p3, tan1, speeds):
     return np.stack([p0, p0 + a * tan0 / 3.0, p3 - b * tan1 / 3.0, p3], axis=1)
 
 
-def _cubic_at(ctrl, s):
-    """Values, first and second derivatives (G, K, dim) of cubics ctrl (G, 4, dim) at
-    local parameters s (G, K) (Bernstein form, eq. 2.2 for the derivatives)."""
-    g, k = s.shape
-    flat = s.ravel()
-    b3 = bezier.bernstein(4, flat).reshape(g, k, 4)
-    b2 = bezier.bernstein(3, flat).reshape(g, k, 3)
-    b1 = bezier.bernstein(2, flat).reshape(g, k, 2)
-    d1 = 3.0 * np.diff(ctrl, axis=1)
-    d2 = 2.0 * np.diff(d1, axis=1)
-    return (np.einsum("gki,gid->gkd", b3, ctrl), np.einsum("gki,gid->gkd", b2, d1),
-            np.einsum("gki,gid->gkd", b1, d2))
+def _cubic_basis(s):
+    """The four cubic Bernstein polynomials at s (any shape), explicitly."""
+    u = 1.0 - s
+    return u * u * u, 3.0 * s * u * u, 3.0 * s * s * u, s * s * s
 
 
-def _foot_points(ctrl, points, s, steps=3):
-    """Parameters (G, K) of the points of the cubics closest to ``points`` (G, K, dim),
-    by Newton on (B(s) − p)·B'(s) = 0 from ``s``, kept in [0, 1]."""
-    for _ in range(steps):
-        val, d1, d2 = _cubic_at(ctrl, s)
-        diff = val - points
-        g = np.einsum("gkd,gkd->gk", diff, d1)
-        dg = np.einsum("gkd,gkd->gk", d1, d1) + np.einsum("gkd,gkd->gk", diff, d2)
-        step = np.where(dg > 0, g / np.where(dg > 0, dg, 1.0), 0.0)
-        s = np.clip(s - step, 0.0, 1.0)
-    return s
+def _power_form(ctrl):
+    """Power-basis coefficients (4, G, 1, dim) of cubics ctrl (G, 4, dim): B(s) =
+    c0 + c1 s + c2 s² + c3 s³ (cheap to evaluate with two derivatives by Horner)."""
+    p0, p1, p2, p3 = (ctrl[:, i, None, :] for i in range(4))
+    return (p0, 3.0 * (p1 - p0), 3.0 * (p2 - 2.0 * p1 + p0),
+            p3 - 3.0 * p2 + 3.0 * p1 - p0)
+
+
+def _reparametrisation_rows(order):
+    """The least-squares rows (order − 2, K) mapping s − v^(order−1) at the samples v to
+    the inner Bernstein coefficients of phi = [0, m_1, ..., m_(order−2), 1] (the normal
+    equations of the Bernstein basis at the fixed samples, solved once)."""
+    basis = bezier.bernstein(order, _SAMPLES)
+    inner = basis[:, 1:-1]                                    # (K, order − 2)
+    return np.linalg.solve(inner.T @ inner, inner.T), basis[:, -1]
+
+
+# phi of order 8 follows the foot points closely enough that the parametric bound is
+# within a few per cent of the distance (``_reparametrisation``).
+_PHI_ORDER = 8
+_PHI_ROWS, _PHI_LAST = _reparametrisation_rows(_PHI_ORDER)
+_PHI_CUBIC_ROWS, _PHI_CUBIC_LAST = _reparametrisation_rows(4)
+_PHI_BASIS = bezier.bernstein(_PHI_ORDER, _SAMPLES)                   # (K, order)
 
 
 def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=True):
-    """Speeds (G, 2) and reparametrisations (G, 4) for the pieces [t0, t1].
+    """Speeds (G, 2) and reparametrisations phi (G, _PHI_ORDER) for the pieces [t0, t1].
 
-    Speeds: with ``optimise``, those minimising the sampled max of the distance from
-    the source to the cubic, by Lawson's iteratively re-weighted least squares with
-    parameter correction: at the foot points s_k of the samples C(t_k) on the cubic the
-    error r_k = R_k − a U_k − b V_k is affine in (a, b), R = C − P0 (beta0 + beta1) −
-    P3 (beta2 + beta3), U = beta1 T0 / 3, V = −beta2 T1 / 3 (beta the cubic Bernstein
-    basis at s_k), so each step is a 2 x 2 solve per piece; the weights are then scaled
-    by the residual norms, which drives the fit towards the minimax one. A tiny ridge
-    towards a = b = 1 keeps a piece with a vanishing end tangent (a cusp) well posed.
-    Without ``optimise``: a = b = 1, the source's speed (the thesis' choice).
+    Speeds, with ``optimise``: Lawson's iteratively re-weighted least squares towards the
+    minimax error over the samples C_k = C(t_k). The cubic is affine in (a, b), B(s) =
+    B_0(s) + a U(s) + b V(s) with U = beta1 T0 / 3, V = −beta2 T1 / 3 (beta the cubic
+    Bernstein basis), so each step is a 2 x 2 solve per piece, batched; the weights are
+    then scaled by the residual norms. Which error is fitted follows the proof:
+    - with ``reparametrize`` (the distance is proven against B(phi(v))), the geometric
+      distance: the residual at the foot points s_k of the C_k on the cubic, projected
+      normal to the cubic there (the tangent-distance step; fitting the tangential part
+      as well only drags the foot points along and converges at a crawl), then one
+      Newton step moves the s_k to the foot points of the new cubic;
+    - without it (the plain parametric proof), the parametric error C_k − B(v_k).
+    A tiny ridge towards a = b = 1 keeps a piece with a vanishing end tangent (a cusp)
+    well posed. Without ``optimise``: a = b = 1, the source's speed (the thesis' choice).
 
-    Reparametrisation phi (cubic Bernstein coefficients [0, m1, m2, 1]): the least-squares
-    fit of the foot-point parameters s_k over the v_k, so that C(t) is compared with
-    B(phi(v)) rather than B(v) (the proof in ``distance`` holds for any phi with
-    phi(0) = 0, phi(1) = 1: it is onto [0, 1]). Without ``reparametrize``: phi(v) = v."""
+    Reparametrisation phi (``_reparametrisation``): a polynomial with phi(0) = 0,
+    phi(1) = 1 and its Bernstein coefficients in [0, 1], so phi maps [0, 1] onto [0, 1]
+    (convex hull) and B(phi(v)) runs over the cubic piece itself: the proof in
+    ``distance`` then bounds the distance both ways. Without ``reparametrize``:
+    phi(v) = v."""
     g = len(t0)
-    v = np.broadcast_to(_SAMPLES, (g, len(_SAMPLES)))
-    t = (t0[:, None] + v * (t1 - t0)[:, None]).ravel()
-    c = source.evaluate(t).reshape(g, v.shape[1], -1)              # (G, K, dim)
+    k = len(_SAMPLES)
+    t = (t0[:, None] + _SAMPLES * (t1 - t0)[:, None]).ravel()
+    c, dc = source.evaluate(t, derivative=True)
+    c = c.reshape(g, k, -1)                                          # (G, K, dim)
     speeds = np.ones((g, 2))
-    s = v.copy()
-    steps = _LAWSON_STEPS if optimise else 1
-    weights = np.full(v.shape, 1.0 / v.shape[1])
+    s = np.broadcast_to(_SAMPLES, (g, k))
+    if optimise:
+        steps = _LAWSON_STEPS
+    else:
+        steps = _FOOT_STEPS if reparametrize else 0
+    if optimise:
+        weights = np.full((g, k), 1.0 / k)
+        if reparametrize:  # unit tangents at the foot points: the source's to begin with
+            tau = dc.reshape(g, k, -1)
+            tau = tau / np.maximum(np.linalg.norm(tau, axis=2, keepdims=True), 1e-300)
+        else:              # no projection: the whole parametric error
+            tau = np.zeros_like(c)
+        dots = (np.einsum("gd,gd->g", tan0, tan0)[:, None],
+                np.einsum("gd,gd->g", tan1, tan1)[:, None],
+                np.einsum("gd,gd->g", tan0, tan1)[:, None])
+        c0 = c - p0[:, None]
+        c3 = c - p3[:, None]
     for step in range(steps):
         if optimise:
-            speeds = _weighted_speeds(c, s, p0, tan0, p3, tan1, weights)
-        ctrl = cubics(p0, tan0, p3, tan1, speeds)
-        if reparametrize or optimise:
-            s = _foot_points(ctrl, c, s)
+            speeds = _weighted_speeds(s, weights, tau, c0, c3, tan0, tan1, dots)
+        power = _power_form(cubics(p0, tan0, p3, tan1, speeds))
+        x = s[..., None]
+        val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
+        diff = val - c
+        if reparametrize:  # one Newton step towards the foot points (Horner)
+            d1 = (3.0 * power[3] * x + 2.0 * power[2]) * x + power[1]
+            d2 = 6.0 * power[3] * x + 2.0 * power[2]
+            grad = np.einsum("gkd,gkd->gk", diff, d1)
+            hess = np.einsum("gkd,gkd->gk", d1, d1) + np.einsum("gkd,gkd->gk", diff, d2)
+            move = np.where(hess > 0, grad / np.where(hess > 0, hess, 1.0), 0.0)
+            s = np.clip(s - move, 0.0, 1.0)
         if optimise and step < steps - 1:
-            norm = np.linalg.norm(_cubic_at(ctrl, s)[0] - c, axis=2)
+            if reparametrize:  # residual and tangent at the moved foot points, to first order
+                norm = np.linalg.norm(diff - move[..., None] * d1, axis=2)
+                tangent = d1 - move[..., None] * d2
+                length = np.linalg.norm(tangent, axis=2, keepdims=True)
+                tau = np.where(length > 0, tangent / np.where(length > 0, length, 1.0), tau)
+            else:
+                norm = np.linalg.norm(diff, axis=2)
             top = norm.max(axis=1, keepdims=True)
             weights = weights * norm / np.where(top > 0, top, 1.0) + 1e-12
             weights /= weights.sum(axis=1, keepdims=True)
-    phi = np.tile([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0], (g, 1))
+    phi = np.tile(np.linspace(0.0, 1.0, _PHI_ORDER), (g, 1))
     if reparametrize:
-        beta = bezier.bernstein(4, v.ravel()).reshape(g, v.shape[1], 4)
-        target = s - beta[..., 3]
-        A11 = np.einsum("gk,gk->g", beta[..., 1], beta[..., 1])
-        A12 = np.einsum("gk,gk->g", beta[..., 1], beta[..., 2])
-        A22 = np.einsum("gk,gk->g", beta[..., 2], beta[..., 2])
-        r1 = np.einsum("gk,gk->g", beta[..., 1], target)
-        r2 = np.einsum("gk,gk->g", beta[..., 2], target)
-        det = A11 * A22 - A12 * A12
-        m1 = (A22 * r1 - A12 * r2) / det
-        m2 = (A11 * r2 - A12 * r1) / det
-        phi[:, 1] = np.clip(m1, -0.5, 1.5)
-        phi[:, 2] = np.clip(m2, -0.5, 1.5)
+        phi = _reparametrisation(s, c, cubics(p0, tan0, p3, tan1, speeds))
     return speeds, phi
 
 
-def _weighted_speeds(c, s, p0, tan0, p3, tan1, weights):
-    g, k = s.shape
-    beta = bezier.bernstein(4, s.ravel()).reshape(g, k, 4)
-    R = c - p0[:, None] * (beta[..., 0] + beta[..., 1])[..., None] \
-          - p3[:, None] * (beta[..., 2] + beta[..., 3])[..., None]
-    U = tan0[:, None] * (beta[..., 1] / 3.0)[..., None]
-    V = -tan1[:, None] * (beta[..., 2] / 3.0)[..., None]
-    A11 = np.einsum("gk,gkd,gkd->g", weights, U, U)
-    A12 = np.einsum("gk,gkd,gkd->g", weights, U, V)
-    A22 = np.einsum("gk,gkd,gkd->g", weights, V, V)
-    r1 = np.einsum("gk,gkd,gkd->g", weights, U, R)
-    r2 = np.einsum("gk,gkd,gkd->g", weights, V, R)
+def _reparametrisation(s, c, ctrl):
+    """phi (G, _PHI_ORDER) per piece: the least-squares fits of order 8 and of order 4
+    (raised) to the foot-point parameters s (G, K), coefficients clipped to [0, 1]; of
+    the two, the one with the smaller sampled parametric error max_k ‖C_k − B(phi(v_k))‖
+    (the order-8 fit can wiggle where the foot points jump, near a cusp of the cubic)."""
+    g = len(s)
+    high = np.zeros((g, _PHI_ORDER, 1))
+    high[:, 1:-1, 0] = (s - _PHI_LAST) @ _PHI_ROWS.T
+    high[:, -1] = 1.0
+    low = np.zeros((g, 4, 1))
+    low[:, 1:3, 0] = (s - _PHI_CUBIC_LAST) @ _PHI_CUBIC_ROWS.T
+    low[:, 3] = 1.0
+    both = np.clip(np.concatenate([high, bezier.elevate(low, 0, _PHI_ORDER - 4)])[..., 0],
+                   0.0, 1.0)                                          # (2G, order)
+    at = both @ _PHI_BASIS.T                                          # (2G, K)
+    power = _power_form(np.concatenate([ctrl, ctrl]))
+    x = at[..., None]
+    val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
+    err = np.linalg.norm(val - np.concatenate([c, c]), axis=2).max(axis=1)
+    use_low = err[g:] < err[:g]
+    return np.where(use_low[:, None], both[g:], both[:g])
+
+
+def _weighted_speeds(s, weights, tau, c0, c3, tan0, tan1, dots):
+    """Weighted least-squares speeds (G, 2) for the residual P (R − a U − b V) at the
+    parameters s (G, K), R = C − P0 (beta0 + beta1) − P3 (beta2 + beta3), U = beta1 T0 / 3,
+    V = −beta2 T1 / 3, P = I − tau tauᵀ (tau (G, K, dim) unit tangents of the cubic, or
+    zero for no projection); ``dots`` the per-piece T0·T0, T1·T1, T0·T1 (G, 1)."""
+    t00, t11, t01 = dots
+    _, b1, b2, b3 = _cubic_basis(s)
+    b23 = (b2 + b3)[..., None]
+    R = c0 + (c3 - c0) * b23                        # C − P0 (beta0 + beta1) − P3 (beta2 + beta3)
+    t0_tau = np.einsum("gkd,gd->gk", tau, tan0)
+    t1_tau = np.einsum("gkd,gd->gk", tau, tan1)
+    r_tau = np.einsum("gkd,gkd->gk", tau, R)
+    t0_r = np.einsum("gkd,gd->gk", R, tan0) - t0_tau * r_tau
+    t1_r = np.einsum("gkd,gd->gk", R, tan1) - t1_tau * r_tau
+    wb1, wb2 = weights * b1, weights * b2
+    A11 = (wb1 * b1 * (t00 - t0_tau * t0_tau)).sum(axis=1) / 9.0
+    A22 = (wb2 * b2 * (t11 - t1_tau * t1_tau)).sum(axis=1) / 9.0
+    A12 = -(wb1 * b2 * (t01 - t0_tau * t1_tau)).sum(axis=1) / 9.0
+    r1 = (wb1 * t0_r).sum(axis=1) / 3.0
+    r2 = -(wb2 * t1_r).sum(axis=1) / 3.0
+    return _solve_speeds(A11, A12, A22, r1, r2)
+
+
+def _solve_speeds(A11, A12, A22, r1, r2):
+    """The 2 x 2 weighted least-squares speeds, with a tiny ridge towards a = b = 1."""
     ridge = 1e-12 * (A11 + A22) + 1e-300
     A11, A22, r1, r2 = A11 + ridge, A22 + ridge, r1 + ridge, r2 + ridge
     det = A11 * A22 - A12 * A12
     ok = det > 1e-14 * A11 * A22
-    a = np.where(ok, (A22 * r1 - A12 * r2) / np.where(ok, det, 1.0), 1.0)
-    b = np.where(ok, (A11 * r2 - A12 * r1) / np.where(ok, det, 1.0), 1.0)
+    safe = np.where(ok, det, 1.0)
+    a = np.where(ok, (A22 * r1 - A12 * r2) / safe, 1.0)
+    b = np.where(ok, (A11 * r2 - A12 * r1) / safe, 1.0)
     return np.clip(np.stack([a, b], axis=1), *SPEED_RANGE)
 
 
 def composed(ctrl, phi):
-    """Bézier coefficients (G, 10, dim) of B(phi(v)), the cubics ctrl (G, 4, dim)
-    composed with the cubic reparametrisations phi (G, 4): sum_i b_i C(3, i) phi^i
+    """Bézier coefficients (G, 3 m − 2, dim) of B(phi(v)), the cubics ctrl (G, 4, dim)
+    composed with the reparametrisations phi (G, m) of order m: sum_i b_i C(3, i) phi^i
     (1 − phi)^(3 − i), products by eq. 2.13 (``core.bezier.multiply``)."""
     one = 1.0 - phi
     mul = bezier.multiply
