@@ -49,9 +49,9 @@ def error_model(source, t0, t1, cubics):
     h = (t1 - t0)[owner]
     v0 = np.clip((lo - t0[owner]) / h, 0.0, 1.0)
     v1 = np.clip((hi - t0[owner]) / h, 0.0, 1.0)
-    hom = source.restrict(piece, u0, u1)                             # (P, n, C)
+    hom = _restricted(source.pieces[piece], u0, u1)                  # (P, n, C)
+    cub = _restricted(cubics[owner], v0, v1)                         # (P, k_app, dim)
     k_app = cubics.shape[1]
-    cub = np.einsum("prj,pjc->prc", bezier.split_weights(v0, v1, k_app), cubics[owner])
     p, n, _ = hom.shape
     dim = source.dim
     # components stacked along the batch axis: one product per kernel call
@@ -71,6 +71,18 @@ def error_model(source, t0, t1, cubics):
     if W is not None:
         W = bezier.elevate_to(W, (sq.shape[1],))
     return sq, W, owner, np.stack([lo, hi], axis=1)
+
+
+def _restricted(pieces, lo, hi):
+    """Bézier pieces (P, k, C) restricted to their local [lo, hi] (``bezier.split_weights``),
+    rows spanning the whole piece copied as they are (the common case: a cubic per
+    source piece)."""
+    out = pieces.copy()
+    part = (lo > 0.0) | (hi < 1.0)
+    if np.any(part):
+        mats = bezier.split_weights(lo[part], hi[part], pieces.shape[1])
+        out[part] = np.einsum("prj,pjc->prc", mats, pieces[part])
+    return out
 
 
 def _group_max(values, owner, count):
@@ -107,9 +119,10 @@ def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
         hull = ratio.max(axis=1)
         # values taken: both ends, and the point under the largest coefficient
         node = np.argmax(ratio, axis=1) / (k - 1)
-        value = bezier.evaluate(F, node)
+        basis = bezier.bernstein(k, node)        # one product, not k de Casteljau levels
+        value = np.einsum("pk,pk->p", basis, F)
         if W is not None:
-            value = value / bezier.evaluate(W, node)
+            value = value / np.einsum("pk,pk->p", basis, W)
         cand = np.stack([ratio[:, 0], ratio[:, -1], value], axis=1)
         which = np.argmax(cand, axis=1)
         taken = cand[np.arange(len(cand)), which]

@@ -68,11 +68,6 @@ class Source:
             return point
         return point, (der[:, :-1] - point * der[:, -1:]) / w
 
-    def restrict(self, idx, u0, u1):
-        """Homogeneous pieces (P, n, C) of source pieces ``idx`` restricted to [u0, u1]."""
-        mats = bezier.split_weights(u0, u1, self.order)      # (P, n, n)
-        return np.einsum("prj,pjc->prc", mats, self.pieces[idx])
-
 
 def check_tolerance(tol):
     try:
