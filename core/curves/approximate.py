@@ -124,20 +124,31 @@ def _approximate(source, tol, speeds, start, reparametrize=True):
                          f"curve of this size (about {4.0 * allowance:.3g})")
     limit = (tol - allowance) ** 2
     floor = (1e-3 * tol) ** 2
-    t0, t1 = _initial(source, start)
-    done = []
-    total = 0
-    for _ in range(_MAX_ROUNDS):
+
+    def attempt(t0, t1):
+        """Lines (1)-(2) of Alg. 6.1 for the pieces [t0, t1], batched: the cubics, their
+        speeds, the proven squared distance bound and where the largest error was."""
         p0, tan0, p3, tan1 = hermite.ends(source, t0, t1)
         sp, phi = hermite.fit_pieces(source, t0, t1, p0, tan0, p3, tan1,
                                      optimise=speeds == "optimal", reparametrize=reparametrize)
         cub = hermite.cubics(p0, tan0, p3, tan1, sp)
-        approximant = hermite.composed(cub, phi) if reparametrize else cub
-        F, W, owner, box = distance.error_model(source, t0, t1, approximant)
-        upper, _, at = distance.proven_max(F, W, owner, box, len(t0), limit,
-                                           rtol=_TIGHTNESS, floor=floor)
-        ok = upper <= limit
-        done.append((t0[ok], t1[ok], cub[ok], sp[ok], upper[ok]))
+        if reparametrize:
+            approximant = hermite.pair_approximants(source, t0, t1, cub, phi)
+        else:
+            approximant = cub
+        F, W, owner, box = distance.error_model(source, t0, t1, approximant,
+                                                per_pair=reparametrize)
+        upper, best, at = distance.proven_max(F, W, owner, box, len(t0), limit,
+                                              rtol=_TIGHTNESS, floor=floor)
+        return [t0, t1, cub, sp, upper, best], at
+
+    t0, t1 = _initial(source, start)
+    done = []
+    total = 0
+    for _ in range(_MAX_ROUNDS):
+        fit, at = attempt(t0, t1)
+        ok = fit[4] <= limit
+        done.append([part[ok] for part in fit])
         total += int(ok.sum())
         if np.all(ok):
             break
@@ -148,19 +159,108 @@ def _approximate(source, tol, speeds, start, reparametrize=True):
         t0, t1 = np.concatenate([t0[bad], cut]), np.concatenate([cut, t1[bad]])
     else:
         raise ValueError(f"tol {tol:.3g} not reached after {_MAX_ROUNDS} subdivision rounds")
-    return _assemble(source, done, allowance, tol)
+    order = np.argsort(np.concatenate([d[0] for d in done]), kind="stable")
+    fit = [np.concatenate([d[i] for d in done])[order] for i in range(6)]
+    if not source.soft_breaks:
+        fit = _fewer_pieces(source, fit, attempt, limit)
+        fit = _merge_neighbours(source, fit, attempt, limit)
+    return _assemble(source, fit, allowance, tol)
 
 
-def _assemble(source, done, allowance, tol):
-    t0 = np.concatenate([d[0] for d in done])
-    order = np.argsort(t0, kind="stable")
-    t0 = t0[order]
-    t1 = np.concatenate([d[1] for d in done])[order]
-    pieces = np.concatenate([d[2] for d in done])[order]
-    speeds = np.concatenate([d[3] for d in done])[order]
-    upper = np.concatenate([d[4] for d in done])
+def _chain_of(source, t0):
+    chains = source.chains
+    return np.clip(np.searchsorted(chains[:, 0], t0, side="right") - 1, 0, len(chains) - 1)
+
+
+def _merge_neighbours(source, fit, attempt, limit):
+    """Neighbouring cubics of a chain replaced by one where that one is proven within
+    tol: the pairs (0, 1), (2, 3), ... of the ordered pieces in one batch, then the
+    pairs (1, 2), (3, 4), ... among what is left (where very unequal errors make the
+    rebalancing of ``_fewer_pieces`` miss: a short span with a tiny error next to one
+    near tol)."""
+    for parity in (0, 1):
+        t0, t1 = fit[0], fit[1]
+        if len(t0) < 2:
+            break
+        chain = _chain_of(source, t0)
+        left = np.arange(parity, len(t0) - 1, 2)
+        left = left[chain[left] == chain[left + 1]]
+        if left.size == 0:
+            continue
+        new, _ = attempt(t0[left], t1[left + 1])
+        ok = new[4] <= limit
+        if not np.any(ok):
+            continue
+        gone = np.zeros(len(t0), dtype=bool)
+        gone[left[ok]] = gone[left[ok] + 1] = True
+        fit = [np.concatenate([old[~gone], part[ok]]) for old, part in zip(fit, new)]
+        order = np.argsort(fit[0], kind="stable")
+        fit = [part[order] for part in fit]
+    return fit
+
+
+def _fewer_pieces(source, fit, attempt, limit):
+    """Re-cover each chain (a run between corners) with fewer cubics where the errors of
+    Alg. 6.1's pieces say it can be done: the subdivision only halves, so a chain that
+    needs 2.3 spans' worth of pieces ends up with 4 (the unit circle: 8 quarter-of-a-
+    quadrant arcs where 5 fit). The error of a cubic with optimal speeds shrinks like
+    h^6 with its length h (sixth-order contact), so e_i^(1/6) per piece is an additive
+    measure of how much "error budget" a chain uses; m cubics breaking the chain at
+    equal shares of it are each predicted near (sum e_i^(1/6) / m)^6. The smallest m
+    predicted below 0.8 tol is tried (batched over the chains), one more where that
+    fails; a chain keeps its old pieces unless all new ones are proven within tol."""
+    t0, t1, _, _, _, best = fit    # the largest error found (upper may stop at tol)
+    chains = source.chains
+    chain = np.clip(np.searchsorted(chains[:, 0], t0, side="right") - 1, 0, len(chains) - 1)
+    count = np.bincount(chain, minlength=len(chains))
+    share = np.maximum(np.sqrt(np.maximum(best, 0.0)), 1e-300) ** (1.0 / 6.0)
+    total = np.bincount(chain, weights=share, minlength=len(chains))
+    m = np.maximum(1, np.ceil(total / (0.8 * np.sqrt(limit)) ** (1.0 / 6.0))).astype(int)
+    # the cumulative share at the piece ends, per chain (piecewise linear in t)
+    cum = np.concatenate([[0.0], np.cumsum(share)])
+    edges = np.concatenate([t0, t1[-1:]])
+    first = np.searchsorted(chain, np.arange(len(chains)))
+    for _ in range(2):
+        trying = np.flatnonzero(m < count)
+        if trying.size == 0:
+            break
+        starts, ends, owner = [], [], []
+        for c in trying:  # one entry per chain (few), the breaks themselves vectorised
+            lo, hi = first[c], first[c] + count[c]
+            levels = np.linspace(cum[lo], cum[hi], m[c] + 1)
+            cuts = np.interp(levels, cum[lo:hi + 1], edges[lo:hi + 1])
+            cuts[0], cuts[-1] = edges[lo], edges[hi]
+            starts.append(cuts[:-1])
+            ends.append(cuts[1:])
+            owner.append(np.full(m[c], c))
+        new, _ = attempt(np.concatenate(starts), np.concatenate(ends))
+        owner = np.concatenate(owner)
+        failed = np.zeros(len(chains), dtype=bool)
+        failed[owner[new[4] > limit]] = True
+        take = ~failed[owner]
+        if np.any(take):
+            keep = ~np.isin(chain, owner[take])
+            fit = [np.concatenate([old[keep], part[take]]) for old, part in zip(fit, new)]
+            order = np.argsort(fit[0], kind="stable")
+            fit = [part[order] for part in fit]
+            chain = np.concatenate([chain[keep], owner[take]])[order]
+            count[owner[take]] = m[owner[take]]
+            # the accepted chains are done; shares and first indices for the rest
+            share = np.concatenate([share[keep], np.zeros(int(take.sum()))])[order]
+            cum = np.concatenate([[0.0], np.cumsum(share)])
+            edges = np.concatenate([fit[0], fit[1][-1:]])
+            first = np.searchsorted(chain, np.arange(len(chains)))
+        done = np.zeros(len(chains), dtype=bool)
+        done[owner[take]] = True
+        m = np.where(done, count, m + failed)
+    return fit
+
+
+def _assemble(source, fit, allowance, tol):
+    t0, t1, pieces, speeds, upper, _ = fit
     breaks = np.concatenate([t0, t1[-1:]])
     # neighbours share the end point exactly (the same source evaluation at the cut)
+    pieces = pieces.copy()
     pieces[1:, 0] = pieces[:-1, 3]
     corners = np.isin(t0[1:], source.chains[1:, 0])
     bound = float(np.sqrt(max(float(upper.max()), 0.0))) + allowance

@@ -28,13 +28,11 @@ _MAX_DEPTH = 40
 _MAX_ROWS = 1 << 16
 
 
-def error_model(source, t0, t1, cubics):
-    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each pair;
-    ``cubics`` (G, k, dim) are the approximants as functions of v (any order k: the
-    cubics composed with their reparametrisation, ``hermite.composed``).
-
-    F: (P, K) coefficients of ‖N − w B‖²; W: (P, K) those of w² (None when the curve
-    is polynomial: W = 1)."""
+def pairs(source, t0, t1):
+    """The (cubic, source piece) overlaps of the cubics on [t0, t1]: ``owner`` (P,) the
+    cubic, ``piece`` (P,) the source piece, ``lo``, ``hi`` (P,) the global interval, and
+    the same interval local to the source piece (``u0``, ``u1``) and to the cubic
+    (``v0``, ``v1``)."""
     first = source.piece_of(t0, "right")
     last = np.maximum(source.piece_of(t1, "left"), first)
     counts = last - first + 1
@@ -49,8 +47,21 @@ def error_model(source, t0, t1, cubics):
     h = (t1 - t0)[owner]
     v0 = np.clip((lo - t0[owner]) / h, 0.0, 1.0)
     v1 = np.clip((hi - t0[owner]) / h, 0.0, 1.0)
+    return owner, piece, lo, hi, u0, u1, v0, v1
+
+
+def error_model(source, t0, t1, cubics, per_pair=False):
+    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each pair;
+    ``cubics`` (G, k, dim) are the approximants as functions of v (any order k: the
+    cubics composed with a reparametrisation, ``hermite.composed``), or with
+    ``per_pair`` (P, k, dim) the approximant of each pair of ``pairs`` as a function of
+    the pair's own local parameter (``hermite.pair_approximants``).
+
+    F: (P, K) coefficients of ‖N − w B‖²; W: (P, K) those of w² (None when the curve
+    is polynomial: W = 1)."""
+    owner, piece, lo, hi, u0, u1, v0, v1 = pairs(source, t0, t1)
     hom = _restricted(source.pieces[piece], u0, u1)                  # (P, n, C)
-    cub = _restricted(cubics[owner], v0, v1)                         # (P, k_app, dim)
+    cub = cubics if per_pair else _restricted(cubics[owner], v0, v1)  # (P, k_app, dim)
     k_app = cubics.shape[1]
     p, n, _ = hom.shape
     dim = source.dim

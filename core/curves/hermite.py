@@ -19,6 +19,7 @@ Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2); phi (G, 8).
 import numpy as np
 
 from ..spline import bezier
+from . import distance
 
 # Speeds are relative to the source's. Beyond this range the cubic's parametrisation
 # strays so far from the source's (s(v) ~ 1 - sqrt(1 - v) near a slow end) that no
@@ -59,20 +60,31 @@ def _power_form(ctrl):
             p3 - 3.0 * p2 + 3.0 * p1 - p0)
 
 
+def _hermite_power_form(p0, tan0, p3, tan1, speeds):
+    """``_power_form`` of the Hermite cubics directly: c0 = P0, c1 = a T0,
+    c2 = 3 (P3 − P0) − 2 a T0 − b T1, c3 = −2 (P3 − P0) + a T0 + b T1."""
+    at0 = speeds[:, :1] * tan0
+    bt1 = speeds[:, 1:] * tan1
+    chord = p3 - p0
+    return (p0[:, None], at0[:, None], (3.0 * chord - 2.0 * at0 - bt1)[:, None],
+            (at0 + bt1 - 2.0 * chord)[:, None])
+
+
 def _reparametrisation_rows(order):
-    """The least-squares rows (order − 2, K) mapping s − v^(order−1) at the samples v to
-    the inner Bernstein coefficients of phi = [0, m_1, ..., m_(order−2), 1] (the normal
-    equations of the Bernstein basis at the fixed samples, solved once)."""
+    """The least-squares rows (order − 2, K) mapping s − s_0 B_0(v) − s_1 B_last(v) at
+    the samples v to the inner Bernstein coefficients of phi = [s_0, m_1, ...,
+    m_(order−2), s_1] (the normal equations of the Bernstein basis at the fixed samples,
+    solved once), with the end basis columns B_0, B_last (K,)."""
     basis = bezier.bernstein(order, _SAMPLES)
     inner = basis[:, 1:-1]                                    # (K, order − 2)
-    return np.linalg.solve(inner.T @ inner, inner.T), basis[:, -1]
+    return np.linalg.solve(inner.T @ inner, inner.T), basis[:, 0], basis[:, -1]
 
 
 # phi of order 8 follows the foot points closely enough that the parametric bound is
 # within a few per cent of the distance (``_reparametrisation``).
 _PHI_ORDER = 8
-_PHI_ROWS, _PHI_LAST = _reparametrisation_rows(_PHI_ORDER)
-_PHI_CUBIC_ROWS, _PHI_CUBIC_LAST = _reparametrisation_rows(4)
+_PHI_ROWS, _PHI_FIRST, _PHI_LAST = _reparametrisation_rows(_PHI_ORDER)
+_PHI_CUBIC_ROWS, _PHI_CUBIC_FIRST, _PHI_CUBIC_LAST = _reparametrisation_rows(4)
 _PHI_BASIS = bezier.bernstein(_PHI_ORDER, _SAMPLES)                   # (K, order)
 
 
@@ -116,15 +128,14 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
             tau = tau / np.maximum(np.linalg.norm(tau, axis=2, keepdims=True), 1e-300)
         else:              # no projection: the whole parametric error
             tau = np.zeros_like(c)
-        dots = (np.einsum("gd,gd->g", tan0, tan0)[:, None],
-                np.einsum("gd,gd->g", tan1, tan1)[:, None],
-                np.einsum("gd,gd->g", tan0, tan1)[:, None])
+        columns = np.stack([tan0, -tan1], axis=1) / 3.0                # (G, 2, dim)
+        dots = np.einsum("gid,gjd->gij", columns, columns)
         c0 = c - p0[:, None]
         c3 = c - p3[:, None]
     for step in range(steps):
         if optimise:
-            speeds = _weighted_speeds(s, weights, tau, c0, c3, tan0, tan1, dots)
-        power = _power_form(cubics(p0, tan0, p3, tan1, speeds))
+            speeds = _weighted_speeds(s, weights, tau, c0, c3, columns, dots)
+        power = _hermite_power_form(p0, tan0, p3, tan1, speeds)
         x = s[..., None]
         val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
         diff = val - c
@@ -152,18 +163,22 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
     return speeds, phi
 
 
-def _reparametrisation(s, c, ctrl):
+def _reparametrisation(s, c, ctrl, s0=None, s1=None):
     """phi (G, _PHI_ORDER) per piece: the least-squares fits of order 8 and of order 4
-    (raised) to the foot-point parameters s (G, K), coefficients clipped to [0, 1]; of
-    the two, the one with the smaller sampled parametric error max_k ‖C_k − B(phi(v_k))‖
-    (the order-8 fit can wiggle where the foot points jump, near a cusp of the cubic)."""
+    (raised) to the foot-point parameters s (G, K) at the samples, with the end values
+    s0, s1 (G,) (default 0 and 1), coefficients clipped to [0, 1]; of the two, the one
+    with the smaller sampled parametric error max_k ‖C_k − B(phi(v_k))‖ (the order-8
+    fit can wiggle where the foot points jump, near a cusp of the cubic)."""
     g = len(s)
-    high = np.zeros((g, _PHI_ORDER, 1))
-    high[:, 1:-1, 0] = (s - _PHI_LAST) @ _PHI_ROWS.T
-    high[:, -1] = 1.0
-    low = np.zeros((g, 4, 1))
-    low[:, 1:3, 0] = (s - _PHI_CUBIC_LAST) @ _PHI_CUBIC_ROWS.T
-    low[:, 3] = 1.0
+    s0 = np.zeros(g) if s0 is None else s0
+    s1 = np.ones(g) if s1 is None else s1
+    high = np.empty((g, _PHI_ORDER, 1))
+    high[:, 1:-1, 0] = (s - s0[:, None] * _PHI_FIRST - s1[:, None] * _PHI_LAST) @ _PHI_ROWS.T
+    low = np.empty((g, 4, 1))
+    low[:, 1:3, 0] = (s - s0[:, None] * _PHI_CUBIC_FIRST
+                      - s1[:, None] * _PHI_CUBIC_LAST) @ _PHI_CUBIC_ROWS.T
+    for fit in (high, low):
+        fit[:, 0, 0], fit[:, -1, 0] = s0, s1
     both = np.clip(np.concatenate([high, bezier.elevate(low, 0, _PHI_ORDER - 4)])[..., 0],
                    0.0, 1.0)                                          # (2G, order)
     at = both @ _PHI_BASIS.T                                          # (2G, K)
@@ -175,27 +190,63 @@ def _reparametrisation(s, c, ctrl):
     return np.where(use_low[:, None], both[g:], both[:g])
 
 
-def _weighted_speeds(s, weights, tau, c0, c3, tan0, tan1, dots):
+def pair_approximants(source, t0, t1, ctrl, phi):
+    """The approximant (P, 3 m − 2, dim) on each (cubic, source piece) pair of
+    ``distance.pairs``, as a function of the pair's local parameter w: B(phi_j(w)) with
+    phi_j fitted to the foot points on that pair alone. Where a cubic spans several
+    source pieces, the source's parametrisation has a kink in its higher derivatives
+    at each knot between them, and so has the foot-point map s(v); one polynomial phi
+    cannot follow it (a 72° arc of the circle across its double knot: 4.8e-4 against a
+    distance of 6.6e-5), piecewise ones can. The pieces join continuously (the same
+    foot point of the knot's source point on both sides, s = 0 and 1 at the cubic's
+    ends), and each stays in [0, 1]: together they map [0, 1] onto [0, 1], so the
+    proof of ``distance`` holds both ways. ``phi`` (G, m): the whole cubic's fit, the
+    Newton start."""
+    owner, _, _, _, _, _, v0, v1 = distance.pairs(source, t0, t1)
+    if len(owner) == len(t0):   # each cubic inside one source piece: phi as it is
+        return composed(ctrl, phi)
+    nodes = np.concatenate([[0.0], _SAMPLES, [1.0]])
+    v = v0[:, None] + nodes * (v1 - v0)[:, None]                      # (P, K + 2)
+    t = t0[owner][:, None] + v * (t1 - t0)[owner][:, None]
+    p, k = v.shape
+    c = source.evaluate(t.ravel()).reshape(p, k, -1)
+    s = bezier.bernstein(phi.shape[1], v) @ phi[owner][..., None]
+    s = s[..., 0]
+    power = [part[owner] for part in _power_form(ctrl)]
+    for _ in range(_FOOT_STEPS):   # Newton for the foot points, from the cubic's phi
+        x = s[..., None]
+        val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
+        d1 = (3.0 * power[3] * x + 2.0 * power[2]) * x + power[1]
+        d2 = 6.0 * power[3] * x + 2.0 * power[2]
+        diff = val - c
+        grad = np.einsum("pkd,pkd->pk", diff, d1)
+        hess = np.einsum("pkd,pkd->pk", d1, d1) + np.einsum("pkd,pkd->pk", diff, d2)
+        s = np.clip(s - np.where(hess > 0, grad / np.where(hess > 0, hess, 1.0), 0.0),
+                    0.0, 1.0)
+    s0 = np.where(v0 == 0.0, 0.0, s[:, 0])
+    s1 = np.where(v1 == 1.0, 1.0, s[:, -1])
+    phis = _reparametrisation(s[:, 1:-1], c[:, 1:-1], ctrl[owner], s0, s1)
+    return composed(ctrl[owner], phis)
+
+
+def _weighted_speeds(s, weights, tau, c0, c3, columns, dots):
     """Weighted least-squares speeds (G, 2) for the residual P (R − a U − b V) at the
     parameters s (G, K), R = C − P0 (beta0 + beta1) − P3 (beta2 + beta3), U = beta1 T0 / 3,
     V = −beta2 T1 / 3, P = I − tau tauᵀ (tau (G, K, dim) unit tangents of the cubic, or
-    zero for no projection); ``dots`` the per-piece T0·T0, T1·T1, T0·T1 (G, 1)."""
-    t00, t11, t01 = dots
-    _, b1, b2, b3 = _cubic_basis(s)
-    b23 = (b2 + b3)[..., None]
-    R = c0 + (c3 - c0) * b23                        # C − P0 (beta0 + beta1) − P3 (beta2 + beta3)
-    t0_tau = np.einsum("gkd,gd->gk", tau, tan0)
-    t1_tau = np.einsum("gkd,gd->gk", tau, tan1)
-    r_tau = np.einsum("gkd,gkd->gk", tau, R)
-    t0_r = np.einsum("gkd,gd->gk", R, tan0) - t0_tau * r_tau
-    t1_r = np.einsum("gkd,gd->gk", R, tan1) - t1_tau * r_tau
-    wb1, wb2 = weights * b1, weights * b2
-    A11 = (wb1 * b1 * (t00 - t0_tau * t0_tau)).sum(axis=1) / 9.0
-    A22 = (wb2 * b2 * (t11 - t1_tau * t1_tau)).sum(axis=1) / 9.0
-    A12 = -(wb1 * b2 * (t01 - t0_tau * t1_tau)).sum(axis=1) / 9.0
-    r1 = (wb1 * t0_r).sum(axis=1) / 3.0
-    r2 = -(wb2 * t1_r).sum(axis=1) / 3.0
-    return _solve_speeds(A11, A12, A22, r1, r2)
+    zero for no projection). ``columns`` (G, 2, dim): T0 / 3 and −T1 / 3; ``dots``
+    (G, 2, 2) their Gram matrix. Normal equations: A = Σ w b bᵀ ∘ (E Eᵀ − (E tau)(E tau)ᵀ),
+    r = Σ w b ∘ (E R − (E tau)(tau·R)), b = (beta1, beta2)."""
+    u = 1.0 - s
+    basis = np.stack([3.0 * s * u * u, 3.0 * s * s * u], axis=2)      # beta1, beta2 (G, K, 2)
+    R = c0 + (c3 - c0) * (s * s * (3.0 - 2.0 * s))[..., None]         # beta2 + beta3
+    e_tau = np.einsum("gjd,gkd->gkj", columns, tau)
+    e_r = np.einsum("gjd,gkd->gkj", columns, R)
+    r_tau = np.einsum("gkd,gkd->gk", tau, R)[..., None]
+    wb = weights[..., None] * basis
+    A = dots * np.einsum("gki,gkj->gij", wb, basis) \
+        - np.einsum("gki,gkj->gij", wb * e_tau, basis * e_tau)
+    r = np.einsum("gki,gki->gi", wb, e_r - e_tau * r_tau)
+    return _solve_speeds(A[:, 0, 0], A[:, 0, 1], A[:, 1, 1], r[:, 0], r[:, 1])
 
 
 def _solve_speeds(A11, A12, A22, r1, r2):
