@@ -6,12 +6,16 @@ Alg. 6.1, batched over every open piece at once:
     speeds chosen by ``hermite.fit_pieces``, or the source's speed),
 (2) the distance δ between cubic and source, raised to the source's order symbolically
     and bounded globally (``distance``); the cubic is compared at a reparametrised
-    parameter phi(v) fitted to its foot points, which leaves the bound valid both ways
-    (phi is onto [0, 1]) and brings it within a few per cent of the true distance
+    parameter phi(v), one polynomial per source piece it overlaps, fitted to its foot
+    points (``hermite.pair_approximants``), which leaves the bound valid both ways (phi
+    maps [0, 1] onto [0, 1]) and brings it within a few per cent of the true distance
     instead of adding the tangential drift of the two parametrisations,
 (3) pieces whose proven bound exceeds the tolerance are subdivided at the parameter of
     their largest error (kept 2 % of the piece away from its ends), where the new ends
-    interpolate the source, so the error there is zero.
+    interpolate the source, so the error there is zero;
+then (beyond the thesis) each chain is re-covered with fewer cubics where that is
+proven too (``_fewer_pieces``: rebalanced breaks and neighbour merges, batched), since
+halving alone cannot land on, say, 5 pieces.
 Pieces never cross a corner of the source (a knot where the tangent direction jumps):
 corners stay corners, and everywhere else neighbouring cubics share the source's tangent
 direction (G¹, C¹ under ``result.knots``).
@@ -28,6 +32,7 @@ SPEEDS = ("optimal", "source")
 # Work limits: Alg. 6.1 rounds, and cubics in the answer.
 _MAX_ROUNDS = 200
 _MAX_PIECES = 200_000
+_REDUCE_PASSES = 2   # batched attempts at fewer pieces after the subdivision
 _TIGHTNESS = 0.1    # proven bound² within (1 + this) of the largest error² found
 
 
@@ -161,9 +166,12 @@ def _approximate(source, tol, speeds, start, reparametrize=True):
         raise ValueError(f"tol {tol:.3g} not reached after {_MAX_ROUNDS} subdivision rounds")
     order = np.argsort(np.concatenate([d[0] for d in done]), kind="stable")
     fit = [np.concatenate([d[i] for d in done])[order] for i in range(6)]
-    if not source.soft_breaks:
-        fit = _fewer_pieces(source, fit, attempt, limit)
-        fit = _merge_neighbours(source, fit, attempt, limit)
+    if not source.soft_breaks and len(fit[0]) > 1:
+        for _ in range(_REDUCE_PASSES):  # a second pass merges what the first rebalanced
+            before = len(fit[0])
+            fit = _fewer_pieces(source, fit, attempt, limit)
+            if len(fit[0]) == before:
+                break
     return _assemble(source, fit, allowance, tol)
 
 
@@ -172,90 +180,98 @@ def _chain_of(source, t0):
     return np.clip(np.searchsorted(chains[:, 0], t0, side="right") - 1, 0, len(chains) - 1)
 
 
-def _merge_neighbours(source, fit, attempt, limit):
-    """Neighbouring cubics of a chain replaced by one where that one is proven within
-    tol: the pairs (0, 1), (2, 3), ... of the ordered pieces in one batch, then the
-    pairs (1, 2), (3, 4), ... among what is left (where very unequal errors make the
-    rebalancing of ``_fewer_pieces`` miss: a short span with a tiny error next to one
-    near tol)."""
-    for parity in (0, 1):
-        t0, t1 = fit[0], fit[1]
-        if len(t0) < 2:
-            break
-        chain = _chain_of(source, t0)
-        left = np.arange(parity, len(t0) - 1, 2)
-        left = left[chain[left] == chain[left + 1]]
-        if left.size == 0:
-            continue
-        new, _ = attempt(t0[left], t1[left + 1])
-        ok = new[4] <= limit
-        if not np.any(ok):
-            continue
-        gone = np.zeros(len(t0), dtype=bool)
-        gone[left[ok]] = gone[left[ok] + 1] = True
-        fit = [np.concatenate([old[~gone], part[ok]]) for old, part in zip(fit, new)]
-        order = np.argsort(fit[0], kind="stable")
-        fit = [part[order] for part in fit]
-    return fit
+def _rebalanced(chain, count, share, edges, chains_tried):
+    """Breaks of each tried chain at equal shares of its error budget: (t0, t1, owner)."""
+    cum = np.concatenate([[0.0], np.cumsum(share)])
+    first = np.searchsorted(chain, np.arange(len(count)))
+    starts, ends, owner = [], [], []
+    for c, pieces in chains_tried:  # one entry per chain tried (few): breaks vectorised
+        lo, hi = first[c], first[c] + count[c]
+        levels = np.linspace(cum[lo], cum[hi], pieces + 1)
+        cuts = np.interp(levels, cum[lo:hi + 1], edges[lo:hi + 1])
+        cuts[0], cuts[-1] = edges[lo], edges[hi]
+        starts.append(cuts[:-1])
+        ends.append(cuts[1:])
+        owner.append(np.full(pieces, c))
+    return np.concatenate(starts), np.concatenate(ends), np.concatenate(owner)
 
 
 def _fewer_pieces(source, fit, attempt, limit):
-    """Re-cover each chain (a run between corners) with fewer cubics where the errors of
-    Alg. 6.1's pieces say it can be done: the subdivision only halves, so a chain that
-    needs 2.3 spans' worth of pieces ends up with 4 (the unit circle: 8 quarter-of-a-
-    quadrant arcs where 5 fit). The error of a cubic with optimal speeds shrinks like
-    h^6 with its length h (sixth-order contact), so e_i^(1/6) per piece is an additive
-    measure of how much "error budget" a chain uses; m cubics breaking the chain at
-    equal shares of it are each predicted near (sum e_i^(1/6) / m)^6. The smallest m
-    predicted below 0.8 tol is tried (batched over the chains), one more where that
-    fails; a chain keeps its old pieces unless all new ones are proven within tol."""
-    t0, t1, _, _, _, best = fit    # the largest error found (upper may stop at tol)
-    chains = source.chains
-    chain = np.clip(np.searchsorted(chains[:, 0], t0, side="right") - 1, 0, len(chains) - 1)
-    count = np.bincount(chain, minlength=len(chains))
+    """Each chain (a run between corners) re-covered with fewer cubics where that is
+    proven within tol, all candidates in one batched attempt:
+    - rebalanced breaks: Alg. 6.1 only halves, so a chain that needs 2.3 spans' worth
+      of pieces ends up with 4 (the unit circle: 8 arcs of 45° where 5 fit). The error
+      of a cubic with optimal speeds shrinks like h^6 with its length h (sixth-order
+      contact), so e_i^(1/6) per piece (e_i the largest error found) is an additive
+      measure of the chain's "error budget"; m cubics breaking the chain at equal shares
+      are each predicted near (sum e_i^(1/6) / m)^6. The smallest m predicted below
+      0.8 tol and m + 1 are tried;
+    - neighbour merges: every pair of neighbouring cubics in a chain as one (where very
+      unequal errors fool the model: a short span with a tiny error next to one near
+      tol); of the pairs proven, the most that do not overlap (every other one of each
+      run of consecutive pairs).
+    Per chain the candidate with the fewest cubics wins; the old pieces stay otherwise."""
+    t0, t1, best = fit[0], fit[1], fit[5]   # best: the largest error found (upper may stop at tol)
+    n_chains = len(source.chains)
+    chain = _chain_of(source, t0)
+    count = np.bincount(chain, minlength=n_chains)
     share = np.maximum(np.sqrt(np.maximum(best, 0.0)), 1e-300) ** (1.0 / 6.0)
-    total = np.bincount(chain, weights=share, minlength=len(chains))
+    total = np.bincount(chain, weights=share, minlength=n_chains)
     m = np.maximum(1, np.ceil(total / (0.8 * np.sqrt(limit)) ** (1.0 / 6.0))).astype(int)
-    # the cumulative share at the piece ends, per chain (piecewise linear in t)
-    cum = np.concatenate([[0.0], np.cumsum(share)])
+    tried = [(c, k) for c in np.flatnonzero(m < count) for k in (m[c], m[c] + 1)
+             if k < count[c]]
     edges = np.concatenate([t0, t1[-1:]])
-    first = np.searchsorted(chain, np.arange(len(chains)))
-    for _ in range(2):
-        trying = np.flatnonzero(m < count)
-        if trying.size == 0:
-            break
-        starts, ends, owner = [], [], []
-        for c in trying:  # one entry per chain (few), the breaks themselves vectorised
-            lo, hi = first[c], first[c] + count[c]
-            levels = np.linspace(cum[lo], cum[hi], m[c] + 1)
-            cuts = np.interp(levels, cum[lo:hi + 1], edges[lo:hi + 1])
-            cuts[0], cuts[-1] = edges[lo], edges[hi]
-            starts.append(cuts[:-1])
-            ends.append(cuts[1:])
-            owner.append(np.full(m[c], c))
-        new, _ = attempt(np.concatenate(starts), np.concatenate(ends))
-        owner = np.concatenate(owner)
-        failed = np.zeros(len(chains), dtype=bool)
-        failed[owner[new[4] > limit]] = True
-        take = ~failed[owner]
-        if np.any(take):
-            keep = ~np.isin(chain, owner[take])
-            fit = [np.concatenate([old[keep], part[take]]) for old, part in zip(fit, new)]
-            order = np.argsort(fit[0], kind="stable")
-            fit = [part[order] for part in fit]
-            chain = np.concatenate([chain[keep], owner[take]])[order]
-            count[owner[take]] = m[owner[take]]
-            # the accepted chains are done; shares and first indices for the rest
-            share = np.concatenate([share[keep], np.zeros(int(take.sum()))])[order]
-            cum = np.concatenate([[0.0], np.cumsum(share)])
-            edges = np.concatenate([fit[0], fit[1][-1:]])
-            first = np.searchsorted(chain, np.arange(len(chains)))
-        done = np.zeros(len(chains), dtype=bool)
-        done[owner[take]] = True
-        m = np.where(done, count, m + failed)
-    return fit
-
-
+    left = np.flatnonzero(chain[:-1] == chain[1:])         # pairs (i, i + 1) in a chain
+    if not tried and left.size == 0:
+        return fit
+    if tried:
+        r0, r1, r_owner = _rebalanced(chain, count, share, edges, tried)
+        r_size = np.concatenate([np.full(k, k) for _, k in tried])
+    else:
+        r0 = r1 = r_owner = r_size = np.zeros(0, dtype=int)
+    new, _ = attempt(np.concatenate([r0, t0[left]]).astype(float),
+                     np.concatenate([r1, t1[left + 1]]).astype(float))
+    ok = new[4] <= limit
+    nr = len(r0)
+    # rebalancing: per (chain, size) candidate, all its pieces proven
+    best_size = count.astype(float)
+    choice = np.full(n_chains, -1)                         # -1 old, 0 merges, k rebalanced
+    if nr:
+        key = r_owner * (count.max() + 2) + r_size
+        keys, inverse = np.unique(key, return_inverse=True)
+        good = np.bincount(inverse, weights=~ok[:nr], minlength=len(keys)) == 0
+        for k_id in np.flatnonzero(good):   # few candidates
+            c, size = divmod(int(keys[k_id]), int(count.max() + 2))
+            if size < best_size[c]:
+                best_size[c], choice[c] = size, size
+    # merges: runs of consecutive proven pairs, every other pair of each run
+    merged = ok[nr:]
+    take = np.zeros(len(left), dtype=bool)
+    if left.size:
+        pos = np.flatnonzero(merged)
+        if pos.size:
+            run_start = np.r_[True, (left[pos][1:] != left[pos][:-1] + 1)
+                              | (chain[left[pos]][1:] != chain[left[pos]][:-1])]
+            run_id = np.cumsum(run_start) - 1
+            first_in_run = np.flatnonzero(run_start)
+            take[pos[(np.arange(pos.size) - first_in_run[run_id]) % 2 == 0]] = True
+    saved = np.bincount(chain[left[take]], minlength=n_chains)
+    merge_better = (count - saved < best_size) & (saved > 0)
+    choice[merge_better] = 0
+    if np.all(choice == -1):
+        return fit
+    # merged chains: the untouched pieces plus the merged pairs
+    merged_pairs = take & (choice[chain[left]] == 0)
+    gone = np.zeros(len(t0), dtype=bool)
+    gone[left[merged_pairs]] = gone[left[merged_pairs] + 1] = True
+    keep_old = (choice[chain] == -1) | ((choice[chain] == 0) & ~gone)
+    rebal = np.zeros(nr, dtype=bool)
+    if nr:
+        rebal = (choice[r_owner] > 0) & (r_size == choice[r_owner])
+    add = np.concatenate([rebal, merged_pairs])
+    fit = [np.concatenate([old[keep_old], part[add]]) for old, part in zip(fit, new)]
+    order = np.argsort(fit[0], kind="stable")
+    return [part[order] for part in fit]
 def _assemble(source, fit, allowance, tol):
     t0, t1, pieces, speeds, upper, _ = fit
     breaks = np.concatenate([t0, t1[-1:]])
