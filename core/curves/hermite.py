@@ -27,7 +27,7 @@ from . import distance
 # curves the range also gives fewer pieces than (0.05, 20).
 SPEED_RANGE = (0.2, 5.0)
 _SAMPLES = np.sin(0.5 * np.pi * np.linspace(-1.0, 1.0, 26)[1:-1]) * 0.5 + 0.5  # Chebyshev-like
-_LAWSON_STEPS = 6
+_LAWSON_STEPS = 4   # tangent-distance steps converge fast; more do not lower the counts
 _FOOT_STEPS = 3     # Newton steps for the foot points when the speeds are fixed
 
 
