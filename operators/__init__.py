@@ -19,7 +19,8 @@ Action modules import helpers, never each other. The helpers, one role each:
 - result writing: ``results`` (the "Freeform" collection, results by source and kind),
   ``analysis_mesh`` (analysis meshes: sampling from ``core.analysis``, ``analysis_write``,
   ``region_meshes``), ``analysis_extras`` (trichotomy regions, slope bands), ``live``
-  (the Live update handler);
+  (the Live update handler), ``bezier_output`` (curves as Bézier curves within a proven
+  tolerance: ``to_bezier`` and the "As Bézier" option of the curve results);
 - rendering: ``rendering`` (Workbench set-up, camera, renders, legends), ``demo_scene``
   (the demo run's state and collections);
 - running: ``cli`` (subcommands), ``progress`` (progress reports).

@@ -30,6 +30,7 @@ from ..ui import legend
 from . import analysis_mesh as am
 from . import cli, convert, live
 from .analysis_extras import set_extras_properties, write_extras
+from .bezier_output import BezierOutput, write_results_as_bezier
 from .demo_scene import fresh_collection, hide_in_viewport
 from .progress import Progress
 from .rendering import legend_after, render_png
@@ -154,7 +155,7 @@ _SHARED = ("property", "resolution_mode", "resolution", "range_mode", "range_min
            "range_max", "up_axis", "slope_angles", "regions")
 
 
-class FREEFORM_OT_analyze(bpy.types.Operator):
+class FREEFORM_OT_analyze(BezierOutput, bpy.types.Operator):
     """Colour the selected NURBS surfaces by an exact surface property (curvature,
     steepness, speed, twist, developability) on analysis meshes"""
     bl_idname = "freeform.analyze"
@@ -196,6 +197,11 @@ class FREEFORM_OT_analyze(bpy.types.Operator):
         if context.screen is not None:
             am.show_attribute_colors([w.screen for w in context.window_manager.windows])
         self.report({'INFO'}, run.message())
+        # parabolic lines and slope bands (the curve results among what was made)
+        bezier = write_results_as_bezier(
+            self, [ob for r in run.results for ob in r.made if ob.type == 'CURVE'])
+        if bezier:
+            self.report({'INFO'}, bezier)
         return {'FINISHED'}
 
 

@@ -18,6 +18,7 @@ from ..core.offset import OffsetError, distance_function, offset_self_intersecti
 from ..core.offset import offset as core_offset
 from . import cli, convert, results
 from .demo_scene import SAMPLES_COLLECTION
+from .bezier_output import BezierOutput, write_results_as_bezier
 from .progress import Progress
 
 RAMPS = (
@@ -133,7 +134,7 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
     return summaries, warnings
 
 
-class FREEFORM_OT_offset(bpy.types.Operator):
+class FREEFORM_OT_offset(BezierOutput, bpy.types.Operator):
     """Offset the selected NURBS surfaces and planar curves with a guaranteed error bound"""
     bl_idname = "freeform.offset"
     bl_label = "Offset"
@@ -178,6 +179,11 @@ class FREEFORM_OT_offset(bpy.types.Operator):
         for s in summaries:
             self.report({'INFO'}, f"{s['result']}: bound {s['bound']:.3g} ≤ tolerance "
                                   f"{self.tolerance:.3g}, {s['control_points']} control points")
+        curves = [bpy.data.objects.get(name) for s in summaries
+                  for name in (s["result"], s["folds"]) if name]
+        bezier = write_results_as_bezier(self, curves)  # curve offsets and folds only
+        if bezier:
+            self.report({'INFO'}, bezier)
         return {'FINISHED'}
 
 

@@ -19,6 +19,7 @@ from ..core.analysis import fundamental_forms
 from ..core.spline import Spline
 from . import analysis_mesh as am
 from . import selection, settings
+from .bezier_output import BezierOutput, write_results_as_bezier
 from .progress import Progress
 
 KIND = "silhouette"
@@ -92,7 +93,7 @@ def silhouette(scene, source_name, splines, direction=None, eye=None, progress=N
     return ob
 
 
-class FREEFORM_OT_silhouette(bpy.types.Operator):
+class FREEFORM_OT_silhouette(BezierOutput, bpy.types.Operator):
     """Silhouette curves of the selected NURBS surfaces for the view direction or an
     axis: the exact zero set of the normal's component along it (thesis 6.3)"""
     bl_idname = "freeform.silhouette"
@@ -106,9 +107,9 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
         + settings.AXIS_ITEMS)
 
     def invoke(self, context, event):
-        settings = settings.scene_settings(context)
-        if settings is not None and not self.properties.is_property_set("direction"):
-            self.direction = settings.silhouette_axis
+        scene_settings = settings.scene_settings(context)  # (the module name stays usable)
+        if scene_settings is not None and not self.properties.is_property_set("direction"):
+            self.direction = scene_settings.silhouette_axis
         return self.execute(context)
 
     def execute(self, context):
@@ -131,6 +132,9 @@ class FREEFORM_OT_silhouette(bpy.types.Operator):
             self.report({'WARNING'}, warning)
         count = sum(len(ob.data.splines) for ob in made)
         self.report({'INFO'}, f"Silhouette: {count} curve(s) on {len(made)} object(s)")
+        bezier = write_results_as_bezier(self, made)
+        if bezier:
+            self.report({'INFO'}, bezier)
         return {'FINISHED'}
 
 

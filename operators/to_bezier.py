@@ -5,27 +5,18 @@ Reads every spline of the selected curve objects (NURBS of any order, rational o
 and curve results such as offsets) in world space, approximates each by C¹ piecewise
 cubics whose distance to it, both ways, is proven ≤ the tolerance, and writes
 "<source> bezier" into the "Freeform" collection: one Bézier spline per source spline,
-handles ALIGNED where the source is tangent-continuous, FREE at its corners. The info
-line reports the bound and the piece count. The source objects are never modified.
+handles ALIGNED where the source is tangent-continuous, FREE at its corners (POLY
+splines, e.g. contour results, are fitted as polylines). The info line reports the bound
+and the piece count. The source objects are never modified. The conversion itself is
+``operators.bezier_output``, shared with the "As Bézier" option of the curve results.
 """
 from pathlib import Path
 
-import numpy as np
-
 import bpy
 
-from ..core.curves import cubic_approximation
 from . import cli, convert, results
+from .bezier_output import KIND, BezierFailure, approximate_spline, bezier_curve_object
 from .progress import Progress
-
-KIND = "bezier"
-# Bézier points per written spline; Blender stores them in one int-indexed array, and
-# beyond this the curve is unusable interactively anyway.
-MAX_POINTS = 1 << 20
-
-
-class BezierFailure(ValueError):
-    """A spline could not be approximated; the message names the object and spline."""
 
 
 def approximate_objects(context, objects, tolerance):
@@ -42,57 +33,10 @@ def approximate_objects(context, objects, tolerance):
             fits = []
             for index, spline in enumerate(splines):
                 label = f"{obj.name}, spline {index}"
-                try:
-                    fit = cubic_approximation(spline, tolerance)
-                except ValueError as error:
-                    raise BezierFailure(f"{label}: {error}") from None
-                if len(fit) + 1 > MAX_POINTS:
-                    raise BezierFailure(f"{label}: {len(fit) + 1} Bézier points exceed the "
-                                        f"{MAX_POINTS} a Blender curve spline takes; "
-                                        "raise the tolerance")
-                fits.append(fit)
+                fits.append(approximate_spline(spline, tolerance, label))
                 progress.step(label)
             planned.append((obj, fits))
     return planned, warnings
-
-
-def bezier_curve_object(name, fits, source=None, kind=KIND):
-    """A 3-D 'CURVE' object with one Bézier spline per ``CubicApproximation`` (2-D pieces
-    padded with z = 0): point i at the start of piece i, its right handle the piece's
-    second control point, the next point's left handle the third. Placed as
-    ``convert.curve_object_from_splines`` places its results."""
-    data = bpy.data.curves.new(name, 'CURVE')
-    data.dimensions = '3D'
-    for fit in fits:
-        pieces = np.asarray(fit)
-        if pieces.shape[2] < 3:
-            pieces = np.concatenate([pieces, np.zeros(pieces.shape[:2] + (3 - pieces.shape[2],))],
-                                    axis=2)
-        n = len(pieces)
-        co = np.concatenate([pieces[:, 0], pieces[-1:, 3]])
-        left = np.concatenate([pieces[:1, 0], pieces[:, 2]])
-        right = np.concatenate([pieces[:, 1], pieces[-1:, 3]])
-        sp = data.splines.new('BEZIER')
-        sp.bezier_points.add(n)
-        for attr, values in (("co", co), ("handle_left", left), ("handle_right", right)):
-            sp.bezier_points.foreach_set(attr, values[:, :3].astype(np.float32).ravel())
-        smooth = np.concatenate([[False], ~fit.corners, [False]])
-        types = np.where(smooth, "ALIGNED", "FREE")
-        for point, kind_name in zip(sp.bezier_points, types):  # one enum per point
-            point.handle_left_type = kind_name
-            point.handle_right_type = kind_name
-        # writing the types may have nudged handles; put the exact ones back
-        for attr, values in (("co", co), ("handle_left", left), ("handle_right", right)):
-            sp.bezier_points.foreach_set(attr, values[:, :3].astype(np.float32).ravel())
-    ob = bpy.data.objects.new(name, data)
-    scene = bpy.context.scene
-    if source is not None:
-        results.result_collection(scene).objects.link(ob)
-        results.replace_result(scene, source if isinstance(source, str) else source.name,
-                               kind, ob)
-    else:
-        scene.collection.objects.link(ob)
-    return ob
 
 
 def convert_objects(context, objects, tolerance):
@@ -100,7 +44,7 @@ def convert_objects(context, objects, tolerance):
     planned, warnings = approximate_objects(context, objects, tolerance)
     summaries = []
     for obj, fits in planned:  # only now write: a failure above leaves the scene as it was
-        result = bezier_curve_object(f"{obj.name} bezier", fits, source=obj)
+        result = bezier_curve_object(f"{obj.name} bezier", fits, source=obj, kind=KIND)
         bound = max(f.bound for f in fits)
         pieces = sum(len(f) for f in fits)
         result["freeform_bound"] = float(bound)

@@ -1,0 +1,126 @@
+"""The "As Bézier" output option (operators/bezier_output.py) on real results: a curve
+offset and a silhouette rewritten in place as Bézier splines whose points lie within the
+reported Bézier bound of the result they replace (the NURBS offset, the contour
+polyline), the bound ≤ the Bézier tolerance; without the option the results stay as
+they were."""
+import numpy as np
+
+import bpy
+
+from nurbs_factory import curve_object, surface_object
+
+
+def _select_only(ob):
+    for other in bpy.context.view_layer.objects:
+        other.select_set(False)
+    ob.select_set(True)
+    bpy.context.view_layer.objects.active = ob
+
+
+def _planar_curve_spec():
+    t = np.linspace(0, 1, 8)
+    ctrl = np.stack([t, 0.15 * np.sin(5 * t), np.zeros_like(t), np.ones_like(t)], axis=-1)
+    return {"type": "NURBS", "ctrl": ctrl, "order": 4, "endpoint": True, "bezier": False,
+            "cyclic": False, "resolution": 16}
+
+
+def _bump_spec():
+    """z = 1 − x² − y² on [-1, 1]² as a biquadratic Bézier patch (exact)."""
+    t = np.array([-1.0, 0.0, 1.0])
+    sq = np.array([1.0, -1.0, 1.0])            # Bernstein coefficients of x² on [-1, 1]
+    X, Y = np.meshgrid(t, t, indexing="ij")
+    Z = 1.0 - sq[:, None] - sq[None, :]
+    ctrl = np.stack([X, Y, Z, np.ones_like(X)], axis=-1)
+    return {"ctrl": ctrl, "order": (3, 3), "endpoint": (True, True), "bezier": (False, False),
+            "cyclic": (False, False), "resolution": (4, 4)}
+
+
+def _bezier_samples(ob, count=200):
+    v = np.linspace(0, 1, count)
+    b = np.stack([(1 - v) ** 3, 3 * v * (1 - v) ** 2, 3 * v ** 2 * (1 - v), v ** 3], 1)
+    out = []
+    for sp in ob.data.splines:
+        assert sp.type == 'BEZIER'
+        n = len(sp.bezier_points)
+        co, hl, hr = (np.zeros(3 * n) for _ in range(3))
+        sp.bezier_points.foreach_get("co", co)
+        sp.bezier_points.foreach_get("handle_left", hl)
+        sp.bezier_points.foreach_get("handle_right", hr)
+        co, hl, hr = co.reshape(-1, 3), hl.reshape(-1, 3), hr.reshape(-1, 3)
+        ctrl = np.stack([co[:-1], hr[:-1], hl[1:], co[1:]], axis=1)
+        out.append(np.einsum("mk,nkd->nmd", b, ctrl).reshape(-1, 3))
+    return np.concatenate(out)
+
+
+def _exact_samples(ob, count=20000):
+    from freeform.operators import convert
+
+    pts = []
+    for spline in convert.splines_from_object(ob, world=True):
+        lo, hi = spline.domain[0]
+        p = spline(np.linspace(lo, hi, count))
+        pts.append(np.concatenate([p, np.zeros((len(p), 3 - p.shape[1]))], 1)
+                   if p.shape[1] < 3 else p)
+    return np.concatenate(pts)
+
+
+def _nearest(a, b):
+    """Distance of each point of ``a`` to the polyline through the dense sample ``b``
+    (the two segments at its nearest vertex; off by at most the chordal error)."""
+    idx = np.empty(len(a), dtype=int)
+    for s in range(0, len(a), 500):
+        idx[s:s + 500] = ((a[s:s + 500, None] - b[None]) ** 2).sum(-1).argmin(1)
+    best = np.full(len(a), np.inf)
+    for j in (idx - 1, idx):
+        j = np.clip(j, 0, len(b) - 2)
+        p, q = b[j], b[j + 1]
+        t = np.clip(((a - p) * (q - p)).sum(1) / np.maximum(((q - p) ** 2).sum(1), 1e-300), 0, 1)
+        best = np.minimum(best, np.linalg.norm(a - (p + t[:, None] * (q - p)), axis=1))
+    return best
+
+
+def test_curve_offset_as_bezier_within_its_bound(freeform):
+    src = curve_object("Wave", [_planar_curve_spec()])
+    _select_only(src)
+    assert bpy.ops.freeform.offset(distance=0.05, tolerance=1e-5) == {'FINISHED'}
+    exact = bpy.data.objects["Wave offset"]
+    assert all(sp.type == 'NURBS' for sp in exact.data.splines)   # option off: unchanged
+    exact_pts = _exact_samples(exact)
+    _select_only(src)
+    assert bpy.ops.freeform.offset(distance=0.05, tolerance=1e-5, as_bezier=True,
+                                   bezier_tolerance=1e-3) == {'FINISHED'}
+    result = bpy.data.objects["Wave offset"]
+    bound = result["freeform_bezier_bound"]
+    # the offset is a cubic NURBS here: its Bézier pieces come back exactly
+    assert 0 <= bound <= 1e-3 and result["freeform_bezier_pieces"] >= 1
+    assert result["freeform_bound"] <= 1e-5
+    # 1e-6: float32 storage of the handles
+    assert _nearest(_bezier_samples(result), exact_pts).max() <= bound + 1e-6
+    assert _nearest(exact_pts[::40], _bezier_samples(result, 2000)).max() <= bound + 1e-6
+
+
+def _poly_points(ob):
+    (sp,) = ob.data.splines
+    co = np.empty(len(sp.points) * 4, dtype=np.float32)
+    sp.points.foreach_get("co", co)
+    return co.reshape(-1, 4)[:, :3].astype(float)
+
+
+def test_silhouette_as_bezier_follows_the_polyline(freeform):
+    bump = surface_object("Bump", [_bump_spec()])
+    _select_only(bump)
+    assert bpy.ops.freeform.silhouette(direction='X') == {'FINISHED'}
+    poly = _poly_points(bpy.data.objects["Bump silhouette"])   # option off: a polyline
+    assert np.abs(poly[:, 0]).max() < 1e-6                      # the parabola x = 0
+    _select_only(bump)
+    assert bpy.ops.freeform.silhouette(direction='X', as_bezier=True,
+                                       bezier_tolerance=1e-3) == {'FINISHED'}
+    sil = bpy.data.objects["Bump silhouette"]
+    bound = sil["freeform_bezier_bound"]
+    assert 0 < bound <= 1e-3
+    pts = _bezier_samples(sil)
+    # within the bound of the polyline both ways (1e-6: float32 storage)
+    assert _nearest(pts, poly).max() <= bound + 1e-6
+    assert _nearest(poly, _bezier_samples(sil, 2000)).max() <= bound + 1e-6
+    assert np.abs(pts[:, 0]).max() <= bound + 1e-6
+    assert np.ptp(pts[:, 1]) > 1.9                      # the whole parabola, end to end
