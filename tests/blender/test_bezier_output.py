@@ -124,3 +124,29 @@ def test_silhouette_as_bezier_follows_the_polyline(freeform):
     assert _nearest(poly, _bezier_samples(sil, 2000)).max() <= bound + 1e-6
     assert np.abs(pts[:, 0]).max() <= bound + 1e-6
     assert np.ptp(pts[:, 1]) > 1.9                      # the whole parabola, end to end
+
+
+def test_slope_bands_as_bezier(freeform):
+    bump = surface_object("Bump", [_bump_spec()])
+    _select_only(bump)
+    assert bpy.ops.freeform.analyze(property='STEEPNESS', slope_angles="45") == {'FINISHED'}
+    poly = bpy.data.objects["Bump slope bands"]
+    assert all(sp.type == 'POLY' for sp in poly.data.splines)     # option off: polylines
+    before = np.concatenate([_poly_points_of(sp) for sp in poly.data.splines])
+    _select_only(bump)
+    assert bpy.ops.freeform.analyze(property='STEEPNESS', slope_angles="45", as_bezier=True,
+                                    bezier_tolerance=1e-3) == {'FINISHED'}
+    bands = bpy.data.objects["Bump slope bands"]
+    bound = bands["freeform_bezier_bound"]
+    assert 0 < bound <= 1e-3
+    pts = _bezier_samples(bands)
+    # slope 45° on z = 1 − x² − y²: the circle x² + y² = 1/4 (inside the patch)
+    radius = np.hypot(pts[:, 0], pts[:, 1])
+    assert np.abs(radius - 0.5).max() <= bound + np.abs(np.hypot(before[:, 0], before[:, 1])
+                                                        - 0.5).max() + 1e-6
+
+
+def _poly_points_of(sp):
+    co = np.empty(len(sp.points) * 4, dtype=np.float32)
+    sp.points.foreach_get("co", co)
+    return co.reshape(-1, 4)[:, :3].astype(float)
