@@ -11,7 +11,7 @@ C = N / w (common denominator; w = 1 for a polynomial curve)
 
 is a rational scalar Bézier function with positive denominator coefficients, so on every
 (sub)piece it lies below its largest coefficient ratio (the convex hull of sec. 2.2).
-``proven_max`` runs the branch and bound of ``core.solve.extrema`` over all pieces of
+``proven_max`` runs the branch-and-bound engine of ``core.solve`` over all pieces of
 all cubics at once (one batch, halving by de Casteljau), until each cubic's bound is
 within a factor of the largest value actually taken, or decides it against a tolerance.
 
@@ -21,6 +21,7 @@ Shapes: "pairs" are (cubic, source piece) overlaps, P rows: scalar Bézier batch
 """
 import numpy as np
 
+from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier
 
 # Branch-and-bound limits: halvings per row, and rows alive at once.
@@ -113,18 +114,23 @@ def _argmax_per_group(values, owner, count):
 
 
 def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
-    """Branch and bound for max F / W per cubic (squared distances).
+    """Branch and bound for max F / W per cubic (squared distances), on the engine of
+    ``core.solve`` (``branch_and_bound`` over a ``BoxBatch`` of the pairs' rows).
 
     Returns (upper, best, at), each (count,): ``upper`` a guaranteed bound of the
     maximum, ``best`` a value taken (at global parameter ``at``). A cubic is finished
     when ``best > limit`` (it fails the tolerance ``limit``; refinement stops there) or
     when ``upper <= max(floor, min((1 + rtol) best, limit))``: tight to ``rtol`` or just
     proven below ``limit``. Rows whose hull lies below that threshold are retired, the
-    others halved (de Casteljau at 1/2, ``core.bezier.halve``)."""
+    others halved (de Casteljau at 1/2)."""
     best = np.full(count, -np.inf)
     at = np.full(count, np.nan)
     retired = np.full(count, -np.inf)  # largest hull among rows dropped so far
-    for depth in range(_MAX_DEPTH + 1):
+
+    def assess(batch, _fresh, depth):
+        F, W = batch.arrays
+        (owner,) = batch.carried
+        lo, hi = batch.box[:, 0, 0], batch.box[:, 0, 1]
         ratio = F if W is None else F / W
         k = ratio.shape[1]
         hull = ratio.max(axis=1)
@@ -137,8 +143,8 @@ def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
         cand = np.stack([ratio[:, 0], ratio[:, -1], value], axis=1)
         which = np.argmax(cand, axis=1)
         taken = cand[np.arange(len(cand)), which]
-        where = box[:, 0] + np.array([0.0, 1.0, 0.0])[which] * (box[:, 1] - box[:, 0])
-        where = np.where(which == 2, box[:, 0] + node * (box[:, 1] - box[:, 0]), where)
+        where = lo + np.array([0.0, 1.0, 0.0])[which] * (hi - lo)
+        where = np.where(which == 2, lo + node * (hi - lo), where)
         row = _argmax_per_group(taken, owner, count)
         has = row >= 0
         better = has & (taken[np.maximum(row, 0)] > best)
@@ -149,21 +155,14 @@ def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
         alive = ~failed[owner] & (hull > threshold[owner])
         done_rows = ~alive
         if np.any(done_rows):
-            retired = np.maximum(retired, _group_max(hull[done_rows], owner[done_rows], count))
+            retired[:] = np.maximum(retired, _group_max(hull[done_rows], owner[done_rows],
+                                                        count))
         if not np.any(alive):
-            break
+            return None
         if depth == _MAX_DEPTH or 2 * int(alive.sum()) > _MAX_ROWS:
-            retired = np.maximum(retired, _group_max(hull[alive], owner[alive], count))
-            break
-        F, owner, box = F[alive], owner[alive], box[alive]
-        W = None if W is None else W[alive]
-        Fl, Fr = bezier.halve(F)
-        mid = 0.5 * (box[:, 0] + box[:, 1])
-        F = np.concatenate([Fl, Fr])
-        if W is not None:
-            Wl, Wr = bezier.halve(W)
-            W = np.concatenate([Wl, Wr])
-        box = np.concatenate([np.stack([box[:, 0], mid], 1), np.stack([mid, box[:, 1]], 1)])
-        owner = np.concatenate([owner, owner])
-    upper = np.maximum(retired, best)
-    return upper, best, at
+            retired[:] = np.maximum(retired, _group_max(hull[alive], owner[alive], count))
+            return None
+        return alive, None
+
+    branch_and_bound(BoxBatch([F, W], box[:, None, :], [owner]), assess)
+    return np.maximum(retired, best), best, at
