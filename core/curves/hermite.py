@@ -46,12 +46,6 @@ def cubics(p0, tan0, p3, tan1, speeds):
     return np.stack([p0, p0 + a * tan0 / 3.0, p3 - b * tan1 / 3.0, p3], axis=1)
 
 
-def _cubic_basis(s):
-    """The four cubic Bernstein polynomials at s (any shape), explicitly."""
-    u = 1.0 - s
-    return u * u * u, 3.0 * s * u * u, 3.0 * s * s * u, s * s * s
-
-
 def _power_form(ctrl):
     """Power-basis coefficients (4, G, 1, dim) of cubics ctrl (G, 4, dim): B(s) =
     c0 + c1 s + c2 s² + c3 s³ (cheap to evaluate with two derivatives by Horner)."""

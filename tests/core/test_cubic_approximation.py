@@ -330,6 +330,7 @@ def test_unit_circle_at_1e_4():
     circle = nurbs_circle()
     result = cubic_approximation(circle, 1e-4)
     assert len(result) >= 5          # a 72° arc is the widest one cubic holds to 1e-4
+    assert len(result) <= 6          # reached: 5 (piecewise phi across the double knots)
     print(f"unit circle, tol 1e-4: {len(result)} cubics, bound {result.bound:.3g}")
     v = np.linspace(0, 1, 2001)
     b = np.stack([(1 - v) ** 3, 3 * v * (1 - v) ** 2, 3 * v ** 2 * (1 - v), v ** 3], 1)
