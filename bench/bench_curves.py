@@ -3,7 +3,7 @@ order-8 planar curve (16 control points P_k = (k/15, 0.5 + 0.3 sin(4 pi k / 15))
 clamped uniform knots), against the author's C library on this machine: 29 cubics at
 tol 1e-4 and 17 at 1e-3 in 0.13 ms (span by span; 82 for its whole-curve variant).
 Also the unit circle (9-point rational quadratic) at 1e-4 (at least 5 cubics needed)."""
-import time
+import os
 
 import _common  # noqa: F401  (sys.path)
 import numpy as np
@@ -12,18 +12,6 @@ from core import Spline
 from core.curves import cubic_approximation
 
 PEER = {1e-4: 29, 1e-3: 17}
-
-
-def cpu_median_ms(fn, repeat):
-    """Median CPU time of ``fn()`` in ms (the machine is shared: wall time there mostly
-    measures the other processes; CPU time is the quiet-machine figure)."""
-    times = []
-    for _ in range(repeat):
-        t = time.process_time()
-        for _ in range(5):
-            fn()
-        times.append((time.process_time() - t) / 5)
-    return 1e3 * float(np.median(times))
 
 
 def issue_curve():
@@ -51,20 +39,22 @@ VARIANTS = [
     ("source speeds, plain parametric proof (thesis)", dict(speeds="source",
                                                             reparametrize=False)),
     ("optimal speeds, whole-curve start", dict(speeds="optimal", start="chains")),
+    ("optimal speeds, subdivision only (fewer_pieces=False)", dict(fewer_pieces=False)),
 ]
 
 
 def main():
     curve = issue_curve()
-    print("order-8 planar curve, 16 control points")
+    # the machine is shared: wall medians mean little above a load of about 1
+    print(f"order-8 planar curve, 16 control points (load average "
+          f"{os.getloadavg()[0]:.1f})")
     for label, kw in VARIANTS:
         for tol in (1e-4, 1e-3):
             fit = cubic_approximation(curve, tol, **kw)
-            ms = _common.median_ms(lambda: cubic_approximation(curve, tol, **kw), 9)
-            cpu = cpu_median_ms(lambda: cubic_approximation(curve, tol, **kw), 5)
-            print(f"  {label:48s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
-                  f"{PEER[tol]}), bound {fit.bound:.3g}, median {ms:7.2f} ms wall, "
-                  f"{cpu:6.2f} ms CPU (C library 0.13 ms, target < 1 ms)")
+            ms = _common.median_ms(lambda: cubic_approximation(curve, tol, **kw), 15)
+            print(f"  {label:54s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
+                  f"{PEER[tol]}), bound {fit.bound:.3g}, median {ms:7.2f} ms "
+                  f"(C library 0.13 ms, target < 1 ms)")
     for label, kw in VARIANTS[:4]:
         fit = cubic_approximation(circle(), 1e-4, **kw)
         print(f"unit circle tol 1e-4, {label}: {len(fit)} cubics (minimum 5), "

@@ -32,11 +32,14 @@ SPEEDS = ("optimal", "source")
 # Work limits: Alg. 6.1 rounds, and cubics in the answer.
 _MAX_ROUNDS = 200
 _MAX_PIECES = 200_000
-_REDUCE_PASSES = 2   # batched attempts at fewer pieces after the subdivision
+# batched attempts at fewer pieces after the subdivision (a second one lowers the random
+# test curves' total by a few per cent, within the counts' noise, for +20 % time)
+_REDUCE_PASSES = 1
 _TIGHTNESS = 0.1    # proven bound² within (1 + this) of the largest error² found
 
 
-def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametrize=True):
+def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametrize=True,
+                        fewer_pieces=True):
     """C¹ piecewise cubic Bézier approximation of ``curve`` (a one-parameter
     ``core.Spline``, any order, rational or not, any dimension, any knots) within the
     distance ``tol`` (Alg. 6.1): a ``CubicApproximation`` whose ``bound`` ≤ tol is the
@@ -44,7 +47,11 @@ def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametri
     (its own Bézier pieces, degree-raised). ``speeds``: "optimal" (default) or "source"
     (the thesis' choice, a = b = 1). ``start``: "spans" starts from the source's Bézier
     pieces, "chains" from whole runs between corners. ``reparametrize=False`` proves the
-    bound on the plain parametric distance ‖C(t) − B(v)‖ (the thesis' δ)."""
+    bound on the plain parametric distance ‖C(t) − B(v)‖ (the thesis' δ).
+    ``fewer_pieces=False`` stops after the subdivision (about 2.5x faster, up to twice
+    the cubics: the unit circle at 1e-4 takes 8 instead of 5)."""
+    if fewer_pieces not in (True, False):
+        raise ValueError(f"fewer_pieces must be True or False, got {fewer_pieces!r}")
     tol = check_tolerance(tol)
     if speeds not in SPEEDS:
         raise ValueError(f"speeds must be one of {SPEEDS}, got {speeds!r}")
@@ -53,7 +60,7 @@ def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametri
     source = from_spline(curve)
     if not source.rational and source.order <= 4:
         return _exact(source, tol)
-    return _approximate(source, tol, speeds, start, reparametrize)
+    return _approximate(source, tol, speeds, start, reparametrize, fewer_pieces)
 
 
 def fit_cubics(points, tol, speeds="optimal"):
@@ -122,7 +129,7 @@ def _split_points(source, t0, t1, at):
     return at
 
 
-def _approximate(source, tol, speeds, start, reparametrize=True):
+def _approximate(source, tol, speeds, start, reparametrize=True, fewer_pieces=True):
     allowance = _allowance(source)
     if tol <= 4.0 * allowance:
         raise ValueError(f"tol {tol:.3g} is below what double precision can prove for a "
@@ -166,8 +173,8 @@ def _approximate(source, tol, speeds, start, reparametrize=True):
         raise ValueError(f"tol {tol:.3g} not reached after {_MAX_ROUNDS} subdivision rounds")
     order = np.argsort(np.concatenate([d[0] for d in done]), kind="stable")
     fit = [np.concatenate([d[i] for d in done])[order] for i in range(6)]
-    if not source.soft_breaks and len(fit[0]) > 1:
-        for _ in range(_REDUCE_PASSES):  # a second pass merges what the first rebalanced
+    if fewer_pieces and not source.soft_breaks and len(fit[0]) > 1:
+        for _ in range(_REDUCE_PASSES):
             before = len(fit[0])
             fit = _fewer_pieces(source, fit, attempt, limit)
             if len(fit[0]) == before:
