@@ -3,6 +3,8 @@ order-8 planar curve (16 control points P_k = (k/15, 0.5 + 0.3 sin(4 pi k / 15))
 clamped uniform knots), against the author's C library on this machine: 29 cubics at
 tol 1e-4 and 17 at 1e-3 in 0.13 ms (span by span; 82 for its whole-curve variant).
 Also the unit circle (9-point rational quadratic) at 1e-4 (at least 5 cubics needed)."""
+import os
+
 import _common  # noqa: F401  (sys.path)
 import numpy as np
 
@@ -37,17 +39,20 @@ VARIANTS = [
     ("source speeds, plain parametric proof (thesis)", dict(speeds="source",
                                                             reparametrize=False)),
     ("optimal speeds, whole-curve start", dict(speeds="optimal", start="chains")),
+    ("optimal speeds, subdivision only (fewer_pieces=False)", dict(fewer_pieces=False)),
 ]
 
 
 def main():
     curve = issue_curve()
-    print("order-8 planar curve, 16 control points")
+    # the machine is shared: wall medians mean little above a load of about 1
+    print(f"order-8 planar curve, 16 control points (load average "
+          f"{os.getloadavg()[0]:.1f})")
     for label, kw in VARIANTS:
         for tol in (1e-4, 1e-3):
             fit = cubic_approximation(curve, tol, **kw)
-            ms = _common.median_ms(lambda: cubic_approximation(curve, tol, **kw), 9)
-            print(f"  {label:48s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
+            ms = _common.median_ms(lambda: cubic_approximation(curve, tol, **kw), 15)
+            print(f"  {label:54s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
                   f"{PEER[tol]}), bound {fit.bound:.3g}, median {ms:7.2f} ms "
                   f"(C library 0.13 ms, target < 1 ms)")
     for label, kw in VARIANTS[:4]:
