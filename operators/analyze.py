@@ -314,11 +314,7 @@ def _analyze_command(args):
         context = bpy.context
         scene = context.scene
         if args.objects:
-            missing = [n for n in args.objects if n not in bpy.data.objects]
-            if missing:
-                raise cli.CommandError(f"{path or 'scene'}: no object named "
-                                       + ", ".join(map(repr, missing)))
-            objects = [bpy.data.objects[n] for n in args.objects]
+            objects = cli.named_objects(args.objects, path or 'scene')
         else:
             objects = [ob for ob in scene.objects if ob.type == 'SURFACE']
         stem = (Path(path).stem if path is not None

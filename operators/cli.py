@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import bpy
+
 PROG = "blender --command freeform"
 
 EXIT_OK = 0
@@ -56,6 +58,16 @@ def blend_files(items):
     if not files:
         raise CommandError("no .blend files in " + ", ".join(map(repr, items)))
     return files
+
+
+def named_objects(names, where=None):
+    """The objects called ``names`` (a subcommand's ``--objects``), in that order; a
+    CommandError naming every missing one (prefixed by ``where``, e.g. the file)."""
+    missing = [n for n in names if n not in bpy.data.objects]
+    if missing:
+        prefix = f"{where}: " if where else ""
+        raise CommandError(f"{prefix}no object named {', '.join(map(repr, missing))}")
+    return [bpy.data.objects[n] for n in names]
 
 
 class _UsageError(Exception):

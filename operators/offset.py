@@ -260,10 +260,7 @@ def _command(args):
                                f"{args.tolerance}")
     scene = bpy.context.scene
     if args.objects:
-        missing = [n for n in args.objects if n not in bpy.data.objects]
-        if missing:
-            raise cli.CommandError(f"no object named {', '.join(map(repr, missing))}")
-        objects = [bpy.data.objects[n] for n in args.objects]
+        objects = cli.named_objects(args.objects)
     else:
         freeform = results.result_collection(scene)
         objects = [o for o in scene.objects if o.type in {'SURFACE', 'CURVE'}

@@ -106,10 +106,7 @@ def _arguments(parser):
 def _objects(names, where):
     scene = bpy.context.scene
     if names:
-        missing = [n for n in names if n not in bpy.data.objects]
-        if missing:
-            raise cli.CommandError(f"{where}: no object named {', '.join(map(repr, missing))}")
-        return [bpy.data.objects[n] for n in names]
+        return cli.named_objects(names, where)
     freeform = results.result_collection(scene)
     return [o for o in scene.objects if o.type == 'CURVE' and o.name not in freeform.objects]
 

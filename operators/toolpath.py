@@ -232,11 +232,7 @@ def _arguments(parser):
 
 def _cli_objects(scene, names, where):
     if names:
-        missing = [n for n in names if n not in bpy.data.objects]
-        if missing:
-            raise cli.CommandError(f"{where}: no object named "
-                                   + ", ".join(map(repr, missing)))
-        return [bpy.data.objects[n] for n in names]
+        return cli.named_objects(names, where)
     return [ob for ob in scene.objects
             if ob.type == 'SURFACE' and ob.get(results.SOURCE_KEY) is None]
 

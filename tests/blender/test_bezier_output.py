@@ -8,13 +8,7 @@ import numpy as np
 import bpy
 
 from nurbs_factory import curve_object, surface_object
-
-
-def _select_only(ob):
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
+from tests.helpers.blender_scene import select_only
 
 
 def _planar_curve_spec():
@@ -81,12 +75,12 @@ def _nearest(a, b):
 
 def test_curve_offset_as_bezier_within_its_bound(freeform):
     src = curve_object("Wave", [_planar_curve_spec()])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.offset(distance=0.05, tolerance=1e-5) == {'FINISHED'}
     exact = bpy.data.objects["Wave offset"]
     assert all(sp.type == 'NURBS' for sp in exact.data.splines)   # option off: unchanged
     exact_pts = _exact_samples(exact)
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.offset(distance=0.05, tolerance=1e-5, as_bezier=True,
                                    bezier_tolerance=1e-3) == {'FINISHED'}
     result = bpy.data.objects["Wave offset"]
@@ -108,11 +102,11 @@ def _poly_points(ob):
 
 def test_silhouette_as_bezier_follows_the_polyline(freeform):
     bump = surface_object("Bump", [_bump_spec()])
-    _select_only(bump)
+    select_only(bump)
     assert bpy.ops.freeform.silhouette(direction='X') == {'FINISHED'}
     poly = _poly_points(bpy.data.objects["Bump silhouette"])   # option off: a polyline
     assert np.abs(poly[:, 0]).max() < 1e-6                      # the parabola x = 0
-    _select_only(bump)
+    select_only(bump)
     assert bpy.ops.freeform.silhouette(direction='X', as_bezier=True,
                                        bezier_tolerance=1e-3) == {'FINISHED'}
     sil = bpy.data.objects["Bump silhouette"]
@@ -128,12 +122,12 @@ def test_silhouette_as_bezier_follows_the_polyline(freeform):
 
 def test_slope_bands_as_bezier(freeform):
     bump = surface_object("Bump", [_bump_spec()])
-    _select_only(bump)
+    select_only(bump)
     assert bpy.ops.freeform.analyze(property='STEEPNESS', slope_angles="45") == {'FINISHED'}
     poly = bpy.data.objects["Bump slope bands"]
     assert all(sp.type == 'POLY' for sp in poly.data.splines)     # option off: polylines
     before = np.concatenate([_poly_points_of(sp) for sp in poly.data.splines])
-    _select_only(bump)
+    select_only(bump)
     assert bpy.ops.freeform.analyze(property='STEEPNESS', slope_angles="45", as_bezier=True,
                                     bezier_tolerance=1e-3) == {'FINISHED'}
     bands = bpy.data.objects["Bump slope bands"]

@@ -6,6 +6,7 @@ import pytest
 import bpy
 
 from nurbs_factory import surface_object, curve_object, tessellate
+from tests.helpers.blender_scene import control_points, select_only
 
 
 def _wavy_spec(nu=6, nv=5, order=4, amplitude=0.08):
@@ -23,20 +24,6 @@ def _planar_curve_spec():
             "cyclic": False, "resolution": 16}
 
 
-def _select_only(ob):
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
-
-
-def _points(ob):
-    sp = ob.data.splines[0]
-    co = np.zeros(len(sp.points) * 4, dtype=np.float32)
-    sp.points.foreach_get("co", co)
-    return co.reshape(-1, 4)
-
-
 def _distance_to_samples(points, samples):
     """Unsigned distance of each point to a dense point sample of the source."""
     d2 = ((points[:, None, :] - samples[None, :, :]) ** 2).sum(axis=-1)
@@ -52,8 +39,8 @@ def test_surface_offset_meets_reported_bound(freeform):
     from freeform.operators import convert
 
     src = surface_object("Wavy", [_wavy_spec()])
-    before = _points(src).copy()
-    _select_only(src)
+    before = control_points(src).copy()
+    select_only(src)
     d, tol = 0.1, 1e-3
     assert bpy.ops.freeform.offset(distance=d, tolerance=tol) == {'FINISHED'}
     (result,) = _result("Wavy")
@@ -62,7 +49,7 @@ def test_surface_offset_meets_reported_bound(freeform):
     bound = result["freeform_bound"]
     assert 0 <= bound <= tol
     assert result["freeform_control_points"] >= 30
-    np.testing.assert_array_equal(_points(src), before)  # source untouched
+    np.testing.assert_array_equal(control_points(src), before)  # source untouched
 
     # every vertex Blender tessellates on the offset lies at d from the source surface
     (source_spline,) = convert.splines_from_object(src)
@@ -83,7 +70,7 @@ def test_variable_distance_ramp_along_u(freeform):
     from freeform.operators import convert
 
     src = surface_object("Ramp", [_wavy_spec(order=3)])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.offset(distance=0.05, distance_end=0.15, ramp='U',
                                    tolerance=1e-3) == {'FINISHED'}
     (result,) = _result("Ramp")
@@ -103,7 +90,7 @@ def test_variable_distance_ramp_along_u(freeform):
 
 def test_planar_curve_offset_is_written_as_curve(freeform):
     src = curve_object("Wave", [_planar_curve_spec()])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.offset(distance=0.05, tolerance=1e-4, method='PERTURB') == {'FINISHED'}
     (result,) = _result("Wave")
     assert result.type == 'CURVE'
@@ -115,7 +102,7 @@ def test_surface_fold_is_reported(freeform):
     # offset of 0.8 passes one principal radius but not the other there, so the offset
     # folds over itself in patches (ν < 0, eq. 3.9) bounded by the ν = 0 contours
     src = surface_object("Waves", [_wavy_spec(nu=10, nv=6, amplitude=0.25)])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.offset(distance=0.8, tolerance=1e-2) == {'FINISHED'}
     folds = _result("Waves", "offset_folds")
     assert len(folds) == 1 and folds[0].type == 'CURVE'
@@ -129,7 +116,7 @@ def test_non_planar_curve_is_refused_and_scene_unchanged(freeform):
     spec = _planar_curve_spec()
     spec["ctrl"][:, 2] = np.linspace(0, 0.3, 8) ** 2  # lift it out of any plane
     src = curve_object("Twisted", [spec])
-    _select_only(src)
+    select_only(src)
     objects_before = set(bpy.data.objects.keys())
     with pytest.raises(RuntimeError, match="Twisted, spline 0"):
         bpy.ops.freeform.offset(distance=0.05, tolerance=1e-3)

@@ -8,6 +8,7 @@ import pytest
 import bpy
 
 from nurbs_factory import surface_object
+from tests.helpers.blender_scene import control_points, select_only
 
 
 def _sphere_spec(radius=1.0):
@@ -19,28 +20,14 @@ def _sphere_spec(radius=1.0):
             "cyclic": (False, False), "resolution": (4, 4)}
 
 
-def _select_only(ob):
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
-
-
-def _points(ob):
-    sp = ob.data.splines[0]
-    co = np.zeros(len(sp.points) * 4, dtype=np.float32)
-    sp.points.foreach_get("co", co)
-    return co
-
-
 def _kind(prefix):
     return [ob for ob in bpy.data.objects if str(ob.get("freeform_kind", "")).startswith(prefix)]
 
 
 def test_paper_layout_writes_sheets_and_strips(freeform):
     src = surface_object("Ball", [_sphere_spec()])
-    before = _points(src).copy()
-    _select_only(src)
+    before = control_points(src).copy()
+    select_only(src)
     assert bpy.ops.freeform.paper_layout(tolerance=0.02, size=100.0) == {'FINISHED'}
     pages = [ob for ob in _kind("paper_page_") if ob.type == 'MESH']
     labels = [ob for ob in _kind("paper_page_") if ob.type == 'FONT']
@@ -59,7 +46,7 @@ def test_paper_layout_writes_sheets_and_strips(freeform):
     assert {m.name for m in page.data.materials} == {"Freeform Paper", "Freeform Paper Tab",
                                                      "Freeform Paper Sheet"}
     assert labels and len({ob["freeform_kind"] for ob in labels}) == len(labels)
-    assert np.array_equal(_points(src), before)  # the source is never changed
+    assert np.array_equal(control_points(src), before)  # the source is never changed
     # a rerun replaces the earlier layout
     count = len(bpy.data.objects)
     assert bpy.ops.freeform.paper_layout(tolerance=0.02, size=100.0) == {'FINISHED'}
@@ -68,7 +55,7 @@ def test_paper_layout_writes_sheets_and_strips(freeform):
 
 def test_export_layout_pdf_and_svg(freeform, tmp_path):
     src = surface_object("Ball", [_sphere_spec()])
-    _select_only(src)
+    select_only(src)
     path = tmp_path / "ball.pdf"
     assert bpy.ops.freeform.export_layout(filepath=str(path), file_format='PDF',
                                           tolerance=0.05, page='LETTER') == {'FINISHED'}

@@ -6,6 +6,7 @@ import numpy as np
 import bpy
 
 from nurbs_factory import curve_object
+from tests.helpers.blender_scene import select_only
 
 
 def _circle_spec():
@@ -25,13 +26,6 @@ def _wave_spec():
     ctrl = np.stack([t, 0.2 * np.sin(6 * t), 0.1 * t * t, np.ones_like(t)], axis=-1)
     return {"type": "NURBS", "ctrl": ctrl, "order": 6, "endpoint": True, "bezier": False,
             "cyclic": False, "resolution": 16}
-
-
-def _select_only(ob):
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
 
 
 def _result(source_name):
@@ -84,7 +78,7 @@ def _nearest(a, b):
 def test_circle_becomes_a_bezier_circle_within_the_bound(freeform):
     src = curve_object("Ring", [_circle_spec()])
     before = [tuple(p.co) for p in src.data.splines[0].points]
-    _select_only(src)
+    select_only(src)
     tol = 1e-4
     assert bpy.ops.freeform.to_bezier(tolerance=tol) == {'FINISHED'}
     (result,) = _result("Ring")
@@ -103,7 +97,7 @@ def test_circle_becomes_a_bezier_circle_within_the_bound(freeform):
 
 def test_wave_within_bound_both_ways_and_rerun_replaces(freeform):
     src = curve_object("Wave", [_wave_spec()])
-    _select_only(src)
+    select_only(src)
     for tol in (1e-3, 1e-4):
         assert bpy.ops.freeform.to_bezier(tolerance=tol) == {'FINISHED'}
     (result,) = _result("Wave")
@@ -116,7 +110,7 @@ def test_wave_within_bound_both_ways_and_rerun_replaces(freeform):
 
 def test_bad_tolerance_is_refused(freeform):
     src = curve_object("Line", [_wave_spec()])
-    _select_only(src)
+    select_only(src)
     from freeform.operators import to_bezier
     try:
         to_bezier.convert_objects(bpy.context, [src], 0.0)

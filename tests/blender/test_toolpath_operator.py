@@ -13,6 +13,7 @@ import bpy
 from nurbs_factory import surface_object
 from tests.helpers.gcode_reader import read_gcode
 from tests.helpers.surface_distance import surface_distance
+from tests.helpers.blender_scene import control_points, select_only
 
 RADIUS = 0.05
 
@@ -23,20 +24,6 @@ def _wavy_spec(nu=6, nv=5, amplitude=0.08):
     ctrl = np.stack([x, y, z, np.ones_like(x)], axis=-1)
     return {"ctrl": ctrl, "order": (4, 4), "endpoint": (True, True),
             "bezier": (False, False), "cyclic": (False, False), "resolution": (6, 6)}
-
-
-def _select_only(ob):
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
-
-
-def _points(ob):
-    sp = ob.data.splines[0]
-    co = np.zeros(len(sp.points) * 4, dtype=np.float32)
-    sp.points.foreach_get("co", co)
-    return co.reshape(-1, 4)
 
 
 def _results(source, kind):
@@ -79,8 +66,8 @@ def test_operator_writes_passes_links_and_tool(freeform):
     from freeform.operators import convert
 
     src = surface_object("Wavy", [_wavy_spec()])
-    before = _points(src).copy()
-    _select_only(src)
+    before = control_points(src).copy()
+    select_only(src)
     assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08,
                                      chord_tolerance=1e-4) == {'FINISHED'}
     (passes,) = _results("Wavy", "toolpath")
@@ -88,7 +75,7 @@ def test_operator_writes_passes_links_and_tool(freeform):
     (tool,) = _results("Wavy", "toolpath tool")
     freeform_collection = bpy.data.collections["Freeform"]
     assert {passes.name, links.name, tool.name} <= set(freeform_collection.objects.keys())
-    np.testing.assert_array_equal(_points(src), before)  # source untouched
+    np.testing.assert_array_equal(control_points(src), before)  # source untouched
     assert passes["freeform_max_spacing"] <= 0.08
     assert 0 < passes["freeform_offset_bound"] <= 1e-3 * RADIUS
     assert passes["freeform_passes"] == len(passes.data.splines) >= 10
@@ -117,7 +104,7 @@ def passes_count(ob):
 
 def test_scallop_mode_reports_the_curvature_bound(freeform):
     src = surface_object("Scallop", [_wavy_spec()])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, use_scallop=True,
                                      scallop=0.002) == {'FINISHED'}
     (passes,) = _results("Scallop", "toolpath")
@@ -146,10 +133,10 @@ def test_scallop_mode_reports_the_curvature_bound(freeform):
 
 def test_export_gcode_rereads_within_tolerance(freeform, tmp_path):
     src = surface_object("Export", [_wavy_spec()])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08) == {'FINISHED'}
     (passes,) = _results("Export", "toolpath")
-    _select_only(passes)
+    select_only(passes)
     target = tmp_path / "wavy.ngc"
     assert bpy.ops.freeform.export_gcode(filepath=str(target), dialect='GRBL', units='INCH',
                                          chord_tolerance=2e-4) == {'FINISHED'}
@@ -198,7 +185,7 @@ def test_cli_units_files_and_programs(freeform, tmp_path):
 ])
 def test_bad_input_writes_nothing(freeform, options, message):
     src = surface_object("Bad", [_wavy_spec()])
-    _select_only(src)
+    select_only(src)
     before = set(bpy.data.objects.keys())
     with pytest.raises(RuntimeError, match=message):
         bpy.ops.freeform.toolpath(**options)
@@ -229,7 +216,7 @@ def test_roughing_through_the_operator_and_the_cli(freeform, tmp_path):
     from freeform.operators import cli
 
     src = surface_object("Rough", [_wavy_spec()])
-    _select_only(src)
+    select_only(src)
     assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08, simulate=False,
                                      roughing=True, stepdown=0.1, allowance=0.01) == {'FINISHED'}
     (rough,) = _results("Rough", "toolpath roughing")
