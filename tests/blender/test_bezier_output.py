@@ -8,7 +8,7 @@ import numpy as np
 import bpy
 
 from nurbs_factory import curve_object, surface_object
-from tests.helpers.blender_scene import select_only
+from tests.helpers.blender_scene import bezier_samples, polyline_distance, select_only
 
 
 def _planar_curve_spec():
@@ -29,22 +29,6 @@ def _bump_spec():
             "cyclic": (False, False), "resolution": (4, 4)}
 
 
-def _bezier_samples(ob, count=200):
-    v = np.linspace(0, 1, count)
-    b = np.stack([(1 - v) ** 3, 3 * v * (1 - v) ** 2, 3 * v ** 2 * (1 - v), v ** 3], 1)
-    out = []
-    for sp in ob.data.splines:
-        assert sp.type == 'BEZIER'
-        n = len(sp.bezier_points)
-        co, hl, hr = (np.zeros(3 * n) for _ in range(3))
-        sp.bezier_points.foreach_get("co", co)
-        sp.bezier_points.foreach_get("handle_left", hl)
-        sp.bezier_points.foreach_get("handle_right", hr)
-        co, hl, hr = co.reshape(-1, 3), hl.reshape(-1, 3), hr.reshape(-1, 3)
-        ctrl = np.stack([co[:-1], hr[:-1], hl[1:], co[1:]], axis=1)
-        out.append(np.einsum("mk,nkd->nmd", b, ctrl).reshape(-1, 3))
-    return np.concatenate(out)
-
 
 def _exact_samples(ob, count=20000):
     from freeform.operators import convert
@@ -57,20 +41,6 @@ def _exact_samples(ob, count=20000):
                    if p.shape[1] < 3 else p)
     return np.concatenate(pts)
 
-
-def _nearest(a, b):
-    """Distance of each point of ``a`` to the polyline through the dense sample ``b``
-    (the two segments at its nearest vertex; off by at most the chordal error)."""
-    idx = np.empty(len(a), dtype=int)
-    for s in range(0, len(a), 500):
-        idx[s:s + 500] = ((a[s:s + 500, None] - b[None]) ** 2).sum(-1).argmin(1)
-    best = np.full(len(a), np.inf)
-    for j in (idx - 1, idx):
-        j = np.clip(j, 0, len(b) - 2)
-        p, q = b[j], b[j + 1]
-        t = np.clip(((a - p) * (q - p)).sum(1) / np.maximum(((q - p) ** 2).sum(1), 1e-300), 0, 1)
-        best = np.minimum(best, np.linalg.norm(a - (p + t[:, None] * (q - p)), axis=1))
-    return best
 
 
 def test_curve_offset_as_bezier_within_its_bound(freeform):
@@ -89,8 +59,8 @@ def test_curve_offset_as_bezier_within_its_bound(freeform):
     assert 0 <= bound <= 1e-3 and result["freeform_bezier_pieces"] >= 1
     assert result["freeform_bound"] <= 1e-5
     # 1e-6: float32 storage of the handles
-    assert _nearest(_bezier_samples(result), exact_pts).max() <= bound + 1e-6
-    assert _nearest(exact_pts[::40], _bezier_samples(result, 2000)).max() <= bound + 1e-6
+    assert polyline_distance(bezier_samples(result, 200), exact_pts).max() <= bound + 1e-6
+    assert polyline_distance(exact_pts[::40], bezier_samples(result, 2000)).max() <= bound + 1e-6
 
 
 def _poly_points(ob):
@@ -112,10 +82,10 @@ def test_silhouette_as_bezier_follows_the_polyline(freeform):
     sil = bpy.data.objects["Bump silhouette"]
     bound = sil["freeform_bezier_bound"]
     assert 0 < bound <= 1e-3
-    pts = _bezier_samples(sil)
+    pts = bezier_samples(sil, 200)
     # within the bound of the polyline both ways (1e-6: float32 storage)
-    assert _nearest(pts, poly).max() <= bound + 1e-6
-    assert _nearest(poly, _bezier_samples(sil, 2000)).max() <= bound + 1e-6
+    assert polyline_distance(pts, poly).max() <= bound + 1e-6
+    assert polyline_distance(poly, bezier_samples(sil, 2000)).max() <= bound + 1e-6
     assert np.abs(pts[:, 0]).max() <= bound + 1e-6
     assert np.ptp(pts[:, 1]) > 1.9                      # the whole parabola, end to end
 
@@ -133,7 +103,7 @@ def test_slope_bands_as_bezier(freeform):
     bands = bpy.data.objects["Bump slope bands"]
     bound = bands["freeform_bezier_bound"]
     assert 0 < bound <= 1e-3
-    pts = _bezier_samples(bands)
+    pts = bezier_samples(bands, 200)
     # slope 45° on z = 1 − x² − y²: the circle x² + y² = 1/4 (inside the patch)
     radius = np.hypot(pts[:, 0], pts[:, 1])
     assert np.abs(radius - 0.5).max() <= bound + np.abs(np.hypot(before[:, 0], before[:, 1])

@@ -6,7 +6,7 @@ import numpy as np
 import bpy
 
 from nurbs_factory import curve_object
-from tests.helpers.blender_scene import select_only
+from tests.helpers.blender_scene import bezier_samples, polyline_distance, select_only
 
 
 def _circle_spec():
@@ -33,22 +33,6 @@ def _result(source_name):
             if ob.get("freeform_source") == source_name and ob.get("freeform_kind") == "bezier"]
 
 
-def _bezier_samples(ob, count=400):
-    """Points of every Bézier segment of the result, from its stored points/handles."""
-    v = np.linspace(0, 1, count)
-    b = np.stack([(1 - v) ** 3, 3 * v * (1 - v) ** 2, 3 * v ** 2 * (1 - v), v ** 3], 1)
-    out = []
-    for sp in ob.data.splines:
-        n = len(sp.bezier_points)
-        co, hl, hr = (np.zeros(3 * n) for _ in range(3))
-        sp.bezier_points.foreach_get("co", co)
-        sp.bezier_points.foreach_get("handle_left", hl)
-        sp.bezier_points.foreach_get("handle_right", hr)
-        co, hl, hr = co.reshape(-1, 3), hl.reshape(-1, 3), hr.reshape(-1, 3)
-        ctrl = np.stack([co[:-1], hr[:-1], hl[1:], co[1:]], axis=1)
-        out.append(np.einsum("mk,nkd->nmd", b, ctrl).reshape(-1, 3))
-    return np.concatenate(out)
-
 
 def _source_samples(ob, count=20000):
     from freeform.operators import convert
@@ -59,20 +43,6 @@ def _source_samples(ob, count=20000):
     return np.concatenate([pts, np.zeros((len(pts), 3 - pts.shape[1]))], 1) \
         if pts.shape[1] < 3 else pts
 
-
-def _nearest(a, b):
-    """Distance of each point of ``a`` to the polyline through ``b`` (its nearest vertex's
-    two segments): above the true distance by at most the polyline's chordal error."""
-    idx = np.empty(len(a), dtype=int)
-    for s in range(0, len(a), 500):
-        idx[s:s + 500] = ((a[s:s + 500, None] - b[None]) ** 2).sum(-1).argmin(1)
-    best = np.full(len(a), np.inf)
-    for j in (idx - 1, idx):
-        j = np.clip(j, 0, len(b) - 2)
-        p, q = b[j], b[j + 1]
-        t = np.clip(((a - p) * (q - p)).sum(1) / np.maximum(((q - p) ** 2).sum(1), 1e-300), 0, 1)
-        best = np.minimum(best, np.linalg.norm(a - (p + t[:, None] * (q - p)), axis=1))
-    return best
 
 
 def test_circle_becomes_a_bezier_circle_within_the_bound(freeform):
@@ -87,7 +57,7 @@ def test_circle_becomes_a_bezier_circle_within_the_bound(freeform):
     bound = result["freeform_bound"]
     assert 0 < bound <= tol
     assert result["freeform_pieces"] >= 5
-    pts = _bezier_samples(result)
+    pts = bezier_samples(result, 400)
     radial = np.abs(np.linalg.norm(pts[:, :2], axis=1) - 2.0)
     assert radial.max() <= bound + 1e-6   # float32 storage of the handles
     assert [tuple(p.co) for p in src.data.splines[0].points] == before
@@ -103,9 +73,9 @@ def test_wave_within_bound_both_ways_and_rerun_replaces(freeform):
     (result,) = _result("Wave")
     bound = result["freeform_bound"]
     assert bound <= 1e-4
-    cubic_pts, source_pts = _bezier_samples(result, 200), _source_samples(src)
-    assert _nearest(cubic_pts, source_pts).max() <= bound + 1e-6   # float32 storage
-    assert _nearest(source_pts[::10], _bezier_samples(result, 2000)).max() <= bound + 1e-6
+    cubic_pts, source_pts = bezier_samples(result, 200), _source_samples(src)
+    assert polyline_distance(cubic_pts, source_pts).max() <= bound + 1e-6   # float32 storage
+    assert polyline_distance(source_pts[::10], bezier_samples(result, 2000)).max() <= bound + 1e-6
 
 
 def test_bad_tolerance_is_refused(freeform):
