@@ -29,6 +29,18 @@ def median_ms(fn, repeat, setup=None):
     return 1e3 * float(np.median(times))
 
 
+def warm_median_ms(fn, repeat):
+    """``fn()`` once to warm caches, then the median wall time of ``repeat`` runs in ms,
+    with the last run's result: ``(ms, result)``."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)) * 1e3, out
+
+
 def occt_slprops(surface, weights=None):
     """OpenCASCADE's ``GeomLProp_SLProps`` on ``surface`` as a ``Geom_BSplineSurface``
     (see ``tests.helpers.occ.occ_surface`` for ``weights``), or None without

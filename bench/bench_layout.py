@@ -26,19 +26,10 @@ from core.layout.unrolling import unroll  # noqa: E402
 from core.layout import paper_layout, pdf_bytes  # noqa: E402
 from core.layout.paper import directed_strips  # noqa: E402
 from core.samples import teapot  # noqa: E402
+from bench._common import warm_median_ms  # noqa: E402
 
 IRIT_STRIPS = {"sphere": (16, 32, 3.6), "teapot rim and body": (28, 64, 0.11)}
 RNG = np.random.default_rng(1)
-
-
-def median_ms(fn, repeat):
-    fn()  # warm caches
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)) * 1e3, out
 
 
 def sampled_deviation(surfaces, strips_per_surface, count=10_000):
@@ -58,7 +49,7 @@ def sampled_deviation(surfaces, strips_per_surface, count=10_000):
 
 
 def strips_row(name, surfaces, tol, direction, split, repeat):
-    ms, out = median_ms(lambda: ruled_approximations(surfaces, tol, direction, split), repeat)
+    ms, out = warm_median_ms(lambda: ruled_approximations(surfaces, tol, direction, split), repeat)
     count = sum(len(strips) for strips in out)
     bound = max(strip.bound for strips in out for strip in strips)
     dev = sampled_deviation(surfaces, out)
@@ -85,7 +76,7 @@ def main():
     for name, surfaces, tol in cases:
         for direction in ("v", "u"):
             strips = [ruled_approximation(s, tol, direction, "middle") for s in surfaces]
-            ms, pieces = median_ms(lambda: [p for i, st in enumerate(strips)
+            ms, pieces = warm_median_ms(lambda: [p for i, st in enumerate(strips)
                                             for p in unroll(st, tol, i)], args.repeat)
             tris = sum(len(p.triangles) for p in pieces)
             print(f"  {name:22s} dir {direction}: {len(pieces):3d} pieces, {tris:5d} triangles,"
@@ -97,7 +88,7 @@ def main():
     for split in ("curvature", "middle", "greedy"):
         strips_row("whole teapot", pot, tol, "u", split, max(1, args.repeat // 2))
     for split in ("curvature", "middle"):  # auto (the demo's choice): both ways, per patch
-        ms, out = median_ms(lambda: directed_strips(pot, tol, "auto", split),
+        ms, out = warm_median_ms(lambda: directed_strips(pot, tol, "auto", split),
                             max(1, args.repeat // 2))
         print(f"  {'whole teapot':22s} dir auto split {split:9s}: "
               f"{sum(len(s) for s in out[1]):3d} strips, {ms:8.2f} ms")
@@ -105,7 +96,7 @@ def main():
     for name, surfaces, t, size, ways in (("sphere", [sphere()], 0.01, 100.0, ("v",)),
                                           ("whole teapot", pot, tol, 150.0, ("u", "auto"))):
         for split, way in [(split, way) for way in ways for split in ("curvature", "middle")]:
-            ms, out = median_ms(lambda: (lambda L: (L, pdf_bytes(L.pages)))(
+            ms, out = warm_median_ms(lambda: (lambda L: (L, pdf_bytes(L.pages)))(
                 paper_layout(surfaces, t, way, size=size, split=split)),
                 max(1, args.repeat // 3))
             layout, pdf = out

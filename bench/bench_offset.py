@@ -16,7 +16,6 @@ Usage: python bench/bench_offset.py [--repeat N]
 """
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +26,7 @@ from core import Spline, basis  # noqa: E402
 from core.offset import offset, trimmed_offset  # noqa: E402
 from core.samples import wavy_surface  # noqa: E402
 
-from bench._common import versus  # noqa: E402
+from bench._common import versus, warm_median_ms  # noqa: E402
 
 # issue 15, measured on this machine: the C library's subdivision offset of this cubic,
 # 0.18 ms at 58 points (its adaptive mode: 32 points, missing the tolerance); targets:
@@ -44,16 +43,6 @@ def curve():
     t = np.linspace(0.0, 1.0, 10)
     ctrl = np.stack([t, 0.3 * np.sin(2 * np.pi * t) + 0.1 * np.cos(5 * t)], axis=1)
     return Spline(basis.uniform_knots(0.0, 1.0, 4, 10), ctrl)
-
-
-def median_ms(fn, repeat):
-    fn()  # warm caches
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)) * 1e3, out
 
 
 def sampled(src, off, d):
@@ -74,7 +63,7 @@ def main():
         print(f"{'IRIT ' + name:<28}{pts:>8}{ms:>12.2f}{'':>11}{'':>11}   {note}")
     verdicts = []
     for method in ("refine", "perturb"):
-        ms, (off, bound) = median_ms(lambda: offset(c, d, tol, method=method), args.repeat)
+        ms, (off, bound) = warm_median_ms(lambda: offset(c, d, tol, method=method), args.repeat)
         err = sampled(c, off, d)
         ok = "ok" if err <= bound <= tol else "FAILED"
         if method == "refine":
@@ -90,7 +79,7 @@ def main():
     print(f"\nbicubic 10x10 wavy surface, size {size:g}, d = {d:g}, tol = {tol:g}")
     print(f"{'method':<28}{'points':>8}{'median ms':>12}{'bound':>11}{'sampled':>11}")
     for method in ("refine", "perturb"):
-        ms, (off, bound) = median_ms(lambda: offset(s, d, tol, method=method), args.repeat)
+        ms, (off, bound) = warm_median_ms(lambda: offset(s, d, tol, method=method), args.repeat)
         err = sampled(s, off, d)
         ok = "ok" if err <= bound <= tol else "FAILED"
         if method == "refine":
@@ -110,7 +99,7 @@ def main():
     w = np.array([1, r2, 1, r2, 1, r2, 1, r2, 1])
     ell = Spline(np.array([0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 4], float),
                  np.concatenate([pts * w[:, None], w[:, None]], axis=1), True)
-    ms, (pieces, bound) = median_ms(lambda: trimmed_offset(ell, 0.25, 1e-4),
+    ms, (pieces, bound) = warm_median_ms(lambda: trimmed_offset(ell, 0.25, 1e-4),
                                     max(3, args.repeat // 4))
     print(f"\ntrimmed inner offset of an ellipse (local loops), d = 0.25, tol = 1e-4: "
           f"{len(pieces)} pieces, {ms:.1f} ms (IRIT's global trimming: 1.96 s on a "
