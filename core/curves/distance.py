@@ -23,6 +23,7 @@ import numpy as np
 
 from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier
+from . import scaled
 
 # Branch-and-bound limits: halvings per row, and rows alive at once.
 _MAX_DEPTH = 40
@@ -64,25 +65,30 @@ def error_model(source, t0, t1, cubics, per_pair=False):
     hom = _restricted(source.pieces[piece], u0, u1)                  # (P, n, C)
     cub = cubics if per_pair else _restricted(cubics[owner], v0, v1)  # (P, k_app, dim)
     k_app = cubics.shape[1]
-    p, n, _ = hom.shape
-    dim = source.dim
-    # components stacked along the batch axis: one product per kernel call
-    cub_rows = np.moveaxis(cub, 2, 1).reshape(p * dim, k_app)
-    if source.rational:
+    if source.rational:   # N − w B, w B by eq. 2.13 as a scaled convolution
         w = hom[:, :, -1]
-        num_rows = np.moveaxis(hom[:, :, :-1], 2, 1).reshape(p * dim, n)
-        wb = bezier.multiply(np.repeat(w, dim, axis=0), cub_rows)      # (P dim, n + 3)
-        err = bezier.elevate_to(num_rows, (n + k_app - 1,)) - wb
-        W = bezier.multiply(w, w)
+        num = _raised(hom[:, :, :-1], hom.shape[1] + k_app - 1)
+        err = scaled.scale(num) - scaled.convolve(scaled.scale(w)[..., None],
+                                                  scaled.scale(cub))
+        w_hat = scaled.scale(w)
+        W = scaled.unscale(scaled.convolve(w_hat, w_hat))
     else:
-        k = max(n, k_app)
-        num_rows = np.moveaxis(hom, 2, 1).reshape(p * dim, n)
-        err = bezier.elevate_to(num_rows, (k,)) - bezier.elevate_to(cub_rows, (k,))
+        k = max(hom.shape[1], k_app)
+        err = scaled.scale(_raised(hom, k) - _raised(cub, k))
         W = None
-    sq = bezier.multiply(err, err).reshape(p, dim, -1).sum(axis=1)    # (P, K)
+    sq = scaled.unscale(scaled.squared_norm(err))                      # (P, K)
     if W is not None:
         W = bezier.elevate_to(W, (sq.shape[1],))
     return sq, W, owner, np.stack([lo, hi], axis=1)
+
+
+def _raised(pieces, order):
+    """Vector Bézier pieces (P, k, dim) raised to ``order`` (eq. 2.9)."""
+    if pieces.shape[1] == order:
+        return pieces
+    p, k, dim = pieces.shape
+    rows = bezier.elevate_to(np.moveaxis(pieces, 2, 1).reshape(p * dim, k), (order,))
+    return np.moveaxis(rows.reshape(p, dim, order), 1, 2)
 
 
 def _restricted(pieces, lo, hi):

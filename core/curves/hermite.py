@@ -19,7 +19,7 @@ Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2); phi (G, 8).
 import numpy as np
 
 from ..spline import bezier
-from . import distance
+from . import distance, scaled
 
 # Speeds are relative to the source's. Beyond this range the cubic's parametrisation
 # strays so far from the source's (s(v) ~ 1 - sqrt(1 - v) near a slow end) that no
@@ -258,9 +258,11 @@ def _solve_speeds(A11, A12, A22, r1, r2):
 def composed(ctrl, phi):
     """Bézier coefficients (G, 3 m − 2, dim) of B(phi(v)), the cubics ctrl (G, 4, dim)
     composed with the reparametrisations phi (G, m) of order m: sum_i b_i C(3, i) phi^i
-    (1 − phi)^(3 − i), products by eq. 2.13 (``core.bezier.multiply``)."""
-    one = 1.0 - phi
-    mul = bezier.multiply
-    terms = [mul(mul(one, one), one), 3.0 * mul(mul(phi, one), one),
-             3.0 * mul(mul(phi, phi), one), mul(mul(phi, phi), phi)]
-    return np.einsum("igk,gid->gkd", np.stack(terms), ctrl)
+    (1 − phi)^(3 − i), products by eq. 2.13 as convolutions of scaled coefficients
+    (``scaled``: six products, then one unscaling)."""
+    conv = scaled.convolve
+    p = scaled.scale(phi)
+    q = scaled.scale(1.0 - phi)
+    p2, q2 = conv(p, p), conv(q, q)
+    terms = [conv(q2, q), 3.0 * conv(p, q2), 3.0 * conv(p2, q), conv(p2, p)]
+    return scaled.unscale(np.einsum("igk,gid->gkd", np.stack(terms), ctrl))

@@ -52,14 +52,16 @@ class Source:
         idx = self.piece_of(t, side)
         u, length = self.local(t, idx)
         rows = self.pieces[idx]                            # (M, n, C)
-        m, n, c = rows.shape
-        flat = np.moveaxis(rows, 2, 1).reshape(m * c, n)
+        n = rows.shape[1]
+        # the Bernstein basis at u (positive terms, O(n eps) relative error per value as
+        # for de Casteljau) in one product, not n - 1 de Casteljau levels
+        val = np.einsum("mn,mnc->mc", bezier.bernstein(n, u), rows)
         if derivative:
-            val, der = bezier.evaluate(flat, np.repeat(u, c), derivative=True)
-            der = der.reshape(m, c) / length[:, None]
-        else:
-            val = bezier.evaluate(flat, np.repeat(u, c))
-        val = val.reshape(m, c)
+            if n == 1:
+                der = np.zeros_like(val)
+            else:
+                der = np.einsum("mn,mnc->mc", bezier.bernstein(n - 1, u),
+                                np.diff(rows, axis=1)) * ((n - 1) / length[:, None])
         if not self.rational:
             return (val, der) if derivative else val
         w = val[:, -1:]
