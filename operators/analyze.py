@@ -30,6 +30,7 @@ from ..ui import legend
 from . import analysis_mesh as am
 from . import cli, convert, limits, live, selection
 from .analysis_extras import set_extras_properties, write_extras
+from . import bezier_output
 from .bezier_output import BezierOutput, write_results_as_bezier
 from .demo_scene import fresh_collection, hide_in_viewport
 from .progress import Progress
@@ -209,7 +210,10 @@ class FREEFORM_OT_analyze(BezierOutput, bpy.types.Operator):
         if context.screen is not None:
             am.show_attribute_colors([w.screen for w in context.window_manager.windows])
         self.report({'INFO'}, run.message())
-        # parabolic lines and slope bands (the curve results among what was made)
+        # parabolic lines and slope bands (the curve results among what was made); the
+        # analysis result keeps the option for the Live refresh of those curves
+        for r in run.results:
+            bezier_output.remember(r.object, self.bezier_tolerance if self.as_bezier else None)
         bezier = write_results_as_bezier(
             self, [ob for r in run.results for ob in r.made if ob.type == 'CURVE'])
         if bezier:
@@ -281,9 +285,11 @@ def _analyze_arguments(parser):
                         help="trichotomy: skip the parabolic lines and region meshes")
     parser.add_argument("--no-render", action="store_true", help="skip the PNG render")
     parser.add_argument("--no-blend", action="store_true", help="skip saving the .blend")
+    bezier_output.add_arguments(parser)   # parabolic lines and slope bands as Bézier
 
 
 def _analyze_command(args):
+    bezier_tolerance = bezier_output.tolerance_from(args)
     if args.range_mode == "USER" and (args.min is None or args.max is None):
         raise cli.CommandError("--range USER needs --min and --max")
     options = am.Options(property=args.property,
@@ -332,6 +338,10 @@ def _analyze_command(args):
         for warning in run.warnings:
             print(f"freeform: warning: {warning}", flush=True)
         print(f"freeform: {run.message()}", flush=True)
+        for r in run.results:
+            bezier_output.remember(r.object, bezier_tolerance)
+        bezier_output.write_cli_results(
+            bezier_tolerance, [ob for r in run.results for ob in r.made if ob.type == 'CURVE'])
         try:
             written += write_outputs(context, run, out / f"{stem}_{options.property.lower()}",
                                      render=not args.no_render, blend=not args.no_blend)

@@ -8,14 +8,20 @@ silhouettes, slope bands, offset folds).
   else through ``cubic_approximation``), refused beyond ``MAX_POINTS``;
 - ``bezier_curve_data`` / ``bezier_curve_object``: the cubics as a Bézier curve;
 - ``BezierOutput``: the operator properties of the option (a mixin);
-- ``write_as_bezier``: a curve result object rewritten in place as Bézier splines.
+- ``write_as_bezier``: a curve result object rewritten in place as Bézier splines;
+  ``rewrite_curves`` / ``write_results_as_bezier`` do it for every curve result of an
+  action, with the info line (bound and piece count);
+- ``remember`` / ``remembered``: the option kept on an analysis result for the Live
+  refresh (``live.flush`` rewrites the parabolic lines and slope bands it redraws);
+- ``add_arguments`` / ``tolerance_from`` / ``write_cli_results``: the CLI flags
+  ``--bezier --bezier-tolerance T`` of the subcommands that write curve results.
 """
 import numpy as np
 
 import bpy
 
 from ..core.curves import cubic_approximation, fit_cubics
-from . import convert, results
+from . import cli, convert, results
 
 KIND = "bezier"
 # Bézier points per written spline; Blender stores them in one int-indexed array, and
@@ -136,20 +142,19 @@ def write_as_bezier(obj, tolerance):
     return bound, pieces
 
 
-def write_results_as_bezier(operator, objects):
-    """The option's step in an operator's ``execute``: every curve result in ``objects``
-    rewritten when ``operator.as_bezier`` is set. Returns the info line (or None); a
-    failure is reported as a warning and leaves that result as it was."""
-    if not getattr(operator, "as_bezier", False):
-        return None
+def rewrite_curves(objects, tolerance, warn):
+    """Every curve object among ``objects`` rewritten as Bézier splines within
+    ``tolerance``; ``warn(text)`` gets each failure (that result stays as it was).
+    Returns the info line ("as Bézier: <n> cubics on <k> curve(s), bound <b> ≤
+    tolerance <t>"), or None when nothing was written."""
     bounds, count, done = [], 0, 0
     for obj in objects:
         if obj is None or obj.type != 'CURVE':
             continue
         try:
-            bound, pieces = write_as_bezier(obj, operator.bezier_tolerance)
+            bound, pieces = write_as_bezier(obj, tolerance)
         except BezierFailure as error:
-            operator.report({'WARNING'}, f"not written as Bézier: {error}")
+            warn(f"not written as Bézier: {error}")
             continue
         bounds.append(bound)
         count += pieces
@@ -157,4 +162,67 @@ def write_results_as_bezier(operator, objects):
     if not done:
         return None
     return (f"as Bézier: {count} cubics on {done} curve(s), bound {max(bounds):.3g} ≤ "
-            f"tolerance {operator.bezier_tolerance:.3g}")
+            f"tolerance {tolerance:.3g}")
+
+
+def write_results_as_bezier(operator, objects):
+    """The option's step in an operator's ``execute``: every curve result in ``objects``
+    rewritten when ``operator.as_bezier`` is set. Returns the info line (or None); a
+    failure is reported as a warning and leaves that result as it was."""
+    if not getattr(operator, "as_bezier", False):
+        return None
+    return rewrite_curves(objects, operator.bezier_tolerance,
+                          lambda text: operator.report({'WARNING'}, text))
+
+
+# ------------------------------------------------------------------ Live
+# The analysis result (the coloured mesh) remembers the option, so that the curves the
+# Live refresh rewrites (parabolic lines, slope bands) come out as Bézier curves again.
+LIVE_KEY = "freeform_bezier_tolerance"
+
+
+def remember(result, tolerance):
+    """Store ``tolerance`` (None: the option is off) on an analysis result object."""
+    if tolerance is None:
+        if LIVE_KEY in result:
+            del result[LIVE_KEY]
+    else:
+        result[LIVE_KEY] = float(tolerance)
+
+
+def remembered(result):
+    """The tolerance ``remember`` stored on ``result``, or None."""
+    value = result.get(LIVE_KEY)
+    return float(value) if value is not None and value > 0 else None
+
+
+# ------------------------------------------------------------------ CLI
+def add_arguments(parser):
+    """``--bezier`` and ``--bezier-tolerance`` for a subcommand that writes curve results."""
+    parser.add_argument("--bezier", action="store_true",
+                        help="write the curve results as Bézier curves (C¹ cubics) within "
+                             "--bezier-tolerance, proven both ways")
+    parser.add_argument("--bezier-tolerance", type=float, default=1e-3, metavar="T",
+                        help="proven distance bound of the Bézier curves (default 1e-3)")
+
+
+def tolerance_from(args):
+    """The Bézier tolerance the arguments ask for (None without ``--bezier``); a
+    ``cli.CommandError`` when it is not a positive finite number."""
+    if not getattr(args, "bezier", False):
+        return None
+    tol = args.bezier_tolerance
+    if not (np.isfinite(tol) and tol > 0):
+        raise cli.CommandError(f"--bezier-tolerance must be a positive finite number, got {tol}")
+    return tol
+
+
+def write_cli_results(tolerance, objects):
+    """The CLI's step: rewrite the curve results among ``objects`` (``tolerance`` None:
+    nothing), printing warnings and the info line. Returns the info line or None."""
+    if tolerance is None:
+        return None
+    line = rewrite_curves(objects, tolerance, lambda text: print(f"freeform: warning: {text}"))
+    if line:
+        print(f"freeform: {line}")
+    return line

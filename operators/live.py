@@ -23,7 +23,8 @@ The exact range (``freeform_range``) and the trichotomy regions/parabolic lines 
 bands are not recomputed on every update: the result is marked
 ``freeform_range_stale = True`` and a timer refreshes them once the source has been still
 for ``IDLE_DELAY`` seconds (``flush`` does it at once; timers do not run in background
-mode).
+mode). Where the analysis ran with "As Bézier", the refreshed curves are written as
+Bézier curves within the same tolerance (``bezier_output.remembered``).
 """
 import hashlib
 import time
@@ -34,7 +35,7 @@ import numpy as np
 
 from ..core.analysis import build_property
 from . import analysis_mesh as am
-from . import convert, limits, results
+from . import bezier_output, convert, limits, results
 from .analysis_extras import set_extras_properties, write_extras
 
 IDLE_DELAY = 0.4
@@ -240,8 +241,12 @@ def flush(scene=None, names=None):
                 continue
             am.compute_true_range(entry.analysis)
             am.update_result(result, entry.analysis, positions=False)
-            extras, _ = write_extras(scene, name, entry.analysis)
+            extras, made = write_extras(scene, name, entry.analysis)
             set_extras_properties(result, extras)
+            tolerance = bezier_output.remembered(result)  # analysed with As Bézier
+            if tolerance is not None:
+                bezier_output.rewrite_curves(
+                    made, tolerance, lambda text, n=name: print(f"freeform: live: {n}: {text}"))
     finally:
         busy = was_busy
     return names

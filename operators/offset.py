@@ -18,6 +18,7 @@ from ..core.offset import OffsetError, distance_function, offset_self_intersecti
 from ..core.offset import offset as core_offset
 from . import cli, convert, limits, results, selection
 from .demo_scene import SAMPLES_COLLECTION
+from . import bezier_output
 from .bezier_output import BezierOutput, write_results_as_bezier
 from .progress import Progress
 
@@ -252,12 +253,14 @@ def _arguments(parser):
     parser.add_argument("--objects", nargs="*", default=None,
                         help="object names (default: every NURBS surface and curve)")
     parser.add_argument("--out", default=None, help="save the result .blend here")
+    bezier_output.add_arguments(parser)   # curve offsets and folds as Bézier curves
 
 
 def _command(args):
     if not (np.isfinite(args.tolerance) and args.tolerance > 0):
         raise cli.CommandError(f"--tolerance must be a positive finite number, got "
                                f"{args.tolerance}")
+    bezier_tolerance = bezier_output.tolerance_from(args)
     scene = bpy.context.scene
     if args.objects:
         objects = cli.named_objects(args.objects)
@@ -280,6 +283,9 @@ def _command(args):
     for s in summaries:
         print(f"freeform: {s['result']}: bound {s['bound']:.3g}, "
               f"{s['control_points']} control points")
+    bezier_output.write_cli_results(
+        bezier_tolerance, [bpy.data.objects.get(name) for s in summaries
+                           for name in (s["result"], s["folds"]) if name])
     if args.out:
         bpy.ops.wm.save_as_mainfile(filepath=args.out)
         print(f"freeform: wrote {args.out}")

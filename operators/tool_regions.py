@@ -28,6 +28,7 @@ from ..core import colormap
 from ..core.analysis import build_property, fundamental_forms
 from . import analysis_mesh as am
 from . import limits, selection, settings
+from .bezier_output import BezierOutput, write_results_as_bezier
 from .progress import Progress
 
 KIND_PREFIX = "tool region"
@@ -134,7 +135,7 @@ def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", res
     return result
 
 
-class FREEFORM_OT_tool_regions(bpy.types.Operator):
+class FREEFORM_OT_tool_regions(BezierOutput, bpy.types.Operator):
     """Split the selected NURBS surfaces into the regions each ball-end tool can mill
     (curvature bound ξ <= 1/r², thesis Fig. 4.14) and report each tool's share of the area"""
     bl_idname = "freeform.tool_regions"
@@ -153,11 +154,12 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
         return selection.poll_surfaces(cls, context, "split into tool regions")
 
     def invoke(self, context, event):
-        settings = settings.scene_settings(context)
-        if settings is not None:
+        scene_settings = settings.scene_settings(context)  # (the module name stays usable)
+        if scene_settings is not None:
             if not self.properties.is_property_set("radii"):
-                self.radii = settings.tool_radii
-            settings.defaults_from_settings(self, settings, ("resolution_mode", "resolution"))
+                self.radii = scene_settings.tool_radii
+            settings.defaults_from_settings(self, scene_settings,
+                                            ("resolution_mode", "resolution"))
         return self.execute(context)
 
     def execute(self, context):
@@ -197,6 +199,10 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
                         + (f"; {warnings[0]}" if warnings else ""))
             return {'CANCELLED'}
         self.report({'INFO'}, "Tool regions: " + "; ".join(r.message() for r in done))
+        bezier = write_results_as_bezier(  # the contour curves
+            self, [ob for r in done for ob in r.objects if ob.type == 'CURVE'])
+        if bezier:
+            self.report({'INFO'}, bezier)
         return {'FINISHED'}
 
 
