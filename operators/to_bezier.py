@@ -9,11 +9,13 @@ handles ALIGNED where the source is tangent-continuous, FREE at its corners (POL
 splines, e.g. contour results, are fitted as polylines). The info line reports the bound
 and the piece count. The source objects are never modified. The conversion itself is
 ``operators.bezier_output``, shared with the "As Bézier" option of the curve results.
+Demo step: the teapot's parabolic lines (the analysis step's contours) as Bézier curves.
 """
 from pathlib import Path
 
 import bpy
 
+from . import analysis_mesh as am
 from . import cli, convert, results
 from .bezier_output import KIND, BezierFailure, approximate_spline, bezier_curve_object
 from .progress import Progress
@@ -161,3 +163,45 @@ cli_commands = (
     cli.Command("to-bezier", "convert curves into Bézier curves within a proven tolerance",
                 _arguments, _command),
 )
+
+
+# ------------------------------------------------------------------ demo
+# The teapot's parabolic lines from the analysis demo step (contour polylines of K = 0)
+# fitted by C¹ cubics within DEMO_TOLERANCE (about 0.05 % of the teapot's size: much
+# below the polylines' own chord error the cubics are spent on their kinks).
+DEMO_SOURCE = ("Teapot Trichotomy", "parabolic")   # (source, result kind) of analyze's step
+DEMO_TOLERANCE = 3e-3
+SURFACE_SRGB = (0.80, 0.80, 0.84)
+BEZIER_SRGB = (0.90, 0.20, 0.75)
+
+
+def parabolic_lines_as_bezier(run):
+    """The teapot's parabolic lines as a Bézier curve within ``DEMO_TOLERANCE`` (Alg. 6.1
+    through ``core.fit_cubics``), rendered on the analysed teapot; records the cubics,
+    the proven bound and the polylines' size in the demo summary."""
+    found = results.find_results(run.scene, *DEMO_SOURCE)
+    surface = results.find_results(run.scene, DEMO_SOURCE[0], am.KIND)
+    if not found or not surface:
+        raise cli.CommandError(f"to-bezier demo: no {DEMO_SOURCE[1]!r} result of "
+                               f"{DEMO_SOURCE[0]!r} (the analysis demo step makes it)")
+    lines = found[0]
+    try:
+        summaries, _ = convert_objects(run.context, [lines], DEMO_TOLERANCE)
+    except BezierFailure as error:
+        raise cli.CommandError(f"to-bezier demo: {error}") from None
+    summary = summaries[0]
+    bezier = bpy.data.objects[summary["result"]]
+    bezier.data.bevel_depth = 0.015              # as the analysis demo's curves
+    points = sum(len(sp.points) for sp in lines.data.splines)
+    run.summary["parabolic_lines_bezier"] = {
+        "cubics": summary["pieces"], "bound": summary["bound"], "tolerance": DEMO_TOLERANCE,
+        "polylines": len(lines.data.splines), "polyline_points": int(points)}
+    # the key's font is ASCII: "Bezier"
+    run.add_view("parabolic_lines_bezier", [surface[0], bezier],
+                 title=f"parabolic lines as Bezier, bound {summary['bound']:.2e}",
+                 colors={surface[0].name: SURFACE_SRGB, bezier.name: BEZIER_SRGB},
+                 key=[(f"{summary['pieces']} cubics (from {points} polyline points)",
+                       BEZIER_SRGB), ("teapot", SURFACE_SRGB)])
+
+
+demo_steps = (parabolic_lines_as_bezier,)

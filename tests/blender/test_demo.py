@@ -38,7 +38,7 @@ def test_demo_writes_blend_and_renders(demo_output):
     names = {p.name for p in pngs}
     assert {"teapot.png", "wavy_surface.png", "teapot_offset.png", "curve_offset_raw.png",
             "curve_offset_trimmed.png", "wavy_surface_toolpath.png", "wavy_surface_stock.png",
-            "teapot_toolpath.png"} <= names
+            "teapot_toolpath.png", "parabolic_lines_bezier.png"} <= names
     for model in ("sphere", "teapot"):  # paper craft: strips, sheets, a readable detail
         assert {f"{model}_strips.png", f"{model}_sheets.png",
                 f"{model}_sheet_detail.png"} <= names
@@ -135,6 +135,9 @@ def test_summary_reports_exact_roundtrip(demo_output):
     assert summary["teapot_offset"]["bound"] <= summary["teapot_offset"]["tolerance"]
     trimmed = summary["trimmed_curve_offset"]
     assert trimmed["pieces"] >= 2 and trimmed["bound"] <= trimmed["tolerance"]
+    bezier = summary["parabolic_lines_bezier"]   # to_bezier's step: fewer cubics than points
+    assert 0 < bezier["bound"] <= bezier["tolerance"]
+    assert bezier["polylines"] <= bezier["cubics"] < bezier["polyline_points"]
 
 
 def test_demo_rerun_replaces_previous_objects(freeform, tmp_path):
