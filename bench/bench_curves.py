@@ -12,6 +12,7 @@ from core import Spline
 from core.curves import cubic_approximation
 
 PEER = {1e-4: 29, 1e-3: 17}
+TARGET_MS = 1.0   # the issue's target, and no more pieces than the C library
 
 
 def issue_curve():
@@ -52,9 +53,10 @@ def main():
         for tol in (1e-4, 1e-3):
             fit = cubic_approximation(curve, tol, **kw)
             ms = _common.median_ms(lambda: cubic_approximation(curve, tol, **kw), 15)
+            verdict = "met" if ms < TARGET_MS and len(fit) <= PEER[tol] else "missed"
             print(f"  {label:54s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
                   f"{PEER[tol]}), bound {fit.bound:.3g}, median {ms:7.2f} ms "
-                  f"(C library 0.13 ms, target < 1 ms)")
+                  f"(C library 0.13 ms, target < {TARGET_MS:g} ms: {verdict})")
     for label, kw in VARIANTS[:4]:
         fit = cubic_approximation(circle(), 1e-4, **kw)
         print(f"unit circle tol 1e-4, {label}: {len(fit)} cubics (minimum 5), "
