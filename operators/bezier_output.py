@@ -197,21 +197,29 @@ def remembered(result):
 
 
 # ------------------------------------------------------------------ CLI
+DEFAULT_TOLERANCE = 1e-3
+
+
 def add_arguments(parser):
     """``--bezier`` and ``--bezier-tolerance`` for a subcommand that writes curve results."""
     parser.add_argument("--bezier", action="store_true",
                         help="write the curve results as Bézier curves (C¹ cubics) within "
                              "--bezier-tolerance, proven both ways")
-    parser.add_argument("--bezier-tolerance", type=float, default=1e-3, metavar="T",
-                        help="proven distance bound of the Bézier curves (default 1e-3)")
+    parser.add_argument("--bezier-tolerance", type=float, default=None, metavar="T",
+                        help=f"with --bezier: proven distance bound of the Bézier curves "
+                             f"(default {DEFAULT_TOLERANCE:g})")
 
 
 def tolerance_from(args):
     """The Bézier tolerance the arguments ask for (None without ``--bezier``); a
-    ``cli.CommandError`` when it is not a positive finite number."""
+    ``cli.CommandError`` when it is not a positive finite number, or given without
+    ``--bezier``."""
+    tol = getattr(args, "bezier_tolerance", None)
     if not getattr(args, "bezier", False):
+        if tol is not None:
+            raise cli.CommandError("--bezier-tolerance needs --bezier")
         return None
-    tol = args.bezier_tolerance
+    tol = DEFAULT_TOLERANCE if tol is None else tol
     if not (np.isfinite(tol) and tol > 0):
         raise cli.CommandError(f"--bezier-tolerance must be a positive finite number, got {tol}")
     return tol

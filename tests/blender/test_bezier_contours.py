@@ -199,6 +199,9 @@ def test_cli_bezier_flags(freeform, capsys, tmp_path):
     assert cli.main(["offset", "--distance", "0.8", "--objects", "Trough", "--bezier",
                      "--bezier-tolerance", "0"]) == cli.EXIT_FAILED
     assert "--bezier-tolerance" in capsys.readouterr().err
+    assert cli.main(["offset", "--distance", "0.8", "--objects", "Trough",
+                     "--bezier-tolerance", "1e-3"]) == cli.EXIT_FAILED
+    assert "--bezier-tolerance needs --bezier" in capsys.readouterr().err
     surface_object("Cubic", [_cubic_spec()])
     code = cli.main(["analyze", "--property", "TRICHOTOMY", "--objects", "Cubic", "--out",
                      str(tmp_path), "--no-render",
