@@ -54,16 +54,6 @@ def _power_form(ctrl):
             p3 - 3.0 * p2 + 3.0 * p1 - p0)
 
 
-def _hermite_power_form(p0, tan0, p3, tan1, speeds):
-    """``_power_form`` of the Hermite cubics directly: c0 = P0, c1 = a T0,
-    c2 = 3 (P3 − P0) − 2 a T0 − b T1, c3 = −2 (P3 − P0) + a T0 + b T1."""
-    at0 = speeds[:, :1] * tan0
-    bt1 = speeds[:, 1:] * tan1
-    chord = p3 - p0
-    return (p0[:, None], at0[:, None], (3.0 * chord - 2.0 * at0 - bt1)[:, None],
-            (at0 + bt1 - 2.0 * chord)[:, None])
-
-
 def _reparametrisation_rows(order):
     """The least-squares rows (order − 2, K) mapping s − s_0 B_0(v) − s_1 B_last(v) at
     the samples v to the inner Bernstein coefficients of phi = [s_0, m_1, ...,
@@ -115,6 +105,9 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
         steps = _LAWSON_STEPS
     else:
         steps = _FOOT_STEPS if reparametrize else 0
+    chord = p3 - p0
+    columns = np.stack([tan0, -tan1], axis=1) / 3.0                    # (G, 2, dim)
+    c0 = c - p0[:, None]
     if optimise:
         weights = np.full((g, k), 1.0 / k)
         if reparametrize:  # unit tangents at the foot points: the source's to begin with
@@ -122,20 +115,20 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
             tau = tau / np.maximum(np.linalg.norm(tau, axis=2, keepdims=True), 1e-300)
         else:              # no projection: the whole parametric error
             tau = np.zeros_like(c)
-        columns = np.stack([tan0, -tan1], axis=1) / 3.0                # (G, 2, dim)
         dots = np.einsum("gid,gjd->gij", columns, columns)
-        c0 = c - p0[:, None]
-        c3 = c - p3[:, None]
+        fixed = (np.einsum("gjd,gkd->gkj", columns, c0),               # E (C − P0)
+                 np.einsum("gjd,gd->gj", columns, chord)[:, None])     # E (P3 − P0)
     for step in range(steps):
+        basis = _hermite_basis(s)                                      # (G, K, 3, 3)
         if optimise:
-            speeds = _weighted_speeds(s, weights, tau, c0, c3, columns, dots)
-        power = _hermite_power_form(p0, tan0, p3, tan1, speeds)
-        x = s[..., None]
-        val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
-        diff = val - c
-        if reparametrize:  # one Newton step towards the foot points (Horner)
-            d1 = (3.0 * power[3] * x + 2.0 * power[2]) * x + power[1]
-            d2 = 6.0 * power[3] * x + 2.0 * power[2]
+            speeds = _weighted_speeds(basis[:, :, 0], weights, tau, c0, chord, fixed,
+                                      columns, dots)
+        # B − P0, B', B'' at s: one product with (P3 − P0, a T0 / 3, −b T1 / 3)
+        q = np.concatenate([chord[:, None], speeds[..., None] * columns], axis=1)
+        x = np.einsum("gkjm,gmd->gkjd", basis, q)
+        diff = x[:, :, 0] - c0
+        if reparametrize:  # one Newton step towards the foot points
+            d1, d2 = x[:, :, 1], x[:, :, 2]
             grad = np.einsum("gkd,gkd->gk", diff, d1)
             hess = np.einsum("gkd,gkd->gk", d1, d1) + np.einsum("gkd,gkd->gk", diff, d2)
             move = np.where(hess > 0, grad / np.where(hess > 0, hess, 1.0), 0.0)
@@ -223,24 +216,42 @@ def pair_approximants(source, t0, t1, ctrl, phi):
     return composed(ctrl[owner], phis)
 
 
-def _weighted_speeds(s, weights, tau, c0, c3, columns, dots):
+def _weighted_speeds(hb, weights, tau, c0, chord, fixed, columns, dots):
     """Weighted least-squares speeds (G, 2) for the residual P (R − a U − b V) at the
-    parameters s (G, K), R = C − P0 (beta0 + beta1) − P3 (beta2 + beta3), U = beta1 T0 / 3,
-    V = −beta2 T1 / 3, P = I − tau tauᵀ (tau (G, K, dim) unit tangents of the cubic, or
-    zero for no projection). ``columns`` (G, 2, dim): T0 / 3 and −T1 / 3; ``dots``
-    (G, 2, 2) their Gram matrix. Normal equations: A = Σ w b bᵀ ∘ (E Eᵀ − (E tau)(E tau)ᵀ),
-    r = Σ w b ∘ (E R − (E tau)(tau·R)), b = (beta1, beta2)."""
-    u = 1.0 - s
-    basis = np.stack([3.0 * s * u * u, 3.0 * s * s * u], axis=2)      # beta1, beta2 (G, K, 2)
-    R = c0 + (c3 - c0) * (s * s * (3.0 - 2.0 * s))[..., None]         # beta2 + beta3
+    samples, R = C − P0 − (P3 − P0) h, U = beta1 T0 / 3, V = −beta2 T1 / 3, P = I − tau
+    tauᵀ (tau (G, K, dim) unit tangents of the cubic, or zero for no projection).
+    ``hb`` (G, K, 3): h = beta2 + beta3, beta1, beta2 at the foot parameters; ``columns``
+    (G, 2, dim): E = (T0 / 3, −T1 / 3); ``dots`` (G, 2, 2) their Gram matrix; ``fixed``:
+    E (C − P0) (G, K, 2) and E (P3 − P0) (G, 1, 2). Normal equations:
+    A = Σ w b bᵀ ∘ (E Eᵀ − (E tau)(E tau)ᵀ), r = Σ w b ∘ (E R − (E tau)(tau·R)),
+    b = (beta1, beta2)."""
+    h = hb[:, :, :1]
+    basis = hb[:, :, 1:]                                             # beta1, beta2
+    R = c0 - chord[:, None] * h
     e_tau = np.einsum("gjd,gkd->gkj", columns, tau)
-    e_r = np.einsum("gjd,gkd->gkj", columns, R)
+    e_r = fixed[0] - fixed[1] * h
     r_tau = np.einsum("gkd,gkd->gk", tau, R)[..., None]
     wb = weights[..., None] * basis
     A = dots * np.einsum("gki,gkj->gij", wb, basis) \
         - np.einsum("gki,gkj->gij", wb * e_tau, basis * e_tau)
     r = np.einsum("gki,gki->gi", wb, e_r - e_tau * r_tau)
     return _solve_speeds(A[:, 0, 0], A[:, 0, 1], A[:, 1, 1], r[:, 0], r[:, 1])
+
+
+# B − P0 = (P3 − P0) h + a (T0 / 3) beta1 + b (−T1 / 3) beta2 and its first two
+# derivatives in the power basis 1, s, s², s³: rows (value, d/ds, d²/ds²) x (h, beta1,
+# beta2), flattened to (4, 9) for one product per step.
+_HERMITE_POWERS = np.array([
+    [[0, 0, 3, -2], [0, 3, -6, 3], [0, 0, 3, -3]],
+    [[0, 6, -6, 0], [3, -12, 9, 0], [0, 6, -9, 0]],
+    [[6, -12, 0, 0], [-12, 18, 0, 0], [6, -18, 0, 0]]], dtype=float).reshape(9, 4).T
+_POWERS = np.arange(4)
+
+
+def _hermite_basis(s):
+    """h, beta1, beta2 and their first two derivatives at s (G, K): (G, K, 3, 3), axis 2
+    the derivative order."""
+    return (s[..., None] ** _POWERS @ _HERMITE_POWERS).reshape(s.shape + (3, 3))
 
 
 def _solve_speeds(A11, A12, A22, r1, r2):
