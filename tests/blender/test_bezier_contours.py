@@ -211,3 +211,21 @@ def test_cli_bezier_flags(freeform, capsys, tmp_path):
     line = bpy.data.objects["Cubic parabolic"]
     assert all(sp.type == 'BEZIER' for sp in line.data.splines)
     assert 0 < line["freeform_bezier_bound"] <= 1e-3
+
+
+def test_tool_regions_invoke_reads_the_scene_settings(freeform):
+    """``invoke`` (the panel's button) takes the radii from the scene settings; it used to
+    shadow the ``settings`` module and raise UnboundLocalError. Background Blender has no
+    window to invoke from, so ``invoke`` runs on a stand-in for the operator."""
+    from types import SimpleNamespace
+
+    tool_regions = importlib.import_module("freeform.operators.tool_regions")
+    settings = bpy.context.scene.freeform_analysis
+    settings.tool_radii = "1 0.5"
+    settings.resolution = 7
+    stand_in = SimpleNamespace(radii="", resolution_mode='SPAN', resolution=12,
+                               properties=SimpleNamespace(is_property_set=lambda name: False),
+                               execute=lambda context: {'FINISHED'})
+    cls = tool_regions.FREEFORM_OT_tool_regions
+    assert cls.invoke(stand_in, bpy.context, None) == {'FINISHED'}
+    assert stand_in.radii == "1 0.5" and stand_in.resolution == 7
