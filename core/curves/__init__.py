@@ -6,7 +6,8 @@
 
 Modules: ``source`` (the curve as Bézier pieces and corners), ``hermite`` (the cubic of a
 piece and its tangent speeds), ``distance`` (the symbolic error and its proven maximum),
-``approximate`` (the subdivision of Alg. 6.1), ``result``.
+``approximate`` (the subdivision of Alg. 6.1), ``result``, ``scaled`` (Bernstein products
+as convolutions of scaled coefficients, for the composition and the error model).
 """
 from .approximate import cubic_approximation, fit_cubics
 from .result import CubicApproximation
