@@ -58,6 +58,12 @@ def _edges(polylines, count=50):
     return np.concatenate([(p[:-1] + v * (p[1:] - p[:-1])).reshape(-1, 3) for p in polylines])
 
 
+def _distinct(points):
+    """Points without the repeats at the joins of the pieces (``polyline_distance`` looks
+    at the two segments of the nearest vertex, and one of them would be empty)."""
+    return points[np.r_[True, np.any(np.diff(points, axis=0) != 0, axis=1)]]
+
+
 def _check_against(ob, polylines, exact):
     """Bézier points within bound of the polylines (the proof) and within bound + chord of
     the exact contour samples ``exact`` (a list of dense polylines), both ways."""
@@ -66,7 +72,7 @@ def _check_against(ob, polylines, exact):
     assert 0 < bound <= tol and ob["freeform_bezier_pieces"] >= len(polylines)
     assert all(sp.type == 'BEZIER' for sp in ob.data.splines)
     assert len(ob.data.splines) == len(polylines)
-    coarse, dense = bezier_samples(ob, 50), bezier_samples(ob, 500)
+    coarse, dense = bezier_samples(ob, 50), _distinct(bezier_samples(ob, 500))
     poly = np.concatenate(polylines)
     near = lambda a, lines: np.min([polyline_distance(a, e) for e in lines], axis=0)
     assert near(coarse, polylines).max() <= bound + FLOAT32
