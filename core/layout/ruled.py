@@ -35,7 +35,7 @@ import numpy as np
 
 from ..spline import basis, bezier
 from ..algebra import add, multiply, rational, subtract
-from ..analysis import normal_curvature_v
+from ..analysis import fundamental_forms
 from ..solve import extrema
 from ..spline import Spline
 from .rulings import developable_rulings
@@ -45,6 +45,9 @@ SPLITS = ("curvature", "middle", "greedy")
 # Refine S - R̂ to tighten its hull bound when the bound is within this factor of tol.
 REFINE_WITHIN = 4.0
 REFINE_LEVELS = 3
+# κ_n^v²'s maximum is located to this fraction of its spread on the span (a split point,
+# not a bound: any point inside keeps every bound proven).
+PEAK_RTOL = 1e-2
 # A κ_n^v peak closer than this fraction of the span to its ends is "on the boundary".
 PEAK_MARGIN = 0.1
 # Spans narrower than this fraction of the C¹ piece cannot be split further.
@@ -332,11 +335,22 @@ class _Piece:
                 return None
             try:
                 with np.errstate(divide="raise", invalid="raise"):
-                    kappa2 = _positive_weights(normal_curvature_v(self.surface).exact)
+                    kappa2 = _positive_weights(kappa_v_squared(self.surface))
             except (ValueError, FloatingPointError):
                 kappa2 = None
             self._kappa2 = kappa2
         return self._kappa2
+
+
+def kappa_v_squared(surface):
+    """κ_n^v² = (w³ D22)² / (‖N‖² (w⁴ g22)²) (eq. 5.7 along δ = (0, 1), the thesis'
+    forms over powers of w, ``core.analysis.fundamental_forms``) as one exact rational
+    scalar spline: ``normal_curvature_v(surface).exact`` without the property wrapper's
+    grid check for a vanishing normal (the caller has ruled out collapsed edges, and a
+    normal that vanishes leaves a non-positive denominator, see ``_positive_weights``)."""
+    forms = fundamental_forms(surface)
+    sign = forms.times_w(forms.D22, 3)
+    return rational(sign * sign, forms.nn * (forms.g22 * forms.g22))
 
 
 def _has_collapsed_edge(surface):
@@ -363,24 +377,38 @@ def _positive_weights(scalar, levels=KAPPA_REFINE_LEVELS):
     return Spline.trusted(knots, coefs, True) if np.all(coefs[..., -1] > 0) else None
 
 
+def _curvature_splits(spans):
+    """Where κ_n^v² peaks inside each span ``(piece, lo, hi)`` (5.3.2), or the middle when
+    the peak is on the border, κ_n^v is constant, or it is undefined (a pole: a zero
+    normal). The maxima of all spans go through one batched ``extrema`` call (one branch
+    and bound for the whole level, issue 15)."""
+    out = [0.5 * (lo + hi) for _, lo, hi in spans]
+    parts, tols, where = [], [], []
+    for n, (piece, lo, hi) in enumerate(spans):
+        kappa2 = piece.kappa2()
+        if kappa2 is None:
+            continue
+        part = restrict(kappa2, lo, hi)
+        coefs = _cartesian(part.coefs, part.rational)[..., 0]
+        spread = float(coefs.max() - coefs.min())
+        if spread <= 1e-9 * max(float(np.abs(coefs).max()), 1e-300):
+            continue
+        parts.append(part), tols.append(PEAK_RTOL * spread), where.append(n)
+    if not parts:
+        return out
+    for n, peak in zip(where, extrema(parts, tol=tols)):
+        _, lo, hi = spans[n]
+        v = float(peak.max_at[1])
+        margin = PEAK_MARGIN * (hi - lo)
+        if (lo + margin <= v <= hi - margin
+                and peak.max_value - peak.min_value > 1e-6 * peak.max_value):
+            out[n] = v
+    return out
+
+
 def _curvature_split(piece, lo, hi):
-    """Where κ_n^v² peaks inside (lo, hi) (5.3.2), or the middle when the peak is on the
-    border, κ_n^v is constant, or it is undefined (a pole: a zero normal)."""
-    middle = 0.5 * (lo + hi)
-    kappa2 = piece.kappa2()
-    if kappa2 is None:
-        return middle
-    part = restrict(kappa2, lo, hi)
-    coefs = _cartesian(part.coefs, part.rational)[..., 0]
-    spread = float(coefs.max() - coefs.min())
-    if spread <= 1e-9 * max(float(np.abs(coefs).max()), 1e-300):
-        return middle
-    peak = extrema(part, tol=1e-3 * spread)
-    v = float(peak.max_at[1])
-    margin = PEAK_MARGIN * (hi - lo)
-    if lo + margin <= v <= hi - margin and peak.max_value - peak.min_value > 1e-6 * peak.max_value:
-        return v
-    return middle
+    """:func:`_curvature_splits` of one span."""
+    return _curvature_splits([(piece, lo, hi)])[0]
 
 
 def _batchable(surface):
@@ -403,7 +431,7 @@ def _level_order(pieces, tol, split):
     level = [(i, *p.surface.domain[1]) for i, p in enumerate(pieces)]
     while level:
         coefs, bounds = _bezier_fits(pieces, level, tol)
-        following = []
+        failing = []
         for (i, a, b), net, bound in zip(level, coefs, bounds):
             piece = pieces[i]
             if bound <= tol:
@@ -413,9 +441,12 @@ def _level_order(pieces, tol, split):
             if b - a < 2 * MIN_SPAN * (hi - lo):
                 raise ValueError(f"tol {tol:g} cannot be met: the span [{a:.12g}, {b:.12g}] "
                                  f"is still {bound:.3g} away after splitting to the limit")
-            c = _curvature_split(piece, a, b) if split == "curvature" else 0.5 * (a + b)
-            following += [(i, a, c), (i, c, b)]
-        level = following
+            failing.append((i, a, b))
+        if split == "curvature":
+            cuts = _curvature_splits([(pieces[i], a, b) for i, a, b in failing])
+        else:
+            cuts = [0.5 * (a + b) for _, a, b in failing]
+        level = [half for (i, a, b), c in zip(failing, cuts) for half in ((i, a, c), (i, c, b))]
     for strips in out:
         strips.sort(key=lambda item: item[1][0])
     return out
