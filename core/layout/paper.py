@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import planar
 from .pack import Packer, page_size, rotate
-from .ruled import ruled_approximations
+from .ruled import RULINGS, ruled_approximations, use_developable_rulings
 from .seams import find_seams
 from .tabs import tab_section, trim
 from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
@@ -41,7 +41,7 @@ class PaperLayout:
     (FlatPiece, numbered 1.. in this order), ``seams`` (SeamSide list), ``scale``, and the
     figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
     |σ|), ``chord_bound``, ``edge_error``, ``directions`` (per surface), ``rulings`` (per
-    strip, when asked: whether a developable ruling correspondence exists)."""
+    strip: 'developable' or 'isoparametric', the rulings it is laid out along)."""
 
     def __init__(self, **fields):
         self.__dict__.update(fields)
@@ -62,16 +62,17 @@ def model_extent(surfaces):
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def directed_strips(surfaces, tol, direction, split):
+def directed_strips(surfaces, tol, direction, split, rulings="iso"):
     """``(directions, strips per surface)``; 'auto' takes, per surface, the direction
     with fewer strips (v on a tie)."""
     if direction != "auto":
         return [direction] * len(surfaces), ruled_approximations(surfaces, tol, direction,
-                                                                 split)
+                                                                 split, rulings)
     by_v = ruled_approximations(surfaces, tol, "v", split)
     by_u = ruled_approximations(surfaces, tol, "u", split)
     pick = ["u" if len(u) < len(v) else "v" for v, u in zip(by_v, by_u)]
-    return pick, [u if d == "u" else v for d, v, u in zip(pick, by_v, by_u)]
+    chosen = [u if d == "u" else v for d, v, u in zip(pick, by_v, by_u)]
+    return pick, use_developable_rulings(chosen, tol) if rulings == "auto" else chosen
 
 
 def split_piece(piece):
@@ -86,7 +87,7 @@ def split_piece(piece):
         pts2, tris = unroll_quads(A[lo:hi + 1], B[lo:hi + 1])
         out.append(FlatPiece(np.concatenate([A[lo:hi + 1], B[lo:hi + 1]]), pts2, tris,
                              piece.params[lo:hi + 1], piece.strip, piece.surface_index,
-                             piece.chord_bound))
+                             piece.chord_bound, piece.params_b[lo:hi + 1]))
     return out
 
 
@@ -115,22 +116,25 @@ def _label_point(piece2d, triangles):
 
 def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                  margin=10.0, tabs=True, tab_width=5.0, chord_tol=None, split="curvature",
-                 gap=2.0, rulings=False):
+                 gap=2.0, rulings="auto"):
     """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages.
 
     ``tol``: the proven ruled-approximation tolerance (scene units); ``chord_tol``: the
     triangulation tolerance (default ``tol``); ``direction``: 'u', 'v' or 'auto' (per
     surface, the one giving fewer strips); ``scale`` mm per scene unit or ``size`` mm for
     the model's largest side (default: fit 150 mm); ``page``: 'A4', 'Letter', 'A3' or
-    (width, height) mm; ``margin``, ``tab_width``, ``gap`` in mm. ``rulings``: also look
-    for developable ruling correspondences (``core.layout.rulings``) and report per strip
-    in ``PaperLayout.rulings`` ('developable', 'flat' or 'none'); the layout itself keeps
-    the isoparametric rulings, whose bound is proven."""
+    (width, height) mm; ``margin``, ``tab_width``, ``gap`` in mm. ``rulings``: 'auto'
+    lays each strip out along its developable ruling correspondence where one runs across
+    within ``tol`` (``core.layout.ruled.choose_ruling``; paper bends without creases),
+    'iso' keeps the isoparametric rulings; ``PaperLayout.rulings`` lists the ruling used
+    per strip ('developable' or 'isoparametric')."""
     surfaces = list(surfaces)
     if not surfaces:
         raise ValueError("surfaces: nothing to lay out")
     if direction not in DIRECTIONS:
         raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
+    if rulings not in RULINGS:
+        raise ValueError(f"rulings must be one of {RULINGS}, got {rulings!r}")
     _check_lengths(margin, tab_width, gap)
     width, height = page_size(page)
     if width <= 2 * margin + 20.0 or height <= 2 * margin + FOOTER + 10.0:
@@ -149,7 +153,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         raise ValueError(f"scale must be positive mm per unit, got {scale!r}")
     chord_tol = tol if chord_tol is None else chord_tol
 
-    directions, strips = directed_strips(surfaces, tol, direction, split)
+    directions, strips = directed_strips(surfaces, tol, direction, split, rulings)
     pieces = [p for index, st in enumerate(strips) for p in unroll(st, chord_tol, index)]
 
     # pieces larger than the printable area are split along a ruling
@@ -244,9 +248,8 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         sheet.cuts = [canonical(loop) for loop in planar.polygons(planar.union(sections + trimmed))]
 
     all_strips = [s for st in strips for s in st]
-    found = [s.developable_rulings().kind for s in all_strips] if rulings else None
     return PaperLayout(
-        rulings=found,
+        rulings=[s.ruling for s in all_strips],
         pages=pages, strips=strips, pieces=pieces, seams=seams, scale=scale,
         directions=directions, bound=max(s.bound for s in all_strips),
         twist=max(s.twist for s in all_strips),

@@ -98,3 +98,82 @@ def refine_rails(rails, chord_tol, pairs=None):
     first = pieces[:, :, 0, :3] / pieces[:, :, 0, 3:]
     last = pieces[:, -1:, -1, :3] / pieces[:, -1:, -1, 3:]
     return params, np.concatenate([first, last], axis=1), bound
+
+
+def _compose(maps, k, values, inverse):
+    """Parameters on rail 0 (``inverse``) of ``values`` on rail k, or on rail k of
+    ``values`` on rail 0: through the strips' monotone maps (None is the identity)."""
+    order = range(k - 1, -1, -1) if inverse else range(k)
+    for j in order:
+        if maps[j] is not None:
+            u, w = maps[j][:, 0], maps[j][:, 1]
+            values = np.interp(values, w, u) if inverse else np.interp(values, u, w)
+    return values
+
+
+def _restricted(data, order, params, breaks):
+    """Bezier pieces ``(m, k, 4)`` of one rail restricted to [params_j, params_j+1] (each
+    interval inside one piece: the rails' breakpoints are among the parameters)."""
+    pieces = bezier.elevate(data, 0, order - data.shape[-2])
+    lo, hi = params[:-1], params[1:]
+    index = np.clip(np.searchsorted(breaks, 0.5 * (lo + hi), side="right") - 1, 0,
+                    len(breaks) - 2)
+    a, b = breaks[index], breaks[index + 1]
+    s0 = np.clip((lo - a) / (b - a), 0.0, 1.0)
+    s1 = np.clip((hi - a) / (b - a), 0.0, 1.0)
+    return np.einsum("nrj,njd->nrd", bezier.split_weights(s0, s1, order), pieces[index])
+
+
+def refine_corresponded(rails, maps, chord_tol):
+    """``refine_rails`` for strips whose rulings follow a correspondence: strip k joins
+    rail k at u to rail k + 1 at maps[k](u), a strictly increasing piecewise-linear map
+    given by its vertices (n, 2) from corner to corner (None: the identity,
+    isoparametric rulings). Every parameter is carried to every rail through the maps, so
+    the rails keep one vertex count, strip k pairs vertex j of rail k with vertex j of
+    rail k + 1 (on its correspondence), and neighbouring strips share their seam vertices.
+    The breakpoints of the rails and the vertices of the maps are among the parameters, so
+    between two consecutive pairs both rails run inside one Bezier piece each and the
+    correspondence is linear: the strip there is (1 - s) C1(u_j + λ Δu) + s C2(w_j + λ Δw),
+    and the bound of ``refine_rails`` (chord deviation of each restricted rail at the same
+    λ, plus ‖d‖ / 4) holds unchanged. Intervals are halved on rail 0 (the maps are
+    strictly increasing, so every rail's interval shrinks) until the bound is <=
+    ``chord_tol``. Returns ``(params (R, m + 1), points (R, m + 1, 3), bound (m,))``."""
+    if not (np.isfinite(chord_tol) and chord_tol > 0):
+        raise ValueError(f"chord_tol must be a positive length, got {chord_tol!r}")
+    if len(maps) != len(rails) - 1:
+        raise ValueError(f"maps: {len(maps)} for {len(rails)} rails (one per strip)")
+    data = [_homogeneous_pieces(rail) for rail in rails]
+    breaks = data[0][1]
+    if any(len(b) != len(breaks) or not np.allclose(b, breaks) for _, b in data):
+        raise ValueError("rails: the curves must share their knots (isocurves of one surface)")
+    order = max(p.shape[-2] for p, _ in data)
+    lo, hi = breaks[0], breaks[-1]
+    seeds = [breaks]
+    for k in range(len(rails)):
+        seeds.append(_compose(maps, k, breaks, inverse=True))
+        if k < len(maps) and maps[k] is not None:
+            seeds.append(_compose(maps, k, maps[k][:, 0], inverse=True))
+    master = np.unique(np.clip(np.concatenate(seeds), lo, hi))
+    master = master[np.concatenate([[True], np.diff(master) > 1e-13 * (hi - lo)])]
+    master[-1] = hi
+    snap = 1e-12 * (hi - lo)
+    for _ in range(MAX_LEVELS):
+        params = np.stack([_compose(maps, k, master, inverse=False)
+                           for k in range(len(rails))])
+        # parameters within rounding of a breakpoint are the breakpoint (exact piece ends)
+        near = np.abs(params[..., None] - breaks).argmin(axis=-1)
+        close = np.abs(params - breaks[near]) <= snap
+        params = np.where(close, breaks[near], params)
+        dev, start, end = [], [], []
+        for (pieces, _), p in zip(data, params):
+            d, s, e = chord_deviation(_restricted(pieces, order, p, breaks))
+            dev.append(d), start.append(s), end.append(e)
+        dev, start, end = np.array(dev), np.array(start), np.array(end)
+        d = start[:-1] - end[:-1] - start[1:] + end[1:]  # per strip and interval
+        bound = (np.maximum(dev[:-1], dev[1:]) + 0.25 * np.linalg.norm(d, axis=-1)).max(axis=0)
+        bad = bound > chord_tol
+        if not bad.any():
+            points = np.concatenate([start, end[:, -1:]], axis=1)
+            return params, points, bound
+        master = np.sort(np.concatenate([master, 0.5 * (master[:-1][bad] + master[1:][bad])]))
+    raise ValueError(f"chord_tol {chord_tol:g} not reached after {MAX_LEVELS} halvings")

@@ -38,8 +38,9 @@ from ..algebra import add, multiply, rational, subtract
 from ..analysis import fundamental_forms
 from ..solve import extrema
 from ..spline import Spline
-from .rulings import developable_rulings
-from .twist import ruled_twist
+from .rulings import (correspondence_bound, developable_rulings, developable_twist,
+                      monotone_correspondence)
+from .twist import isoparametric_developable, ruled_twist
 
 SPLITS = ("curvature", "middle", "greedy")
 # Refine S - R̂ to tighten its hull bound when the bound is within this factor of tol.
@@ -59,44 +60,111 @@ GRID_NODES = 17
 GRID_PASSES = 3
 
 
+RULINGS = ("auto", "iso")
+# Chord tolerance of the ruling correspondence (the zero set of F), relative to the rail
+# domain: its vertices are on F = 0 to rounding, the chords within this of the branch.
+# Every vertex becomes a rail vertex of the unrolled strip, and 1e-3 keeps ~10 of them
+# per teapot strip with the correspondence bound within 10 % of the one at 1e-4. The
+# residual twist of the developable strip scales with it (the chords' midpoints are off
+# F = 0): on the teapot along u, 2-27 % of the isoparametric twist at 1e-3 (1708
+# triangles), 0.3-9 % at 1e-4 (4216 triangles; 704 with the isoparametric rulings).
+CONTOUR_RTOL = 1e-3
+
+
 class RuledStrip:
     """One ruled strip of :func:`ruled_approximation`.
 
     surface: R̂, exact ``Spline`` in S's parametrisation over ``span`` along the split
-      parameter (the full domain along the other one);
+      parameter (the full domain along the other one), the isoparametric strip;
     span: (v0, v1) (a u-interval when ``direction == 'u'``);
-    bound: proven max distance between S over the span and the strip, both ways;
+    ruling: 'isoparametric' (the rulings join C1(u) and C2(u)) or 'developable' (σ ≡ 0:
+      the isoparametric rulings when they already are developable, ``correspondence``
+      None, or the developable correspondence of ``core.layout.rulings``);
+    correspondence: None or (k, 2) vertices (u, w) of the monotone branch of F = 0: the
+      strip laid out joins C1(u) to C2(w) (``points``);
+    bound: proven max distance between S over the span and the strip laid out, both ways
+      (for a developable correspondence, ``iso_bound`` + the correspondence's deviation,
+      ``core.layout.rulings.correspondence_bound``);
+    iso_bound: the eq. 5.5 bound of the isoparametric strip R̂;
     rails: (C1, C2), the boundary isocurves S(·, v0), S(·, v1) as exact curves;
-    twist: max |σ| (Lemma 5.1), 0 for a developable strip (computed on first use);
-    developable_rulings(): whether another ruling correspondence is developable;
+    twist: max |σ| (Lemma 5.1) of the strip laid out: 0 for a developable isoparametric
+      strip, for a developable correspondence the estimate of
+      ``rulings.developable_twist`` (zero up to the contour tolerance); computed on first use;
+    developable_rulings(): the ruling correspondence search of ``core.layout.rulings``;
     index: the position of the strip in its surface's sequence."""
 
-    def __init__(self, surface, span, bound, rails, direction, index=0):
+    def __init__(self, surface, span, bound, rails, direction, index=0,
+                 ruling="isoparametric", correspondence=None, iso_bound=None):
         self.surface = surface
         self.span = (float(span[0]), float(span[1]))
         self.bound = float(bound)
+        self.iso_bound = float(bound if iso_bound is None else iso_bound)
         self.rails = rails
         self.direction = direction
         self.index = index
+        self.ruling = ruling
+        self.correspondence = correspondence
         self._twist = None
 
     @property
     def twist(self):
         if self._twist is None:
-            self._twist = ruled_twist(*self.rails)
+            if self.correspondence is None:
+                self._twist = ruled_twist(*self.rails)
+            else:
+                self._twist = developable_twist(*self.rails, self.correspondence)
         return self._twist
+
+    def rail_parameters(self, t):
+        """(a(t), b(t)): where the ruling at ``t`` meets C1 and C2 (t itself for the
+        isoparametric rulings; the piecewise-linear correspondence parametrised by
+        t = (u + w) / 2 otherwise, see ``core.layout.rulings``)."""
+        t = np.asarray(t, dtype=float)
+        if self.correspondence is None:
+            return t, t
+        uw = self.correspondence
+        nodes = 0.5 * (uw[:, 0] + uw[:, 1])
+        return np.interp(t, nodes, uw[:, 0]), np.interp(t, nodes, uw[:, 1])
+
+    def points(self, t, s):
+        """The strip laid out, (1 - s) C1(a(t)) + s C2(b(t)), at parameters t in the rail
+        domain and s in [0, 1] (broadcast)."""
+        t, s = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(s, dtype=float))
+        a, b = self.rail_parameters(t)
+        return (1.0 - s)[..., None] * self.rails[0](a) + s[..., None] * self.rails[1](b)
 
     def developable_rulings(self):
         """The developable ruling correspondence between the rails if one runs across
-        (``core.layout.rulings``); the strip itself keeps the isoparametric rulings, whose
-        bound is proven."""
+        (``core.layout.rulings``)."""
         if getattr(self, "_rulings", None) is None:
             self._rulings = developable_rulings(*self.rails)
         return self._rulings
 
     def __repr__(self):
         return (f"<RuledStrip {self.direction} span=({self.span[0]:.6g}, {self.span[1]:.6g})"
-                f" bound={self.bound:.3g}>")
+                f" {self.ruling} bound={self.bound:.3g}>")
+
+
+def choose_ruling(rails, bound, tol):
+    """``(ruling, correspondence, bound)`` for a strip between ``rails`` whose
+    isoparametric strip is within ``bound`` <= ``tol``: the isoparametric rulings when they
+    are developable already (σ's numerator vanishes), else the developable correspondence
+    (``core.layout.rulings``) when its branch runs monotonically corner to corner and
+    ``bound`` + its proven deviation still meets ``tol``, else the isoparametric rulings."""
+    if isoparametric_developable(*rails):
+        return "developable", None, bound
+    if bound >= tol:
+        return "isoparametric", None, bound
+    found = developable_rulings(*rails, tol=CONTOUR_RTOL)
+    if found.kind == "flat":
+        return "developable", None, bound
+    if found.kind == "developable":
+        uw = monotone_correspondence(found.uw, rails[0].domain[0])
+        if uw is not None:
+            total = bound + correspondence_bound(*rails, uw)
+            if total <= tol:
+                return "developable", uw, total
+    return "isoparametric", None, bound
 
 
 # ------------------------------------------------------------------ orientation
@@ -106,7 +174,7 @@ def _transpose(surface):
                           surface.rational)
 
 
-def _check(surface, tol, direction, split):
+def _check(surface, tol, direction, split, rulings="iso"):
     if not isinstance(surface, Spline) or surface.nvar != 2 or surface.dim != 3:
         raise ValueError("surface must be a 3-D tensor-product Spline surface "
                          f"(got {surface!r})")
@@ -116,6 +184,8 @@ def _check(surface, tol, direction, split):
         raise ValueError(f"direction must be 'u' or 'v', got {direction!r}")
     if split not in SPLITS:
         raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    if rulings not in RULINGS:
+        raise ValueError(f"rulings must be one of {RULINGS}, got {rulings!r}")
     if surface.rational and not np.all(surface.weights > 0):
         raise ValueError("surface: rational weights must be positive")
 
@@ -496,18 +566,20 @@ def _strips_of_piece(piece, tol, split):
     return out
 
 
-def ruled_approximation(surface, tol, direction="v", split="curvature"):
+def ruled_approximation(surface, tol, direction="v", split="curvature", rulings="iso"):
     """Alg. 5.2: the strips of ruled surfaces approximating ``surface`` within ``tol``.
 
     ``direction`` is the ruled direction: for 'v' the rulings run along v between
     C1(u) = S(u, v0) and C2(u) = S(u, v1) and the strips' spans are v-intervals; 'u' swaps
     the roles. ``split`` is 'curvature' (5.3.2: at κ_n^v peaks), 'middle' (Alg. 5.2) or
-    'greedy' (fewest strips). Returns a list of :class:`RuledStrip` in span order, each
-    with its proven ``bound`` <= ``tol``."""
-    return ruled_approximations([surface], tol, direction, split)[0]
+    'greedy' (fewest strips). ``rulings`` 'iso' keeps the isoparametric rulings; 'auto'
+    takes, per strip, the developable ruling correspondence where one runs across and its
+    proven bound still meets ``tol`` (:func:`choose_ruling`). Returns a list of
+    :class:`RuledStrip` in span order, each with its proven ``bound`` <= ``tol``."""
+    return ruled_approximations([surface], tol, direction, split, rulings)[0]
 
 
-def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
+def ruled_approximations(surfaces, tol, direction="v", split="curvature", rulings="iso"):
     """:func:`ruled_approximation` of several surfaces (a list of strip lists): the C¹
     pieces of all of them that share a shape (e.g. the 32 bicubic patches of the teapot)
     are split level by level together, one vectorised fit per level. ``direction`` is
@@ -517,7 +589,7 @@ def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
         raise ValueError(f"direction: {len(directions)} values for {len(surfaces)} surfaces")
     pieces, owners = [], []  # owners: (surface index, work surface, direction)
     for index, (surface, d) in enumerate(zip(surfaces, directions)):
-        _check(surface, tol, d, split)
+        _check(surface, tol, d, split, rulings)
         work = (_transpose(surface) if d == "u" else surface).clamped()
         lo, hi = work.domain[1]
         cuts = [lo, *c1_breaks(work).tolist(), hi]
@@ -546,4 +618,17 @@ def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
             if d == "u":
                 strip = _transpose(strip)
             out[index].append(RuledStrip(strip, span, bound, rails, d, len(out[index])))
+    if rulings == "auto":
+        use_developable_rulings(out, float(tol))
     return out
+
+
+def use_developable_rulings(strips, tol):
+    """Lay every strip (lists of :class:`RuledStrip` per surface, changed in place and
+    returned) out along its developable rulings where :func:`choose_ruling` finds them
+    within ``tol``."""
+    for strip in (s for surface in strips for s in surface):
+        strip.ruling, strip.correspondence, strip.bound = choose_ruling(
+            strip.rails, strip.iso_bound, tol)
+        strip._twist = None
+    return strips

@@ -8,14 +8,32 @@ spline F(u, w) = det(C1'(u), C2'(w), C2(w) - C1(u)) (``core.algebra``), found by
 ``core.solve.contours``. When one branch runs monotonically across the whole domain from
 (lo, lo) to (hi, hi) it is the ruling correspondence of a truly developable strip with
 the same end rulings; F ≡ 0 (coplanar rails) makes every correspondence developable.
-``ruled_approximation`` keeps the isoparametric rulings (w = u), whose distance to S is
-proven (eq. 5.5); this module reports whether a developable correspondence exists.
+
+The developable strip and its distance to the isoparametric one (``correspondence_bound``).
+Write the branch as vertices (u_k, w_k), both strictly increasing, and parametrise it by
+t_k = (u_k + w_k) / 2 with a(t), b(t) the piecewise-linear interpolants of (t_k, u_k) and
+(t_k, w_k). The developable strip is D(t, s) = (1 - s) C1(a(t)) + s C2(b(t)), the
+isoparametric one R(t, s) = (1 - s) C1(t) + s C2(t) over the same (t, s) square, so
+
+    ‖R(t, s) - D(t, s)‖ <= (1 - s) ‖C1(t) - C1(a(t))‖ + s ‖C2(t) - C2(b(t))‖
+                        <= max_i max ‖C_i'‖ · |t - a(t)|          (|t - a| = |t - b|),
+
+the speed taken over the parameters between t and a(t). On segment k, |t - a(t)| is
+linear in t, so at most max(|u_k - w_k|, |u_k+1 - w_k+1|) / 2, and t, a(t), b(t) stay in
+[min(u_k, w_k), max(u_k+1, w_k+1)], over which the speed is bounded by the hull of the
+hodograph restricted there (eq. 5.5: the largest Cartesian control point norm). Since
+the ruled approximation proves ‖S - R‖ <= b both ways (``core.layout.ruled``), the
+triangle inequality gives the proven bound b + δ for S against D, both ways: every point
+of D is D(t, s) with R(t, s) within δ, and R(t, s) is within b of S, and conversely.
 """
 import numpy as np
 
 from ..algebra import cross, derivative, dot, subtract
 from ..solve import contours
-from ..spline import Spline
+from ..spline import Spline, bezier
+
+# Correspondence vertices closer than this fraction of the domain are merged.
+MERGE_RTOL = 1e-9
 
 
 class Rulings:
@@ -78,3 +96,96 @@ def developable_rulings(rail1, rail2, tol=None):
         if starts and ends and monotone:
             return Rulings("developable", uw)
     return Rulings("none")
+
+
+def monotone_correspondence(uw, domain):
+    """The branch ``uw`` (k, 2) with its ends snapped to the corners (lo, lo), (hi, hi)
+    and vertices closer than ``MERGE_RTOL`` of the domain merged; None unless both
+    coordinates then increase strictly (a ruling fan, where one rail stands still, is not
+    a correspondence D can be written on)."""
+    lo, hi = domain
+    uw = np.clip(np.array(uw, dtype=float), lo, hi)
+    uw[0], uw[-1] = lo, hi
+    gap = MERGE_RTOL * (hi - lo)
+    keep = np.ones(len(uw), dtype=bool)
+    near_ends = (np.max(uw[1:-1] - lo, axis=1) <= gap) | (np.max(hi - uw[1:-1], axis=1) <= gap)
+    repeated = np.max(np.abs(np.diff(uw[:-1], axis=0)), axis=1) <= gap  # vertex i vs i - 1
+    keep[1:-1] = ~(near_ends | repeated)
+    uw = uw[keep]
+    steps = np.diff(uw, axis=0)
+    if len(uw) < 2 or not np.all(steps > 0):
+        return None
+    return uw
+
+
+def hodograph_speed(rail, lo, hi):
+    """Upper bounds of ‖C'‖ over each parameter interval [lo_j, hi_j] (arrays): the
+    hull of the hodograph's Bezier piece restricted to the interval when it lies in one
+    piece (``bezier.split_weights``), else the largest control point norm of the pieces
+    it meets (eq. 5.5; a rational hodograph has the positive weights w²)."""
+    speed = derivative(rail)
+    pieces, breaks = speed.bezier_pieces()  # (P, k, D)
+    breaks = np.asarray(breaks[0], dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    count = len(breaks) - 1
+    first = np.clip(np.searchsorted(breaks, lo, side="right") - 1, 0, count - 1)
+    last = np.clip(np.searchsorted(breaks, hi, side="left") - 1, 0, count - 1)
+    last = np.maximum(first, last)
+
+    def norms(coefs):
+        points = coefs[..., :-1] / coefs[..., -1:] if speed.rational else coefs
+        return np.sqrt(np.max(np.sum(points ** 2, axis=-1), axis=-1))
+
+    whole = norms(pieces)  # (P,)
+    # pieces met by each interval: prefix maxima are not enough (a range, not a prefix);
+    # P is the number of Bezier pieces of one rail, a handful
+    covered = (np.arange(count)[None, :] >= first[:, None]) & (np.arange(count)[None, :]
+                                                                <= last[:, None])
+    out = np.max(np.where(covered, whole[None, :], 0.0), axis=1)
+    one = first == last
+    if one.any():
+        a, b = breaks[first[one]], breaks[first[one] + 1]
+        s0 = np.clip((lo[one] - a) / (b - a), 0.0, 1.0)
+        s1 = np.clip((hi[one] - a) / (b - a), 0.0, 1.0)
+        k = pieces.shape[-2]
+        local = np.einsum("nrj,njd->nrd", bezier.split_weights(s0, s1, k), pieces[first[one]])
+        out[one] = np.minimum(out[one], norms(local))
+    return out
+
+
+def correspondence_bound(rail1, rail2, uw):
+    """δ: the proven max distance between the isoparametric strip and the developable
+    strip D over the correspondence ``uw`` (see the module docstring)."""
+    half = 0.5 * np.abs(uw[:, 0] - uw[:, 1])
+    lo = np.minimum(uw[:-1, 0], uw[:-1, 1])
+    hi = np.maximum(uw[1:, 0], uw[1:, 1])
+    speed = np.maximum(hodograph_speed(rail1, lo, hi), hodograph_speed(rail2, lo, hi))
+    return float(np.max(np.maximum(half[:-1], half[1:]) * speed))
+
+
+def developable_twist(rail1, rail2, uw):
+    """|σ| of D (Lemma 5.1 with the reparametrised rails: σ = a' b' |F(a, b)| / ‖D_t ×
+    D_s‖, the numerator independent of s as in ``core.layout.twist``) at the vertices and
+    segment midpoints of the correspondence, s in {0, 1/2, 1}: zero at the vertices up to
+    the contour's rounding, and of the order of the contour's chord tolerance between
+    them; an estimate of how far D is from developable, not a bound."""
+    mid = 0.5 * (uw[:-1] + uw[1:])
+    points = np.concatenate([uw, mid])
+    slope = np.diff(uw, axis=0)
+    dt = 0.5 * (slope[:, 0] + slope[:, 1])
+    da, db = slope[:, 0] / dt, slope[:, 1] / dt  # a'(t), b'(t) per segment
+    da = np.concatenate([np.r_[da, da[-1:]], da])
+    db = np.concatenate([np.r_[db, db[-1:]], db])
+    u, w = points[:, 0], points[:, 1]
+    c1, c2 = rail1(u), rail2(w)
+    d1, d2 = derivative(rail1)(u), derivative(rail2)(w)
+    gap = c2 - c1
+    numerator = np.abs(da * db * np.einsum("nc,nc->n", np.cross(d1, d2), gap))
+    worst = 0.0
+    for s in (0.0, 0.5, 1.0):
+        tangent = (1 - s) * da[:, None] * d1 + s * db[:, None] * d2
+        norm = np.linalg.norm(np.cross(tangent, gap), axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sigma = np.where(norm > 0, numerator / norm, np.where(numerator > 0, np.inf, 0.0))
+        worst = max(worst, float(sigma.max()))
+    return worst

@@ -47,14 +47,24 @@ def twist_numerator(rail1, rail2):
     return d1, d2, gap, dot(cross(d1, gap), d2)
 
 
+def _vanishes(d1, d2, gap, numerator):
+    speed = max(_scale(d1), _scale(d2))
+    return _scale(numerator) <= DEVELOPABLE_RTOL * speed * speed * _scale(gap)
+
+
+def isoparametric_developable(rail1, rail2):
+    """True when the ruled strip between the rails with the isoparametric rulings is
+    developable: σ's numerator det(C1', C2 - C1, C2') vanishes to rounding (its
+    coefficients, relative to |C1'| |D| |C2'|)."""
+    return _vanishes(*twist_numerator(rail1, rail2))
+
+
 def ruled_twist(rail1, rail2):
     """max |σ| over the ruled strip between the rails (3-D curves over one u domain):
     0.0 when the strip is developable (to rounding), ``inf`` where the ruling normal
     vanishes while σ's numerator does not (a singular strip)."""
     d1, d2, gap, numerator = twist_numerator(rail1, rail2)
-    speed = max(_scale(d1), _scale(d2))
-    size = speed * speed * _scale(gap)
-    if _scale(numerator) <= DEVELOPABLE_RTOL * size:
+    if _vanishes(d1, d2, gap, numerator):
         return 0.0
     u_lo, u_hi = rail1.domain[0]
     s_knots = np.array([0.0, 0.0, 1.0, 1.0])

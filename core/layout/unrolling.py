@@ -1,6 +1,9 @@
 """Unrolling ruled strips onto the plane (thesis 5.3.1, Fig. 5.12).
 
-Each strip's rails are refined identically (``core.layout.refine``), each quad
+Each strip's rails are refined identically (``core.layout.refine``; for a strip with
+developable rulings, rail B's vertices are the images of rail A's under the ruling
+correspondence, ``refine.refine_corresponded``, so every quad spans two rulings of the
+developable strip and is planar up to the contour's accuracy), each quad
 A_k A_k+1 B_k+1 B_k is split along its shorter diagonal, and the 2n triangles are laid out
 preserving every edge length. The layout is vectorised: at each base-rail vertex A_k the
 triangle angles (atan2(‖a × b‖, a · b), stable for thin and degenerate triangles) give the
@@ -16,7 +19,7 @@ simple is injective, so a simple outline means no overlap).
 """
 import numpy as np
 
-from .refine import refine_rails
+from .refine import refine_corresponded, refine_rails
 
 
 class FlatPiece:
@@ -25,16 +28,19 @@ class FlatPiece:
     points3d (2m, 3): rail A then rail B (the strip's C1 and C2) at the common parameters;
     points2d (2m, 2): the same vertices on the plane; triangles (T, 3): indices into both;
     outline: vertex indices of the boundary loop (A forward, B backward, counter-clockwise);
-    params (m,): the rail parameters; strip: the RuledStrip; surface_index: the source
+    params (m,): the parameters of rail A (rail B's are the same for the isoparametric
+rulings, their images under ``strip.correspondence`` otherwise: ``params_b``); strip: the
+    RuledStrip; surface_index: the source
     surface; chord_bound: proven distance between the smooth strip and the triangles;
     edge_error: the worst relative edge-length change (rounding only)."""
 
     def __init__(self, points3d, points2d, triangles, params, strip, surface_index,
-                 chord_bound):
+                 chord_bound, params_b=None):
         self.points3d = points3d
         self.points2d = points2d
         self.triangles = triangles
         self.params = params
+        self.params_b = params if params_b is None else params_b
         self.strip = strip
         self.surface_index = surface_index
         self.chord_bound = float(chord_bound)
@@ -172,6 +178,7 @@ def unroll_quads(A, B):
 
 
 def _pieces_of(A, B, params, bound, strip, surface_index, lo, hi, out):
+    """``params`` (2, m): the parameters of rails A and B."""
     points2d, triangles = unroll_quads(A[lo:hi + 1], B[lo:hi + 1])
     m = hi - lo + 1
     outline = points2d[outline_indices(points2d, m)]
@@ -181,8 +188,8 @@ def _pieces_of(A, B, params, bound, strip, surface_index, lo, hi, out):
         _pieces_of(A, B, params, bound, strip, surface_index, mid, hi, out)
         return
     points3d = np.concatenate([A[lo:hi + 1], B[lo:hi + 1]])
-    out.append(FlatPiece(points3d, points2d, triangles, params[lo:hi + 1], strip,
-                         surface_index, float(bound[lo:hi].max())))
+    out.append(FlatPiece(points3d, points2d, triangles, params[0][lo:hi + 1], strip,
+                         surface_index, float(bound[lo:hi].max()), params[1][lo:hi + 1]))
 
 
 def unroll(strips, chord_tol, surface_index=0):
@@ -192,9 +199,14 @@ def unroll(strips, chord_tol, surface_index=0):
     if not strips:
         return []
     rails = [strips[0].rails[0]] + [strip.rails[1] for strip in strips]
-    params, points, bound = refine_rails(rails, chord_tol)
+    maps = [getattr(strip, "correspondence", None) for strip in strips]
+    if all(m is None for m in maps):
+        params, points, bound = refine_rails(rails, chord_tol)
+        params = np.broadcast_to(params, (len(rails), len(params)))
+    else:  # developable rulings: rail vertices paired along each correspondence
+        params, points, bound = refine_corresponded(rails, maps, chord_tol)
     pieces = []
     for index, strip in enumerate(strips):
-        _pieces_of(points[index], points[index + 1], params, bound, strip, surface_index,
-                   0, len(params) - 1, pieces)
+        _pieces_of(points[index], points[index + 1], params[index:index + 2], bound, strip,
+                   surface_index, 0, len(bound), pieces)
     return pieces

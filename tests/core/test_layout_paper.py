@@ -51,11 +51,14 @@ def test_sphere_on_a3():
 
 
 def test_rulings_are_reported_per_strip():
-    layout = paper_layout([sphere()], 0.05, size=80.0, rulings=True)
-    # bands are cone frustums (developable along their meridians); the pole caps are fans
-    # from a point, where F vanishes identically (any correspondence is developable)
-    kinds = layout.rulings
-    assert kinds[0] == kinds[-1] == "flat" and set(kinds[1:-1]) == {"developable"}
+    layout = paper_layout([sphere()], 0.05, size=80.0, rulings="auto")
+    # bands are cone frustums, developable along their meridians (the isoparametric
+    # rulings); the pole caps are fans from a point (σ's numerator vanishes too)
+    assert set(layout.rulings) == {"developable"}
+    assert all(s.correspondence is None for st in layout.strips for s in st)
+    assert layout.twist == 0.0
+    iso = paper_layout([sphere()], 0.05, size=80.0, rulings="iso")
+    assert set(iso.rulings) == {"isoparametric"}
 
 
 def test_teapot_on_letter_without_tabs():
