@@ -38,6 +38,9 @@ PAGES = (('A4', "A4", "210 x 297 mm"), ('LETTER', "Letter", "8.5 x 11 in"),
          ('A3', "A3", "297 x 420 mm"), ('CUSTOM', "Custom", "Page width and height below"))
 SIZING = (('SIZE', "Fit Size", "The model's largest side becomes Size mm"),
           ('SCALE', "Scale", "Scale mm per scene unit"))
+RULINGS = (('AUTO', "Developable",
+            "Per strip, the developable rulings where they meet the tolerance (no creases)"),
+           ('ISO', "Isoparametric", "The isoparametric rulings (Alg. 5.2 as in the thesis)"))
 PAGE_GAP = 20.0  # mm between sheets laid out in the scene
 # sRGB colours of the sheets: paper pieces, glue tabs, the page, the labels
 PIECE_SRGB = (0.98, 0.84, 0.58)
@@ -59,7 +62,7 @@ class LayoutOptions:
 
     def __init__(self, tolerance, direction='V', sizing='SIZE', size=150.0, scale=10.0,
                  page='A4', page_width=210.0, page_height=297.0, margin=10.0, tabs=True,
-                 tab_width=5.0, chord_tolerance=0.0, rulings=False):
+                 tab_width=5.0, chord_tolerance=0.0, rulings='AUTO'):
         self.tolerance, self.direction = tolerance, direction
         self.sizing, self.size, self.scale = sizing, size, scale
         self.page, self.page_width, self.page_height = page, page_width, page_height
@@ -74,7 +77,7 @@ class LayoutOptions:
                     size=self.size if self.sizing == 'SIZE' else None, page=page,
                     margin=self.margin, tabs=self.tabs, tab_width=self.tab_width,
                     chord_tol=self.chord_tolerance if self.chord_tolerance > 0 else None,
-                    rulings=self.rulings)
+                    rulings=self.rulings.lower())
 
 
 def surfaces_of(objects):
@@ -254,10 +257,8 @@ def summary_line(layout, tolerance):
     if singular:
         line += f" ({singular} pieces where the ruling normal vanishes, e.g. at a pole)"
     line += f", scale {layout.scale:.4g} mm per unit"
-    if layout.rulings is not None:
-        found = sum(kind != "none" for kind in layout.rulings)
-        line += (f"; {found} of {len(layout.rulings)} strips have developable rulings "
-                 "(isoparametric rulings used)")
+    developable = sum(kind == "developable" for kind in layout.rulings)
+    line += f"; {developable} of {len(layout.rulings)} strips laid out on developable rulings"
     return line
 
 
@@ -292,10 +293,10 @@ class _LayoutProperties:
     chord_tolerance: bpy.props.FloatProperty(
         name="Chord Tolerance", default=0.0, min=0.0, precision=5, subtype='DISTANCE',
         unit='LENGTH', description="Triangulation bound in scene units (0: the tolerance)")
-    rulings: bpy.props.BoolProperty(
-        name="Developable Rulings", default=False,
-        description="Also look for developable ruling correspondences per strip and report "
-                    "them (the layout keeps the isoparametric rulings, whose bound is proven)")
+    rulings: bpy.props.EnumProperty(
+        name="Developable Rulings", items=RULINGS, default='AUTO',
+        description="Lay strips out along developable rulings where they meet the tolerance "
+                    "(paper bends without creases), or keep the isoparametric rulings")
 
     def layout_options(self):
         return LayoutOptions(self.tolerance, self.direction, self.sizing, self.size,
@@ -390,8 +391,9 @@ def _arguments(parser):
     parser.add_argument("--tab-width", type=float, default=5.0, help="tab width, mm")
     parser.add_argument("--chord-tolerance", type=float, default=0.0,
                         help="triangulation bound, scene units (default: the tolerance)")
-    parser.add_argument("--rulings", action="store_true",
-                        help="report developable ruling correspondences per strip")
+    parser.add_argument("--rulings", type=str.upper, choices=["AUTO", "ISO"], default="AUTO",
+                        help="auto: strips on developable rulings where they meet the "
+                             "tolerance (default); iso: the isoparametric rulings")
     parser.add_argument("--objects", nargs="+", metavar="NAME",
                         help="surface objects (default: every NURBS surface)")
     parser.add_argument("--files", nargs="+", metavar="PATH",

@@ -38,8 +38,8 @@ from ..algebra import add, multiply, rational, subtract
 from ..analysis import fundamental_forms
 from ..solve import extrema
 from ..spline import Spline
-from .rulings import (correspondence_bound, developable_rulings, developable_twist,
-                      monotone_correspondence)
+from .rulings import (correspondence_bound, correspondence_estimate, developable_rulings,
+                      developable_twist, monotone_correspondence)
 from .twist import isoparametric_developable, ruled_twist
 
 SPLITS = ("curvature", "middle", "greedy")
@@ -61,6 +61,10 @@ GRID_PASSES = 3
 
 
 RULINGS = ("auto", "iso")
+# The contour of F is skipped when the first-order estimate of the correspondence's
+# deviation exceeds this many times the room left under tol (a gate on a cost, not a
+# bound: a strip it turns away keeps its proven isoparametric rulings).
+HOPELESS = 2.0
 # Chord tolerance of the ruling correspondence (the zero set of F), relative to the rail
 # domain: its vertices are on F = 0 to rounding, the chords within this of the branch.
 # Every vertex becomes a rail vertex of the unrolled strip, and 1e-3 keeps ~10 of them
@@ -153,7 +157,7 @@ def choose_ruling(rails, bound, tol):
     ``bound`` + its proven deviation still meets ``tol``, else the isoparametric rulings."""
     if isoparametric_developable(*rails):
         return "developable", None, bound
-    if bound >= tol:
+    if bound >= tol or correspondence_estimate(*rails) > HOPELESS * (tol - bound):
         return "isoparametric", None, bound
     found = developable_rulings(*rails, tol=CONTOUR_RTOL)
     if found.kind == "flat":

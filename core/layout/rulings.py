@@ -189,3 +189,21 @@ def developable_twist(rail1, rail2, uw):
             sigma = np.where(norm > 0, numerator / norm, np.where(numerator > 0, np.inf, 0.0))
         worst = max(worst, float(sigma.max()))
     return worst
+
+
+def correspondence_estimate(rail1, rail2, count=17):
+    """A first-order estimate (not a bound) of ``correspondence_bound`` before the contour
+    is traced: at ``count`` parameters u on the diagonal, one Newton step along w towards
+    F = 0, |F / F_w| with F_w = det(C1', C2'', C2 - C1) (the det(C1', C2', C2') term
+    vanishes), half of it times the rails' speed there. Used to skip the contour where
+    the developable strip cannot meet the tolerance anyway."""
+    lo, hi = rail1.domain[0]
+    u = np.linspace(lo, hi, count)
+    d1, d2 = derivative(rail1), derivative(rail2)
+    t1, t2, c2 = d1(u), d2(u), derivative(d2)(u)
+    gap = rail2(u) - rail1(u)
+    f = np.einsum("nc,nc->n", np.cross(t1, t2), gap)
+    f_w = np.einsum("nc,nc->n", np.cross(t1, c2), gap)
+    speed = np.maximum(np.linalg.norm(t1, axis=1), np.linalg.norm(t2, axis=1))
+    step = np.abs(f) / np.where(f_w != 0, np.abs(f_w), np.inf)
+    return float(np.max(0.5 * step * speed))

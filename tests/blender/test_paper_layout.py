@@ -73,10 +73,10 @@ def test_layout_cli(freeform, tmp_path, capsys):
     pdf, svg = tmp_path / "out.pdf", tmp_path / "svg"
     svg.mkdir()
     code = cli.main(["layout", "--tolerance", "0.05", "--scale", "20", "--page", "300x400",
-                     "--no-tabs", "--rulings", "--pdf", str(pdf), "--svg", str(svg)])
+                     "--no-tabs", "--rulings", "auto", "--pdf", str(pdf), "--svg", str(svg)])
     out = capsys.readouterr().out
     assert code == cli.EXIT_OK and "strips" in out and "worst twist" in out
-    assert "strips have developable rulings" in out
+    assert "strips laid out on developable rulings" in out
     reader = pypdf.PdfReader(pdf)
     assert float(reader.pages[0].mediabox.height) == pytest.approx(400 * 72 / 25.4, abs=1e-3)
     assert "scale 20 mm per unit" in reader.pages[0].extract_text()
