@@ -26,7 +26,16 @@ Splitting (Alg. 5.2 halves the span): S is first cut at its C¹ discontinuities 
 where κ_n^v (eq. 5.7) peaks inside it (5.3.2; the global maximum of the exact κ_n^v², with
 the middle when the peak is on the span's border or κ_n^v is constant there), at the middle
 (``split='middle'``, Alg. 5.2 itself), or greedily (``split='greedy'``: the longest span
-from the lower end that meets the tolerance, found by bisection; fewest strips).
+from the lower end that meets the tolerance, found by bisection; fewest strips). The κ_n^v²
+maxima of all spans of a level go through one batched ``extrema`` call.
+
+Rulings (``rulings='auto'``, beyond the thesis): a strip whose isoparametric rulings are
+developable already (σ's numerator vanishes: cones, cylinders, surfaces of revolution cut
+along their meridians) keeps them; otherwise the monotone branch of
+det(C1'(u), C2'(w), C2(w) - C1(u)) = 0 (``core.layout.rulings``) is used when the proven
+bound of the strip along it, the eq. 5.5 bound plus the correspondence's deviation
+(``rulings.correspondence_bound``, the triangle inequality), still meets ``tol``; else the
+isoparametric strip stays. ``RuledStrip.ruling`` says which.
 """
 import functools
 import math
