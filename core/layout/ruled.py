@@ -47,9 +47,9 @@ from ..algebra import add, multiply, rational, subtract
 from ..analysis import fundamental_forms
 from ..solve import extrema
 from ..spline import Spline
-from .rulings import (correspondence_bound, correspondence_estimate, developable_rulings,
-                      developable_twist, monotone_correspondence)
-from .twist import isoparametric_developable, ruled_twist
+from .rulings import (correspondence_bound, developable_rulings, developable_twist,
+                      monotone_correspondence, rail_screens)
+from .twist import ruled_twist
 
 SPLITS = ("curvature", "middle", "greedy")
 # Refine S - R̂ to tighten its hull bound when the bound is within this factor of tol.
@@ -158,15 +158,17 @@ class RuledStrip:
                 f" {self.ruling} bound={self.bound:.3g}>")
 
 
-def choose_ruling(rails, bound, tol):
+def choose_ruling(rails, bound, tol, screen=None):
     """``(ruling, correspondence, bound)`` for a strip between ``rails`` whose
     isoparametric strip is within ``bound`` <= ``tol``: the isoparametric rulings when they
     are developable already (σ's numerator vanishes), else the developable correspondence
     (``core.layout.rulings``) when its branch runs monotonically corner to corner and
-    ``bound`` + its proven deviation still meets ``tol``, else the isoparametric rulings."""
-    if isoparametric_developable(*rails):
+    ``bound`` + its proven deviation still meets ``tol``, else the isoparametric rulings.
+    ``screen``: ``rulings.rail_screens`` of these rails, when computed in a batch."""
+    developable, estimate = rail_screens([rails]) if screen is None else screen
+    if developable:
         return "developable", None, bound
-    if bound >= tol or correspondence_estimate(*rails) > HOPELESS * (tol - bound):
+    if bound >= tol or estimate > HOPELESS * (tol - bound):
         return "isoparametric", None, bound
     found = developable_rulings(*rails, tol=CONTOUR_RTOL)
     if found.kind == "flat":
@@ -640,8 +642,10 @@ def use_developable_rulings(strips, tol):
     """Lay every strip (lists of :class:`RuledStrip` per surface, changed in place and
     returned) out along its developable rulings where :func:`choose_ruling` finds them
     within ``tol``."""
-    for strip in (s for surface in strips for s in surface):
+    flat = [s for surface in strips for s in surface]
+    developable, estimate = rail_screens([strip.rails for strip in flat])
+    for strip, screen in zip(flat, zip(developable, estimate)):
         strip.ruling, strip.correspondence, strip.bound = choose_ruling(
-            strip.rails, strip.iso_bound, tol)
+            strip.rails, strip.iso_bound, tol, screen)
         strip._twist = None
     return strips

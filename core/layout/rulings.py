@@ -30,7 +30,8 @@ import numpy as np
 
 from ..algebra import cross, derivative, dot, subtract
 from ..solve import contours
-from ..spline import Spline, bezier
+from ..spline import Spline, basis, bezier
+from .twist import DEVELOPABLE_RTOL, isoparametric_developable
 
 # Correspondence vertices closer than this fraction of the domain are merged.
 MERGE_RTOL = 1e-9
@@ -207,3 +208,57 @@ def correspondence_estimate(rail1, rail2, count=17):
     speed = np.maximum(np.linalg.norm(t1, axis=1), np.linalg.norm(t2, axis=1))
     step = np.abs(f) / np.where(f_w != 0, np.abs(f_w), np.inf)
     return float(np.max(0.5 * step * speed))
+
+
+def _single_bezier(rail):
+    return (not rail.rational and rail.nvar == 1
+            and len(basis.breakpoints(rail.knots[0], rail.orders[0])) == 2)
+
+
+def rail_screens(pairs, count=17):
+    """For many rail pairs ``(C1, C2)`` at once: ``(developable, estimate)`` arrays,
+    ``twist.isoparametric_developable`` and :func:`correspondence_estimate` of each.
+    Pairs of polynomial single-Bezier rails of one order are done together on their
+    control points: the hodographs by differences, σ's numerator det(C1', C2 - C1, C2')
+    (a polynomial of order 3k - 4) by its values at 3k - 4 Chebyshev nodes turned back
+    into its Bernstein coefficients (exact up to rounding), the estimate's values at the
+    same ``count`` parameters; the other pairs one by one."""
+    developable = np.zeros(len(pairs), dtype=bool)
+    estimate = np.zeros(len(pairs))
+    groups = {}
+    for i, (c1, c2) in enumerate(pairs):
+        if _single_bezier(c1) and _single_bezier(c2) and c1.orders == c2.orders \
+                and c1.orders[0] >= 3 and np.array_equal(c1.knots[0], c2.knots[0]):
+            groups.setdefault((c1.orders[0], c1.knots[0].tobytes()), []).append(i)
+        else:
+            developable[i] = isoparametric_developable(c1, c2)
+            estimate[i] = correspondence_estimate(c1, c2, count)
+    for (k, _), members in groups.items():
+        lo, hi = pairs[members[0]][0].domain[0]
+        width = hi - lo
+        P = np.stack([pairs[i][0].coefs for i in members])  # (N, k, 3)
+        Q = np.stack([pairs[i][1].coefs for i in members])
+        dP, dQ = (k - 1) / width * np.diff(P, axis=1), (k - 1) / width * np.diff(Q, axis=1)
+        ddQ = (k - 2) / width * np.diff(dQ, axis=1)
+
+        def at(s, coefs):
+            return np.einsum("mk,nkc->nmc", bezier.bernstein(coefs.shape[1], s), coefs)
+
+        # σ's numerator: values at Chebyshev nodes -> Bernstein coefficients
+        m = 3 * k - 4
+        nodes = 0.5 - 0.5 * np.cos((2 * np.arange(m) + 1) * np.pi / (2 * m))
+        num = np.einsum("nmc,nmc->nm", np.cross(at(nodes, dP), at(nodes, Q - P)), at(nodes, dQ))
+        coefs = np.linalg.solve(bezier.bernstein(m, nodes), num.T).T  # (N, m)
+        speed = np.maximum(np.linalg.norm(dP, axis=-1).max(-1), np.linalg.norm(dQ, axis=-1).max(-1))
+        size = speed * speed * np.linalg.norm(Q - P, axis=-1).max(-1)
+        developable[members] = np.abs(coefs).max(-1) <= DEVELOPABLE_RTOL * size
+        # the estimate, as correspondence_estimate
+        s = np.linspace(0.0, 1.0, count)
+        t1, t2, c2 = at(s, dP), at(s, dQ), at(s, ddQ)
+        gap = at(s, Q) - at(s, P)
+        f = np.einsum("nmc,nmc->nm", np.cross(t1, t2), gap)
+        f_w = np.einsum("nmc,nmc->nm", np.cross(t1, c2), gap)
+        rate = np.maximum(np.linalg.norm(t1, axis=-1), np.linalg.norm(t2, axis=-1))
+        step = np.abs(f) / np.where(f_w != 0, np.abs(f_w), np.inf)
+        estimate[members] = np.max(0.5 * step * rate, axis=-1)
+    return developable, estimate
