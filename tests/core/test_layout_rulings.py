@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from core.layout import paper_layout, ruled_approximation, ruled_approximations, ruled_twist
-from core.layout.rulings import correspondence_bound, monotone_correspondence
+from core.layout.rulings import (correspondence_bound, correspondence_estimate,
+                                 monotone_correspondence, rail_screens)
+from core.layout.twist import isoparametric_developable
 from core.layout.unrolling import triangle_areas, unroll
 from core.samples import teapot
 from core.spline import Spline, bezier
@@ -230,3 +232,19 @@ def test_teapot_with_developable_rulings_keeps_every_bound():
     assert max(p.chord_bound for p in pieces) <= tol
     flat = sum(triangle_areas(p.points2d, p.triangles).sum() for p in pieces)
     assert flat == pytest.approx(sum(p.area3d() for p in pieces), rel=1e-9)
+
+
+def test_batched_rail_screens_equal_the_per_strip_ones():
+    """rail_screens on control points (teapot: polynomial single-Bezier rails) against the
+    exact algebra of twist.isoparametric_developable and correspondence_estimate."""
+    pot, pairs = teapot(), []
+    for direction in ("u", "v"):
+        pairs += [s.rails for st in ruled_approximations(pot, 0.05, direction, "middle")
+                  for s in st]
+    cylinder = _cylinder()  # a lone pair of order-7 rails
+    pairs.append((cylinder.isocurve(1, 0.0), cylinder.isocurve(1, 1.0)))
+    developable, estimate = rail_screens(pairs)
+    assert developable.any() and not developable.all()
+    for (c1, c2), flag, value in zip(pairs, developable, estimate):
+        assert flag == isoparametric_developable(c1, c2)
+        assert value == pytest.approx(correspondence_estimate(c1, c2), rel=1e-9, abs=1e-15)
