@@ -16,6 +16,7 @@ the pointwise distance on 10^4 random samples (the tests use 10^5).
 Usage: python bench/bench_layout.py [--repeat N]
 """
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -76,7 +77,9 @@ def main():
     args = parser.parse_args()
     pot = teapot()
     cases = [("sphere", [sphere()], 0.01), ("teapot rim and body", pot[:12], 0.05)]
-    print("ruled approximation (Alg. 5.2); IRIT: strips one way / the other, ms")
+    # the machine is shared: wall medians mean little above a load of about 1
+    print(f"ruled approximation (Alg. 5.2); IRIT: strips one way / the other, ms (load "
+          f"average {os.getloadavg()[0]:.1f})")
     for name, surfaces, tol in cases:
         ours, other, ms = IRIT_STRIPS[name]
         print(f"{name} at {tol}: IRIT {ours} strips in {ms} ms ({other} the other way)")
@@ -97,7 +100,7 @@ def main():
     pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in pot])
     tol = 0.01 * float(np.linalg.norm(pts.max(0) - pts.min(0)))
     print(f"whole teapot at 1 % of the diagonal ({tol:.4f}): target < {TEAPOT_TARGET_MS:g} ms "
-          "(strips only)")
+          f"(strips only; load average {os.getloadavg()[0]:.1f})")
     for split in ("curvature", "middle", "greedy"):
         strips_row("whole teapot", pot, tol, "u", split, max(1, args.repeat // 2))
     for split in ("curvature", "middle"):  # auto (the demo's choice): both ways, per patch
