@@ -26,7 +26,16 @@ Splitting (Alg. 5.2 halves the span): S is first cut at its C¹ discontinuities 
 where κ_n^v (eq. 5.7) peaks inside it (5.3.2; the global maximum of the exact κ_n^v², with
 the middle when the peak is on the span's border or κ_n^v is constant there), at the middle
 (``split='middle'``, Alg. 5.2 itself), or greedily (``split='greedy'``: the longest span
-from the lower end that meets the tolerance, found by bisection; fewest strips).
+from the lower end that meets the tolerance, found by bisection; fewest strips). The κ_n^v²
+maxima of all spans of a level go through one batched ``extrema`` call.
+
+Rulings (``rulings='auto'``, beyond the thesis): a strip whose isoparametric rulings are
+developable already (σ's numerator vanishes: cones, cylinders, surfaces of revolution cut
+along their meridians) keeps them; otherwise the monotone branch of
+det(C1'(u), C2'(w), C2(w) - C1(u)) = 0 (``core.layout.rulings``) is used when the proven
+bound of the strip along it, the eq. 5.5 bound plus the correspondence's deviation
+(``rulings.correspondence_bound``, the triangle inequality), still meets ``tol``; else the
+isoparametric strip stays. ``RuledStrip.ruling`` says which.
 """
 import functools
 import math
@@ -35,16 +44,20 @@ import numpy as np
 
 from ..spline import basis, bezier
 from ..algebra import add, multiply, rational, subtract
-from ..analysis import normal_curvature_v
+from ..analysis import fundamental_forms
 from ..solve import extrema
 from ..spline import Spline
-from .rulings import developable_rulings
+from .rulings import (correspondence_bound, developable_rulings, developable_twist,
+                      monotone_correspondence, rail_screens)
 from .twist import ruled_twist
 
 SPLITS = ("curvature", "middle", "greedy")
 # Refine S - R̂ to tighten its hull bound when the bound is within this factor of tol.
 REFINE_WITHIN = 4.0
 REFINE_LEVELS = 3
+# κ_n^v²'s maximum is located to this fraction of its spread on the span (a split point,
+# not a bound: any point inside keeps every bound proven).
+PEAK_RTOL = 1e-2
 # A κ_n^v peak closer than this fraction of the span to its ends is "on the boundary".
 PEAK_MARGIN = 0.1
 # Spans narrower than this fraction of the C¹ piece cannot be split further.
@@ -56,44 +69,117 @@ GRID_NODES = 17
 GRID_PASSES = 3
 
 
+RULINGS = ("auto", "iso")
+# The contour of F is skipped when the first-order estimate of the correspondence's
+# deviation exceeds this many times the room left under tol (a gate on a cost, not a
+# bound: a strip it turns away keeps its proven isoparametric rulings).
+HOPELESS = 2.0
+# Chord tolerance of the ruling correspondence (the zero set of F), relative to the rail
+# domain: its vertices are on F = 0 to rounding, the chords within this of the branch.
+# Every vertex becomes a rail vertex of the unrolled strip, and 1e-3 keeps ~10 of them
+# per teapot strip with the correspondence bound within 10 % of the one at 1e-4. The
+# residual twist of the developable strip scales with it (the chords' midpoints are off
+# F = 0): on the teapot along u, 2-27 % of the isoparametric twist at 1e-3 (1708
+# triangles), 0.3-9 % at 1e-4 (4216 triangles; 704 with the isoparametric rulings).
+CONTOUR_RTOL = 1e-3
+
+
 class RuledStrip:
     """One ruled strip of :func:`ruled_approximation`.
 
     surface: R̂, exact ``Spline`` in S's parametrisation over ``span`` along the split
-      parameter (the full domain along the other one);
+      parameter (the full domain along the other one), the isoparametric strip;
     span: (v0, v1) (a u-interval when ``direction == 'u'``);
-    bound: proven max distance between S over the span and the strip, both ways;
+    ruling: 'isoparametric' (the rulings join C1(u) and C2(u)) or 'developable' (σ ≡ 0:
+      the isoparametric rulings when they already are developable, ``correspondence``
+      None, or the developable correspondence of ``core.layout.rulings``);
+    correspondence: None or (k, 2) vertices (u, w) of the monotone branch of F = 0: the
+      strip laid out joins C1(u) to C2(w) (``points``);
+    bound: proven max distance between S over the span and the strip laid out, both ways
+      (for a developable correspondence, ``iso_bound`` + the correspondence's deviation,
+      ``core.layout.rulings.correspondence_bound``);
+    iso_bound: the eq. 5.5 bound of the isoparametric strip R̂;
     rails: (C1, C2), the boundary isocurves S(·, v0), S(·, v1) as exact curves;
-    twist: max |σ| (Lemma 5.1), 0 for a developable strip (computed on first use);
-    developable_rulings(): whether another ruling correspondence is developable;
+    twist: max |σ| (Lemma 5.1) of the strip laid out: 0 for a developable isoparametric
+      strip, for a developable correspondence the estimate of
+      ``rulings.developable_twist`` (zero up to the contour tolerance); computed on first use;
+    developable_rulings(): the ruling correspondence search of ``core.layout.rulings``;
     index: the position of the strip in its surface's sequence."""
 
-    def __init__(self, surface, span, bound, rails, direction, index=0):
+    def __init__(self, surface, span, bound, rails, direction, index=0,
+                 ruling="isoparametric", correspondence=None, iso_bound=None):
         self.surface = surface
         self.span = (float(span[0]), float(span[1]))
         self.bound = float(bound)
+        self.iso_bound = float(bound if iso_bound is None else iso_bound)
         self.rails = rails
         self.direction = direction
         self.index = index
+        self.ruling = ruling
+        self.correspondence = correspondence
         self._twist = None
 
     @property
     def twist(self):
         if self._twist is None:
-            self._twist = ruled_twist(*self.rails)
+            if self.correspondence is None:
+                self._twist = ruled_twist(*self.rails)
+            else:
+                self._twist = developable_twist(*self.rails, self.correspondence)
         return self._twist
+
+    def rail_parameters(self, t):
+        """(a(t), b(t)): where the ruling at ``t`` meets C1 and C2 (t itself for the
+        isoparametric rulings; the piecewise-linear correspondence parametrised by
+        t = (u + w) / 2 otherwise, see ``core.layout.rulings``)."""
+        t = np.asarray(t, dtype=float)
+        if self.correspondence is None:
+            return t, t
+        uw = self.correspondence
+        nodes = 0.5 * (uw[:, 0] + uw[:, 1])
+        return np.interp(t, nodes, uw[:, 0]), np.interp(t, nodes, uw[:, 1])
+
+    def points(self, t, s):
+        """The strip laid out, (1 - s) C1(a(t)) + s C2(b(t)), at parameters t in the rail
+        domain and s in [0, 1] (broadcast)."""
+        t, s = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(s, dtype=float))
+        a, b = self.rail_parameters(t)
+        return (1.0 - s)[..., None] * self.rails[0](a) + s[..., None] * self.rails[1](b)
 
     def developable_rulings(self):
         """The developable ruling correspondence between the rails if one runs across
-        (``core.layout.rulings``); the strip itself keeps the isoparametric rulings, whose
-        bound is proven."""
+        (``core.layout.rulings``)."""
         if getattr(self, "_rulings", None) is None:
             self._rulings = developable_rulings(*self.rails)
         return self._rulings
 
     def __repr__(self):
         return (f"<RuledStrip {self.direction} span=({self.span[0]:.6g}, {self.span[1]:.6g})"
-                f" bound={self.bound:.3g}>")
+                f" {self.ruling} bound={self.bound:.3g}>")
+
+
+def choose_ruling(rails, bound, tol, screen=None):
+    """``(ruling, correspondence, bound)`` for a strip between ``rails`` whose
+    isoparametric strip is within ``bound`` <= ``tol``: the isoparametric rulings when they
+    are developable already (σ's numerator vanishes), else the developable correspondence
+    (``core.layout.rulings``) when its branch runs monotonically corner to corner and
+    ``bound`` + its proven deviation still meets ``tol``, else the isoparametric rulings.
+    ``screen``: ``rulings.rail_screens`` of these rails, when computed in a batch."""
+    developable, estimate = rail_screens([rails]) if screen is None else screen
+    if developable:
+        return "developable", None, bound
+    if bound >= tol or estimate > HOPELESS * (tol - bound):
+        return "isoparametric", None, bound
+    found = developable_rulings(*rails, tol=CONTOUR_RTOL)
+    if found.kind == "flat":
+        return "developable", None, bound
+    if found.kind == "developable":
+        uw = monotone_correspondence(found.uw, rails[0].domain[0])
+        if uw is not None:
+            total = bound + correspondence_bound(*rails, uw)
+            if total <= tol:
+                return "developable", uw, total
+    return "isoparametric", None, bound
 
 
 # ------------------------------------------------------------------ orientation
@@ -103,7 +189,7 @@ def _transpose(surface):
                           surface.rational)
 
 
-def _check(surface, tol, direction, split):
+def _check(surface, tol, direction, split, rulings="iso"):
     if not isinstance(surface, Spline) or surface.nvar != 2 or surface.dim != 3:
         raise ValueError("surface must be a 3-D tensor-product Spline surface "
                          f"(got {surface!r})")
@@ -113,6 +199,8 @@ def _check(surface, tol, direction, split):
         raise ValueError(f"direction must be 'u' or 'v', got {direction!r}")
     if split not in SPLITS:
         raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    if rulings not in RULINGS:
+        raise ValueError(f"rulings must be one of {RULINGS}, got {rulings!r}")
     if surface.rational and not np.all(surface.weights > 0):
         raise ValueError("surface: rational weights must be positive")
 
@@ -332,11 +420,22 @@ class _Piece:
                 return None
             try:
                 with np.errstate(divide="raise", invalid="raise"):
-                    kappa2 = _positive_weights(normal_curvature_v(self.surface).exact)
+                    kappa2 = _positive_weights(kappa_v_squared(self.surface))
             except (ValueError, FloatingPointError):
                 kappa2 = None
             self._kappa2 = kappa2
         return self._kappa2
+
+
+def kappa_v_squared(surface):
+    """κ_n^v² = (w³ D22)² / (‖N‖² (w⁴ g22)²) (eq. 5.7 along δ = (0, 1), the thesis'
+    forms over powers of w, ``core.analysis.fundamental_forms``) as one exact rational
+    scalar spline: ``normal_curvature_v(surface).exact`` without the property wrapper's
+    grid check for a vanishing normal (the caller has ruled out collapsed edges, and a
+    normal that vanishes leaves a non-positive denominator, see ``_positive_weights``)."""
+    forms = fundamental_forms(surface)
+    sign = forms.times_w(forms.D22, 3)
+    return rational(sign * sign, forms.nn * (forms.g22 * forms.g22))
 
 
 def _has_collapsed_edge(surface):
@@ -363,24 +462,38 @@ def _positive_weights(scalar, levels=KAPPA_REFINE_LEVELS):
     return Spline.trusted(knots, coefs, True) if np.all(coefs[..., -1] > 0) else None
 
 
+def _curvature_splits(spans):
+    """Where κ_n^v² peaks inside each span ``(piece, lo, hi)`` (5.3.2), or the middle when
+    the peak is on the border, κ_n^v is constant, or it is undefined (a pole: a zero
+    normal). The maxima of all spans go through one batched ``extrema`` call (one branch
+    and bound for the whole level, issue 15)."""
+    out = [0.5 * (lo + hi) for _, lo, hi in spans]
+    parts, tols, where = [], [], []
+    for n, (piece, lo, hi) in enumerate(spans):
+        kappa2 = piece.kappa2()
+        if kappa2 is None:
+            continue
+        part = restrict(kappa2, lo, hi)
+        coefs = _cartesian(part.coefs, part.rational)[..., 0]
+        spread = float(coefs.max() - coefs.min())
+        if spread <= 1e-9 * max(float(np.abs(coefs).max()), 1e-300):
+            continue
+        parts.append(part), tols.append(PEAK_RTOL * spread), where.append(n)
+    if not parts:
+        return out
+    for n, peak in zip(where, extrema(parts, tol=tols)):
+        _, lo, hi = spans[n]
+        v = float(peak.max_at[1])
+        margin = PEAK_MARGIN * (hi - lo)
+        if (lo + margin <= v <= hi - margin
+                and peak.max_value - peak.min_value > 1e-6 * peak.max_value):
+            out[n] = v
+    return out
+
+
 def _curvature_split(piece, lo, hi):
-    """Where κ_n^v² peaks inside (lo, hi) (5.3.2), or the middle when the peak is on the
-    border, κ_n^v is constant, or it is undefined (a pole: a zero normal)."""
-    middle = 0.5 * (lo + hi)
-    kappa2 = piece.kappa2()
-    if kappa2 is None:
-        return middle
-    part = restrict(kappa2, lo, hi)
-    coefs = _cartesian(part.coefs, part.rational)[..., 0]
-    spread = float(coefs.max() - coefs.min())
-    if spread <= 1e-9 * max(float(np.abs(coefs).max()), 1e-300):
-        return middle
-    peak = extrema(part, tol=1e-3 * spread)
-    v = float(peak.max_at[1])
-    margin = PEAK_MARGIN * (hi - lo)
-    if lo + margin <= v <= hi - margin and peak.max_value - peak.min_value > 1e-6 * peak.max_value:
-        return v
-    return middle
+    """:func:`_curvature_splits` of one span."""
+    return _curvature_splits([(piece, lo, hi)])[0]
 
 
 def _batchable(surface):
@@ -403,7 +516,7 @@ def _level_order(pieces, tol, split):
     level = [(i, *p.surface.domain[1]) for i, p in enumerate(pieces)]
     while level:
         coefs, bounds = _bezier_fits(pieces, level, tol)
-        following = []
+        failing = []
         for (i, a, b), net, bound in zip(level, coefs, bounds):
             piece = pieces[i]
             if bound <= tol:
@@ -413,9 +526,12 @@ def _level_order(pieces, tol, split):
             if b - a < 2 * MIN_SPAN * (hi - lo):
                 raise ValueError(f"tol {tol:g} cannot be met: the span [{a:.12g}, {b:.12g}] "
                                  f"is still {bound:.3g} away after splitting to the limit")
-            c = _curvature_split(piece, a, b) if split == "curvature" else 0.5 * (a + b)
-            following += [(i, a, c), (i, c, b)]
-        level = following
+            failing.append((i, a, b))
+        if split == "curvature":
+            cuts = _curvature_splits([(pieces[i], a, b) for i, a, b in failing])
+        else:
+            cuts = [0.5 * (a + b) for _, a, b in failing]
+        level = [half for (i, a, b), c in zip(failing, cuts) for half in ((i, a, c), (i, c, b))]
     for strips in out:
         strips.sort(key=lambda item: item[1][0])
     return out
@@ -465,18 +581,20 @@ def _strips_of_piece(piece, tol, split):
     return out
 
 
-def ruled_approximation(surface, tol, direction="v", split="curvature"):
+def ruled_approximation(surface, tol, direction="v", split="curvature", rulings="iso"):
     """Alg. 5.2: the strips of ruled surfaces approximating ``surface`` within ``tol``.
 
     ``direction`` is the ruled direction: for 'v' the rulings run along v between
     C1(u) = S(u, v0) and C2(u) = S(u, v1) and the strips' spans are v-intervals; 'u' swaps
     the roles. ``split`` is 'curvature' (5.3.2: at κ_n^v peaks), 'middle' (Alg. 5.2) or
-    'greedy' (fewest strips). Returns a list of :class:`RuledStrip` in span order, each
-    with its proven ``bound`` <= ``tol``."""
-    return ruled_approximations([surface], tol, direction, split)[0]
+    'greedy' (fewest strips). ``rulings`` 'iso' keeps the isoparametric rulings; 'auto'
+    takes, per strip, the developable ruling correspondence where one runs across and its
+    proven bound still meets ``tol`` (:func:`choose_ruling`). Returns a list of
+    :class:`RuledStrip` in span order, each with its proven ``bound`` <= ``tol``."""
+    return ruled_approximations([surface], tol, direction, split, rulings)[0]
 
 
-def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
+def ruled_approximations(surfaces, tol, direction="v", split="curvature", rulings="iso"):
     """:func:`ruled_approximation` of several surfaces (a list of strip lists): the C¹
     pieces of all of them that share a shape (e.g. the 32 bicubic patches of the teapot)
     are split level by level together, one vectorised fit per level. ``direction`` is
@@ -486,7 +604,7 @@ def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
         raise ValueError(f"direction: {len(directions)} values for {len(surfaces)} surfaces")
     pieces, owners = [], []  # owners: (surface index, work surface, direction)
     for index, (surface, d) in enumerate(zip(surfaces, directions)):
-        _check(surface, tol, d, split)
+        _check(surface, tol, d, split, rulings)
         work = (_transpose(surface) if d == "u" else surface).clamped()
         lo, hi = work.domain[1]
         cuts = [lo, *c1_breaks(work).tolist(), hi]
@@ -515,4 +633,19 @@ def ruled_approximations(surfaces, tol, direction="v", split="curvature"):
             if d == "u":
                 strip = _transpose(strip)
             out[index].append(RuledStrip(strip, span, bound, rails, d, len(out[index])))
+    if rulings == "auto":
+        use_developable_rulings(out, float(tol))
     return out
+
+
+def use_developable_rulings(strips, tol):
+    """Lay every strip (lists of :class:`RuledStrip` per surface, changed in place and
+    returned) out along its developable rulings where :func:`choose_ruling` finds them
+    within ``tol``."""
+    flat = [s for surface in strips for s in surface]
+    developable, estimate = rail_screens([strip.rails for strip in flat])
+    for strip, screen in zip(flat, zip(developable, estimate)):
+        strip.ruling, strip.correspondence, strip.bound = choose_ruling(
+            strip.rails, strip.iso_bound, tol, screen)
+        strip._twist = None
+    return strips
