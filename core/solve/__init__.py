@@ -4,6 +4,8 @@ Everything here works on Bezier coefficients by subdivision pruned with the conv
 property (Algorithms 2.1, 2.2), then polishes by Newton inside isolating pieces:
 
 - ``zeros`` (``roots``): roots of scalar curves, tangential roots, flat intervals;
+  ``row_zeros``: the same for a batch of Bernstein rows with an owner index, as flat
+  arrays (``RowZeros``);
 - ``contours``, ``plane_contours`` (``contour``, with ``contour_cells``,
   ``contour_trace``, ``contour_strips``, ``contour_critical``): level sets of scalar surfaces with
   the right topology at saddles, small loops, flat regions; plane sections (eq. 2.15);
@@ -25,8 +27,8 @@ from .enclosure import Extrema, bounds, extrema
 from .contour import Contours, contours, plane_contours
 from .intersection import Intersections, intersect, self_intersections
 from .regions import Region, Regions, sign_regions
-from .roots import Zeros, zeros
+from .roots import RowZeros, Zeros, row_zeros, zeros
 
 __all__ = ["BoxBatch", "branch_and_bound", "SequenceResult", "Extrema", "bounds", "extrema", "Contours", "contours", "plane_contours",
            "Intersections", "intersect", "self_intersections", "Region", "Regions",
-           "sign_regions", "Zeros", "zeros"]
+           "sign_regions", "RowZeros", "Zeros", "row_zeros", "zeros"]

@@ -322,24 +322,54 @@ def zeros(curve, level=0.0, tol=1e-10, max_depth=MAX_DEPTH, owner=None):
       the curve made of the rows with owner o, in their order, row j of it on the
       parameter interval [j, j + 1] (one row per problem: [0, 1]); one ``Zeros`` per
       owner 0 .. max(owner) (an owner without rows has no roots). Without ``owner`` a
-      2-D array is one problem per row."""
+      2-D array is one problem per row. ``row_zeros`` is the same solve with the answers
+      as flat arrays (no Python object per problem)."""
     if isinstance(curve, (list, tuple)):
         return _zeros_batch([_curve_problem(c, level) for c in curve], tol, max_depth)
     if isinstance(curve, np.ndarray):
-        return _zeros_batch(_row_problems(curve, owner, level), tol, max_depth)
+        return row_zeros(curve, owner, level, tol, max_depth).per_owner()
     if owner is not None:
         raise ValueError("owner applies to an array of Bernstein rows only")
     return _zeros_batch([_curve_problem(curve, level)], tol, max_depth)[0]
 
 
-def _curve_problem(curve, level):
-    """(coefs (S, k), breaks (S + 1,), curve) of one scalar curve (eq. 2.15, 2.16)."""
-    coefs, breaks = scalar_pieces(curve, level, 1, "curve")
-    return coefs, np.asarray(breaks[0], dtype=float), curve
+class RowZeros(SequenceResult):
+    """``zeros`` of a batch of Bernstein-row problems as flat arrays: ``roots`` and
+    ``tangential`` (as in ``Zeros``) with ``owner``, sorted by (owner, root);
+    ``intervals`` (m, 3) rows (owner, a, b) of the identically-zero stretches;
+    ``depth_limited`` (count,) bool per owner; ``count`` the number of owners."""
+
+    def __init__(self, owner, roots, tangential, intervals, depth_limited, count):
+        self.owner = owner
+        self.roots = roots
+        self.tangential = tangential
+        self.intervals = intervals
+        self.depth_limited = depth_limited
+        self.count = count
+
+    def _sequence(self):
+        return self.roots
+
+    def per_owner(self):
+        """One ``Zeros`` per owner 0 .. count - 1."""
+        cuts = np.searchsorted(self.owner, np.arange(self.count + 1))
+        icuts = np.searchsorted(self.intervals[:, 0], np.arange(self.count + 1))
+        return [Zeros(self.roots[a:b], self.tangential[a:b],
+                      [(float(x), float(y)) for x, y in self.intervals[ia:ib, 1:]],
+                      bool(self.depth_limited[c]))
+                for c, (a, b, ia, ib) in enumerate(zip(cuts[:-1], cuts[1:], icuts[:-1],
+                                                       icuts[1:]))]
+
+    def __repr__(self):
+        return f"RowZeros({self.roots.size} roots of {self.count} problems)"
 
 
-def _row_problems(rows, owner, level):
-    """Problems (coefs, breaks, None) from Bernstein rows grouped by ``owner``."""
+def row_zeros(rows, owner=None, level=0.0, tol=1e-10, max_depth=MAX_DEPTH):
+    """``zeros`` of Bernstein rows ``rows`` (M, k) grouped by ``owner`` (M,) ints (default:
+    one problem per row), problem o the curve of its rows in order, row j on [j, j + 1];
+    every answer equals its lone call's bit for bit. The engine of the batched callers
+    (the adaptive isocurves of Alg. 5.1): one subdivision and one Newton loop, every
+    per-problem threshold formed by array reductions, the answer as a :class:`RowZeros`."""
     rows = np.asarray(rows, dtype=float)
     if rows.ndim != 2 or rows.shape[1] < 1:
         raise ValueError(f"curve rows must be an array (M, k), got shape {rows.shape}")
@@ -348,22 +378,46 @@ def _row_problems(rows, owner, level):
     level = float(level)
     if not np.isfinite(level):
         raise ValueError(f"level must be finite, got {level}")
-    m = rows.shape[0]
-    owner = np.arange(m) if owner is None else np.asarray(owner)
-    if owner.shape != (m,) or not np.issubdtype(owner.dtype, np.integer) or (
-            m and owner.min() < 0):
-        raise ValueError(f"owner must be {m} non-negative ints, one per row")
-    count = int(owner.max()) + 1 if m else 0
-    order = np.argsort(owner, kind="stable")
-    cuts = np.searchsorted(owner[order], np.arange(count + 1))
-    c = rows[order] - level
-    return [(c[a:b], np.arange(b - a + 1, dtype=float), None)
-            for a, b in zip(cuts[:-1], cuts[1:])]
+    m, k = rows.shape
+    if owner is None:
+        cid, c = np.arange(m), rows - level
+        count = m
+        pos = np.zeros(m)
+        sizes = np.ones(m)
+        peak = np.abs(c).max(axis=1)
+    else:
+        owner = np.asarray(owner)
+        if owner.shape != (m,) or not np.issubdtype(owner.dtype, np.integer) or (
+                m and owner.min() < 0):
+            raise ValueError(f"owner must be {m} non-negative ints, one per row")
+        count = int(owner.max()) + 1 if m else 0
+        order = np.argsort(owner, kind="stable")
+        cid = owner[order].astype(int)
+        c = rows[order] - level
+        sizes_all = np.bincount(cid, minlength=count)
+        first = np.cumsum(sizes_all) - sizes_all
+        pos = (np.arange(m) - first[cid]).astype(float)
+        sizes = sizes_all.astype(float)
+        peak = np.zeros(count)
+        if m:
+            np.maximum.at(peak, cid, np.abs(c).max(axis=1))
+    # per-problem thresholds as in a lone call: coefficient noise k eps max|c|, and the
+    # duplicate distance 4 eps max(|breaks|, span), breaks 0 .. S: 4 eps S
+    err0 = k * EPS * peak
+    dscale = 4 * EPS * sizes
+    return _zeros_engine(c, cid, pos, pos + 1.0, count, err0, np.ones(count), dscale,
+                         {}, float(tol), max_depth)
+
+
+def _curve_problem(curve, level):
+    """(coefs (S, k), breaks (S + 1,), curve) of one scalar curve (eq. 2.15, 2.16)."""
+    coefs, breaks = scalar_pieces(curve, level, 1, "curve")
+    return coefs, np.asarray(breaks[0], dtype=float), curve
 
 
 def _zeros_batch(problems, tol, max_depth):
-    """``zeros`` of every problem (coefs (S, k), breaks, curve or None): problems of the
-    same order go through one partition and one Newton solve together."""
+    """``zeros`` of every problem (coefs (S, k), breaks, curve): problems of the same
+    order go through one partition and one Newton solve together."""
     out = [None] * len(problems)
     by_order = {}
     for i, (c, _, _) in enumerate(problems):
@@ -375,11 +429,11 @@ def _zeros_batch(problems, tol, max_depth):
 
 
 def _zeros_same_order(problems, tol, max_depth):
-    """The engine of ``zeros`` over problems of one order: every Bezier piece of every
-    problem is a row of one batch; ``cid`` names each row's problem, ``A``, ``B`` its
-    parameter interval, and every threshold is the problem's own (as in a lone call)."""
+    """The engine of ``zeros`` over curve problems of one order: every Bezier piece of
+    every problem is a row of one batch; ``cid`` names each row's problem, ``A``, ``B``
+    its parameter interval, and every threshold is the problem's own (as in a lone
+    call)."""
     n = len(problems)
-    tol = float(tol)
     counts = [len(c) for c, _, _ in problems]
     cid = np.repeat(np.arange(n), counts)
     coefs = np.concatenate([c for c, _, _ in problems])
@@ -388,18 +442,25 @@ def _zeros_same_order(problems, tol, max_depth):
     k = coefs.shape[-1]
     err0 = np.array([k * EPS * float(np.abs(c).max()) if c.size else 0.0
                      for c, _, _ in problems])
-    maxw = np.array([_max_weight(cv) if cv is not None else 1.0 for _, _, cv in problems])
+    maxw = np.array([_max_weight(cv) for _, _, cv in problems])
     dscale = np.array([4 * EPS * max(float(np.abs(b).max()), b[-1] - b[0])
                        for _, b, _ in problems])
+    rational = {c: cv for c, (_, _, cv) in enumerate(problems) if cv.rational}
+    return _zeros_engine(coefs, cid, A, B, n, err0, maxw, dscale, rational, float(tol),
+                         max_depth).per_owner()
+
+
+def _zeros_engine(coefs, cid, A, B, n, err0, maxw, dscale, rational, tol, max_depth):
+    """The one solve under ``zeros`` and ``row_zeros``: rows ``coefs`` (M, k) sorted by
+    problem ``cid``, row i on [A_i, B_i] of its problem's parameter; per-problem
+    coefficient noise ``err0``, largest weight ``maxw``, duplicate distance ``dscale``;
+    ``rational`` maps a problem to its rational curve (weights at the extrema)."""
     flat = np.abs(coefs).max(axis=1) <= 4 * err0[cid]
-    intervals = [[] for _ in range(n)]
-    if flat.any():
-        first = np.cumsum(counts) - counts
-        for c in np.unique(cid[flat]):
-            intervals[c] = _runs(flat[first[c]:first[c] + counts[c]], problems[c][1])
+    intervals = _flat_runs(flat, cid, A, B)
     live = np.flatnonzero(~flat)
     if live.size == 0:
-        return [Zeros(np.zeros(0), np.zeros(0, bool), iv, False) for iv in intervals]
+        return RowZeros(np.zeros(0, int), np.zeros(0), np.zeros(0, bool), intervals,
+                        np.zeros(n, bool), n)
     rcid, A, B = cid[live], A[live], B[live]  # per partition row
     part = partition(coefs[live], err0[rcid], max_depth, row_exact=True)
 
@@ -412,7 +473,7 @@ def _zeros_same_order(problems, tol, max_depth):
         crit = part.crit[idx]
         hits = np.bincount(crit[crit >= 0], minlength=part.crit_t.size)
         near = np.abs(part.crit_value) <= part.crit_noise
-        tol_w = tol * _weights_at(problems, part, rcid, A, B)
+        tol_w = tol * _weights_at(rational, part, rcid, A, B)
         blurred = (hits == 2) & near
         keep = ~((crit >= 0) & blurred[np.maximum(crit, 0)])
         touch = (hits == 0) & ((np.abs(part.crit_value) <= tol_w) | near)
@@ -459,17 +520,25 @@ def _zeros_same_order(problems, tol, max_depth):
         for lo, hi, m, c in zip(ga - w, gb + w, mids, rcid[sr]):
             drop |= (r >= lo) & (r <= hi) & (r != m) & (rc == c)
         r, tg, rc = r[~drop], tg[~drop], rc[~drop]
-    if any(intervals):
+    if intervals.size:
         inside = np.zeros(r.size, bool)
-        for c, ivs in enumerate(intervals):
-            for a, b in ivs:
-                inside |= (r >= a) & (r <= b) & (rc == c)
+        for c, a, b in intervals:
+            inside |= (r >= a) & (r <= b) & (rc == c)
         r, tg, rc = r[~inside], tg[~inside], rc[~inside]
     limited = np.zeros(n, bool)
     limited[rcid[part.limited_rows]] = True
-    cuts = np.searchsorted(rc, np.arange(n + 1))
-    return [Zeros(r[a:b], tg[a:b], intervals[c], bool(limited[c]))
-            for c, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+    return RowZeros(rc, r, tg, intervals, limited, n)
+
+
+def _flat_runs(flat, cid, A, B):
+    """(m, 3) rows (problem, a, b) of the runs of adjacent identically-zero rows of one
+    problem (rows sorted by problem, in parameter order)."""
+    if not flat.any():
+        return np.zeros((0, 3))
+    new = np.r_[True, cid[1:] != cid[:-1], True]  # row i starts a problem: new[i]
+    starts = np.flatnonzero(flat & (new[:-1] | np.r_[True, ~flat[:-1]]))
+    stops = np.flatnonzero(flat & (new[1:] | np.r_[~flat[1:], True]))
+    return np.stack([cid[starts].astype(float), A[starts], B[stops]], axis=1)
 
 
 def _exact_and_noise_roots(part, za, zb, tang, thr):
@@ -559,26 +628,16 @@ def _max_weight(curve):
     return float(curve.coefs[..., -1].max()) if curve.rational else 1.0
 
 
-def _weights_at(problems, part, rcid, A, B):
+def _weights_at(rational, part, rcid, A, B):
     """Weight at each extremum (1 for polynomial curves): converts the value tolerance
-    of x / w into one on the numerator."""
+    of x / w into one on the numerator (``rational``: problem -> rational curve)."""
     w = np.ones(part.crit_t.size)
-    rational = [c for c, (_, _, cv) in enumerate(problems) if cv is not None and cv.rational]
     if not rational or part.crit_t.size == 0:
         return w
     row = part.crit_row
     t = A[row] * (1.0 - part.crit_t) + B[row] * part.crit_t
-    for c in rational:
+    for c, curve in rational.items():
         sel = np.flatnonzero(rcid[row] == c)
         if sel.size:
-            w[sel] = problems[c][2].evaluate_homogeneous(t[sel])[:, -1]
+            w[sel] = curve.evaluate_homogeneous(t[sel])[:, -1]
     return w
-
-
-def _runs(mask, brk):
-    """(a, b) parameter intervals of the runs of True in a per-piece mask."""
-    if not np.any(mask):
-        return []
-    edges = np.diff(np.r_[0, mask.astype(int), 0])
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [(float(brk[a]), float(brk[b])) for a, b in zip(starts, stops)]

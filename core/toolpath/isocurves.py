@@ -5,8 +5,8 @@ direction and, for every adjacent pair (Def. 5.3), forms the squared iso-distanc
 eq. 5.1 exactly (``core.toolpath.spacing``). Where Δ² ≤ δ² is proven (the coefficient
 hull, halved until it proves it) the pair is done; where Δ > δ everywhere a middle
 sub-isocurve is inserted over the pair's common span and both new pairs recurse; elsewhere
-the pair is split at the zeros of Δ² − δ² (batched Bernstein subdivision + Newton, the
-engine of Alg. 2.2) and each part is one or the other. All pairs of one recursion level
+the pair is split at the zeros of Δ² − δ² (``core.solve.row_zeros``: all pairs of a
+level in one batched subdivision and Newton loop, the engine of Alg. 2.2) and each part is one or the other. All pairs of one recursion level
 are processed in one numpy pass.
 
 The certificate: every final pair's Δ² is bounded from its Bernstein coefficients, so
@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..spline import bezier
+from ..solve import row_zeros
 from .spacing import RunningNet, evaluate_rows, hull, lengths, squared_spacing
 
 _SPLIT_MARGIN = 1.0 - 1e-7
@@ -224,8 +224,10 @@ def adaptive_isocurves(surface, delta, direction="u", tol=None):
         if mixed.any():
             m = pending.take(mixed)
             g = num[mixed] - ds2 * den[mixed]  # sign of Δ² - δ_s²
-            owner, roots = bezier.roots(g, atol=8 * np.finfo(float).eps * np.abs(g).max(axis=1))
-            sub, parent, mid_t = _sub_intervals(m, owner, roots)
+            # every row its own problem on [0, 1]; tol 0: a touch counts only within the
+            # rounding noise (a cut there is harmless: both sides are classified below)
+            z = row_zeros(g, tol=0.0)
+            sub, parent, mid_t = _sub_intervals(m, z.owner, z.roots)
             over = evaluate_rows(g[parent], mid_t) > 0
             split.append(sub.take(over))
             proved, bounds, left = _certify(net, sub.take(~over), d2)

@@ -101,3 +101,34 @@ def test_batch_bad_input():
     with pytest.raises(ValueError, match="scalar"):
         zeros([bezier([1.0, -1.0]), Spline([np.r_[0, 0, 1, 1.]], np.ones((2, 2)))])
     assert zeros([]) == [] and zeros(np.zeros((0, 4))) == []
+
+
+def test_row_zeros_flat_arrays_equal_the_per_owner_answers():
+    """``row_zeros`` (the flat form the adaptive isocurves use) holds exactly the roots,
+    flags, intervals and depth flags of ``zeros`` on each owner's curve alone."""
+    from core.solve import row_zeros
+    rng = np.random.default_rng(8)
+    rows = rng.normal(size=(40, 6))
+    rows[5] = bernstein_from_roots([0.3, 0.3, 0.7, -1.0, 2.0])  # a double root
+    rows[11] = 0.0                                              # identically zero
+    rows[12] = 0.0
+    owner = rng.integers(0, 15, size=40)
+    owner[[11, 12]] = 14
+    flat = row_zeros(rows, owner=owner)
+    assert flat.count == 15 and np.all(np.diff(flat.owner) >= 0)
+    assert flat.tangential.any() and len(flat.intervals)
+    for o in range(15):
+        pieces = rows[owner == o]
+        sel = flat.owner == o
+        if not len(pieces):
+            assert not sel.any()
+            continue
+        curve = Spline.from_bezier_pieces(pieces[..., None], [np.arange(len(pieces) + 1.0)])
+        single = zeros(curve)
+        assert flat.roots[sel].tobytes() == single.roots.tobytes()
+        assert flat.tangential[sel].tobytes() == single.tangential.tobytes()
+        ivs = flat.intervals[flat.intervals[:, 0] == o, 1:]
+        assert [tuple(map(float, iv)) for iv in ivs] == single.intervals
+        assert bool(flat.depth_limited[o]) == single.depth_limited
+    one = row_zeros(rows)  # default: one problem per row
+    assert_same(one.per_owner(), [zeros(bezier(r)) for r in rows])
