@@ -143,7 +143,10 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8, row_exact=False):
     """Partition scalar rows ``coefs`` (N, k), each on [0, 1], into parts of one sign,
     with one Descartes sign change (exactly one root, nonzero ends), or monotone;
     ``err`` (N,) bounds the absolute error of the coefficients. Unresolved items are cut
-    into ``ways`` equal parts at once (one matrix product), so few levels are needed.
+    into ``ways`` equal parts at once (one matrix product), so few levels are needed; the
+    first cut of a high degree is finer (``first_cut``: about p parts for degree p,
+    which may have p roots), so that a curve with many roots is isolated in one level
+    instead of two levels and an extremum solve.
 
     ``row_exact``: every row's result is independent, bit for bit, of the other rows in
     the batch (the cut is an einsum with a fixed summation order; a BLAS product rounds
@@ -158,9 +161,10 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8, row_exact=False):
     depth_limited = False
     limited_rows = np.zeros(0, int)
     depth = 0.0
-    step = np.log2(ways)
-    frac = np.arange(ways + 1) / ways
+    parts = first_cut(k, ways)
     while True:
+        step = np.log2(parts)
+        frac = np.arange(parts + 1) / parts
         last = depth + step > max_depth
         sg = np.sign(c)
         nonzero = sg.all(axis=1)
@@ -193,14 +197,15 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8, row_exact=False):
         blocks.append((c[fin], rows[fin], ia[fin], ib[fin], e[fin], kind[fin]))
         cs = c[split]
         grow = e[split] + 4 * EPS * np.abs(cs).max(axis=1)
-        c = split_uniform(cs, ways, row_exact).reshape(-1, k)
+        c = split_uniform(cs, parts, row_exact).reshape(-1, k)
         lo, hi = ia[split], ib[split]
         cuts = lo[:, None] * (1.0 - frac) + hi[:, None] * frac
         ia = cuts[:, :-1].ravel()
         ib = cuts[:, 1:].ravel()
-        rows = np.repeat(rows[split], ways)
-        e = np.repeat(grow, ways)
+        rows = np.repeat(rows[split], parts)
+        e = np.repeat(grow, parts)
         depth += step
+        parts = ways
 
     part = Partition()
     part.depth_limited = depth_limited
@@ -242,6 +247,16 @@ def partition(coefs, err, max_depth=MAX_DEPTH, ways=8, row_exact=False):
         part.fa, part.fb = coefs[:, 0], coefs[:, -1]
         part.crit = np.full(one.size, -1)
     return part
+
+
+def first_cut(k, ways=8):
+    """Parts of the first cut of rows of order ``k``: ``ways``, or for degree p = k - 1
+    above 16 the power of two at or above p (a degree-p row may hold p roots: at about
+    one per part the first level isolates most of them, where eighths leave clusters to
+    a second level and to extremum solves; measured in bench/bench_solve.py)."""
+    if k - 1 <= 16:
+        return ways
+    return max(ways, 1 << int(np.ceil(np.log2(k - 1))))
 
 
 def _sign_change_count(d):
