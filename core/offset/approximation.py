@@ -30,6 +30,8 @@ Shapes (kept throughout):
   piece (patch), with ``box`` ``(P, nvar, 2)`` its parameter box and ``span`` ``(P, nvar)``
   its knot-span index along each axis (into ``breaks``).
 """
+import math
+
 import numpy as np
 
 from .. import budget
@@ -319,7 +321,7 @@ def offset(spline, distance, tol, method="refine", *, binormal=None, history=Non
         bound = err.classify(tol)
         if bound.max() <= tol:
             break
-        if np.prod(work.shape) > max_points:
+        if math.prod(work.shape) > max_points:
             worst = int(np.argmax(bound))
             raise OffsetError(
                 f"offset bound {bound.max():.3g} still above tol {tol:.3g} with "

@@ -31,6 +31,7 @@ class _Error:
     def __init__(self, E, D, dn, dw, box, span, breaks):
         self.batch = BoxBatch([E, D, dn, dw], box, [span])
         self.breaks = breaks
+        self._known = None  # (bounds, corner errors) of every row of batch, once known
 
     E = property(lambda self: self.batch.arrays[0])
     D = property(lambda self: self.batch.arrays[1])
@@ -77,12 +78,17 @@ class _Error:
         those of the pieces kept (settled pieces stay, their children follow);
         ``select(bound, corner)`` picks the pieces to halve along every axis. Stop rule:
         nothing selected, ``depth`` rounds or ``_MAX_PIECES`` pieces. The pieces stay
-        subdivided afterwards. Returns (bounds, corner errors) per piece."""
+        subdivided afterwards. Returns (bounds, corner errors) per piece; they are kept
+        for the next run, whose round 0 is then the same per-row values (row by row
+        computations, bit for bit the ones it would recompute)."""
         st = {}
 
         def assess(batch, fresh, round_):
             self.batch = batch
-            bound, corner = self.bounds(fresh), self.corner_errors(fresh)
+            if round_ == 0 and self._known is not None:
+                bound, corner = self._known
+            else:
+                bound, corner = self.bounds(fresh), self.corner_errors(fresh)
             if round_:
                 keep = ~st["split"]
                 bound = np.concatenate([st["bound"][keep], bound])
@@ -97,6 +103,7 @@ class _Error:
             return split, None
 
         branch_and_bound(self.batch, assess, keep_settled=True)
+        self._known = (st["bound"], st["corner"])
         return st["bound"], st["corner"]
 
     def classify(self, tol, depth=4):

@@ -68,7 +68,8 @@ class _CurveGeometry:
         w = curve.weights
         coefs = np.concatenate([plane * w[:, None], w[:, None]], axis=1) if curve.rational \
             else plane
-        self.work = Spline(curve.knots, coefs, curve.rational)
+        # the source's knots, finite plane coordinates: valid as constructed
+        self.work = Spline.trusted(curve.knots, coefs, curve.rational)
         _check_curve_tangents(self.work)
 
     def lift(self, work, disp):
@@ -80,11 +81,12 @@ class _CurveGeometry:
             knots, coefs = _insert_banded(src.knots[0], src.orders[0], src.coefs, 0, extra)
             src = Spline.trusted([knots], coefs, src.rational)   # knot insertion: valid
         cart = src.cartesian_coefs() + disp @ self.frame
+        # the (refined) source's knots and finite coefficients: valid as constructed
         if work.rational:
             w = src.weights
-            return Spline(src.knots, np.concatenate([cart * w[:, None], w[:, None]], axis=1),
-                          True)
-        return Spline(src.knots, cart)
+            return Spline.trusted(src.knots, np.concatenate([cart * w[:, None], w[:, None]],
+                                                            axis=1), True)
+        return Spline.trusted(src.knots, cart)
 
     def normals(self, work, layout, params):
         """Unit offset normals N_o at the parameters: (m, 2)."""
@@ -190,6 +192,9 @@ def _vanishing(f, box, depth=10, rel=1e-20):
     positivity; pieces it cannot decide are halved along every axis. A corner value at or
     below ``rel`` times the largest coefficient counts as a zero."""
     scale = float(np.abs(f).max()) + 1e-300
+    if f.min(axis=tuple(range(1, f.ndim))).min() > 0.0 and \
+            BoxBatch([f], box).corners(0).min() > rel * scale:
+        return None  # round 0 of the search below decides it: the hull proves positivity
     found = {}
 
     def assess(batch, fresh, round_):

@@ -298,7 +298,8 @@ def multiply(f, g):
     Slower than ``product`` on surfaces, but every output coefficient is one weighted
     sum of the exact products f_i g_j (``product`` folds the binomials into the factors
     first, at a few more roundings)."""
-    budget.check(8.0 * f.shape[0] * np.prod(f.shape[1:]) * np.prod(g.shape[1:]) * 2,
+    # math.prod: np.prod on a shape tuple costs microseconds, and this is a hot path
+    budget.check(8.0 * f.shape[0] * math.prod(f.shape[1:]) * math.prod(g.shape[1:]) * 2,
                  f"a Bernstein product of {f.shape[0]:,} pieces",
                  "raise the tolerance or the work budget")
     if f.ndim == 2:
