@@ -462,14 +462,44 @@ def blossom_weights(a, b, args):
     """Weights (N, p+1) such that the blossom of a degree-p Bezier piece on [a, b] at the
     p arguments ``args`` (N, p) is ``weights @ coefs`` (de Casteljau with one parameter
     per level; exact for arguments outside [a, b] too, at an amplification of rounding
-    errors of prod(|1 - s| + |s|))."""
+    errors of prod(|1 - s| + |s|)).
+
+    A level whose argument is an end of [a, b] (s = 0 or 1) is exact (it pads or shifts
+    the weights by one place), so only the other arguments are run through de Casteljau,
+    in their order, and the result is shifted by the count of s = 1: the same weights
+    bit for bit (up to the sign of zeros), in a few levels instead of p where the
+    arguments are knots of high multiplicity (the dual functionals of
+    ``reduction_rows``)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     args = np.asarray(args, dtype=float)
     N, p = args.shape
     s = (args - a[:, None]) / (b - a)[:, None]
+    at_a, at_b = s == 0.0, s == 1.0
+    general = ~(at_a | at_b)
+    count = np.count_nonzero(general, axis=1)
+    levels = int(count.max(initial=0))
+    if levels == p:  # nothing to skip
+        return _casteljau_weights(s)
+    # the general arguments first, in their order; rows with fewer pad with s = 0 (exact)
+    order = np.argsort(~general, axis=1, kind="stable")[:, :levels]
+    sg = np.take_along_axis(s, order, axis=1)
+    sg[np.arange(levels)[None, :] >= count[:, None]] = 0.0
+    w = _casteljau_weights(sg)  # (N, levels + 1)
+    shift = np.count_nonzero(at_b, axis=1)
+    out = np.zeros((N, p + 1))
+    j = np.arange(levels + 1)[None, :]
+    keep = j <= count[:, None]
+    rows = np.broadcast_to(np.arange(N)[:, None], keep.shape)
+    out[rows[keep], (shift[:, None] + j)[keep]] = w[keep]
+    return out
+
+
+def _casteljau_weights(s):
+    """de Casteljau on the weights, one level per column of ``s`` (N, levels)."""
+    N, levels = s.shape
     w = np.ones((N, 1))
-    for r in range(p):
+    for r in range(levels):
         sr = s[:, r:r + 1]
         new = np.zeros((N, r + 2))
         new[:, :-1] = w * (1.0 - sr)
