@@ -905,10 +905,18 @@ def _power_matrix(k):
     i = np.arange(k)[:, None]
     j = np.arange(k)[None, :]
     jc = np.maximum(j, i)
-    Cji = np.array([[binomials(jj)[ii] if ii <= jj else 0.0 for jj in range(k)]
-                    for ii in range(k)])
+    Cji = _pascal(k).T  # C(j, i) at [i, j], 0 for i > j
     mat = np.where(i <= j, binomials(p)[jc] * Cji * (-1.0) ** (j - i), 0.0)
     return _frozen(mat)
+
+
+def _pascal(k):
+    """Binomials C(n, j) at [n, j] for n, j < k (0 for j > n), exact: the rows of
+    ``binomials`` (built once each) as one table instead of k * k Python lookups."""
+    table = np.zeros((k, k))
+    for n in range(k):
+        table[n, :n + 1] = binomials(n)
+    return table
 
 
 def _newton_isolated(c, max_power=6):
@@ -953,12 +961,11 @@ def _split_tables(go):
     q0 = d - r
     ok0 = j <= q0
     idx0 = np.where(ok0, q0 - j, 0)
-    K0 = np.where(ok0, [[binomials(int(q))[min(int(jj), int(q))] for jj in range(go)]
-                        for q in q0[:, 0]], 0.0)
+    pascal = _pascal(go)  # C(q, j), 0 where j > q: the masks below hold already
+    K0 = np.where(ok0, pascal[q0[:, 0]], 0.0)
     ok1 = j <= r
     idx1 = np.where(ok1, r - j, 0)
-    K1 = np.where(ok1, [[binomials(int(rr))[min(int(jj), int(rr))] for jj in range(go)]
-                        for rr in r[:, 0]], 0.0)
+    K1 = np.where(ok1, pascal[r[:, 0]], 0.0)
     conv = np.zeros((go, go, go))
     a = np.arange(go)
     ii = a[:, None] + a[None, :]
