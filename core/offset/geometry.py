@@ -17,7 +17,7 @@ import numpy as np
 from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier as _bez
 from .error import _MAX_PIECES
-from .pieces import _insert_banded, _knot_difference, _pieces
+from .pieces import _configuration_plan, _insert_banded, _knot_difference, _pieces
 from ..spline import Spline
 
 
@@ -39,6 +39,9 @@ def _sub(a, b):
 
 
 # ================================================================= curve geometry
+_LEFT_TURN = np.array([-1.0, 1.0])  # (T_x, T_y) reversed, times this: the left normal
+
+
 class _CurveGeometry:
     """A planar curve in plane coordinates: ``work`` (dim 2), lifted back by ``lift``.
 
@@ -102,7 +105,7 @@ class _CurveGeometry:
         if np.any(bad):
             raise ValueError(f"curve tangent vanishes at t={t[np.argmax(bad)]:.9g}")
         tangent = tangent / length[:, None]
-        return np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+        return tangent[:, ::-1] * _LEFT_TURN   # (-T_y, T_x): negation is exact
 
 
 def _curve_plane(curve, cart, binormal):
@@ -150,8 +153,13 @@ def _check_curve_tangents(work):
     ‖C'‖² (times w⁴) is bounded below on its Bézier pieces (subdividing where the hull
     is not decisive); the joints of C0 pieces are checked for tangent continuity. The
     tangent is exact: eq. 2.2 on the pieces, and for rational curves the numerator
-    p' w − p w' of the quotient rule (∝ C')."""
-    flat, breaks, box, _ = _pieces(work)
+    p' w − p w' of the quotient rule (∝ C').
+
+    The pieces come from the knot plan the offset iterations use on the same knots
+    (``_configuration_plan``: the same breaks and extraction as ``_pieces``), which the
+    first iteration then finds built."""
+    plan = _configuration_plan(tuple(k.tobytes() for k in work.knots), tuple(work.orders))
+    flat, breaks, box = plan.pieces(work.coefs), plan.breaks, plan.box
     length = box[:, 0, 1] - box[:, 0, 0]
     num = flat[..., :2]
     dnum = np.stack([_bez.derivative(num[..., c], 0, length) for c in range(2)], axis=-1)
