@@ -8,8 +8,18 @@ from tests.helpers.bernstein_roots import bernstein_from_roots
 
 
 def full_casteljau(a, b, args):
+    """de Casteljau on the weights at every argument, one level each (the textbook
+    recursion the skipping must reproduce)."""
     s = (args - a[:, None]) / (b - a)[:, None]
-    return bezier._casteljau_weights(s)
+    n, p = s.shape
+    w = np.ones((n, 1))
+    for r in range(p):
+        sr = s[:, r:r + 1]
+        new = np.zeros((n, r + 2))
+        new[:, :-1] = w * (1.0 - sr)
+        new[:, 1:] += w * sr
+        w = new
+    return w
 
 
 def test_weights_equal_full_de_casteljau():
