@@ -17,7 +17,7 @@ import numpy as np
 from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier as _bez
 from .error import _MAX_PIECES
-from .pieces import _insert_banded, _knot_difference, _pieces
+from .pieces import _configuration_plan, _insert_banded, _knot_difference, _pieces
 from ..spline import Spline
 
 
@@ -39,6 +39,9 @@ def _sub(a, b):
 
 
 # ================================================================= curve geometry
+_LEFT_TURN = np.array([-1.0, 1.0])  # (T_x, T_y) reversed, times this: the left normal
+
+
 class _CurveGeometry:
     """A planar curve in plane coordinates: ``work`` (dim 2), lifted back by ``lift``.
 
@@ -68,7 +71,8 @@ class _CurveGeometry:
         w = curve.weights
         coefs = np.concatenate([plane * w[:, None], w[:, None]], axis=1) if curve.rational \
             else plane
-        self.work = Spline(curve.knots, coefs, curve.rational)
+        # the source's knots, finite plane coordinates: valid as constructed
+        self.work = Spline.trusted(curve.knots, coefs, curve.rational)
         _check_curve_tangents(self.work)
 
     def lift(self, work, disp):
@@ -80,11 +84,12 @@ class _CurveGeometry:
             knots, coefs = _insert_banded(src.knots[0], src.orders[0], src.coefs, 0, extra)
             src = Spline.trusted([knots], coefs, src.rational)   # knot insertion: valid
         cart = src.cartesian_coefs() + disp @ self.frame
+        # the (refined) source's knots and finite coefficients: valid as constructed
         if work.rational:
             w = src.weights
-            return Spline(src.knots, np.concatenate([cart * w[:, None], w[:, None]], axis=1),
-                          True)
-        return Spline(src.knots, cart)
+            return Spline.trusted(src.knots, np.concatenate([cart * w[:, None], w[:, None]],
+                                                            axis=1), True)
+        return Spline.trusted(src.knots, cart)
 
     def normals(self, work, layout, params):
         """Unit offset normals N_o at the parameters: (m, 2)."""
@@ -100,7 +105,7 @@ class _CurveGeometry:
         if np.any(bad):
             raise ValueError(f"curve tangent vanishes at t={t[np.argmax(bad)]:.9g}")
         tangent = tangent / length[:, None]
-        return np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+        return tangent[:, ::-1] * _LEFT_TURN   # (-T_y, T_x): negation is exact
 
 
 def _curve_plane(curve, cart, binormal):
@@ -148,8 +153,13 @@ def _check_curve_tangents(work):
     ‖C'‖² (times w⁴) is bounded below on its Bézier pieces (subdividing where the hull
     is not decisive); the joints of C0 pieces are checked for tangent continuity. The
     tangent is exact: eq. 2.2 on the pieces, and for rational curves the numerator
-    p' w − p w' of the quotient rule (∝ C')."""
-    flat, breaks, box, _ = _pieces(work)
+    p' w − p w' of the quotient rule (∝ C').
+
+    The pieces come from the knot plan the offset iterations use on the same knots
+    (``_configuration_plan``: the same breaks and extraction as ``_pieces``), which the
+    first iteration then finds built."""
+    plan = _configuration_plan(tuple(k.tobytes() for k in work.knots), tuple(work.orders))
+    flat, breaks, box = plan.pieces(work.coefs), plan.breaks, plan.box
     length = box[:, 0, 1] - box[:, 0, 0]
     num = flat[..., :2]
     dnum = np.stack([_bez.derivative(num[..., c], 0, length) for c in range(2)], axis=-1)
@@ -190,6 +200,9 @@ def _vanishing(f, box, depth=10, rel=1e-20):
     positivity; pieces it cannot decide are halved along every axis. A corner value at or
     below ``rel`` times the largest coefficient counts as a zero."""
     scale = float(np.abs(f).max()) + 1e-300
+    if f.min(axis=tuple(range(1, f.ndim))).min() > 0.0 and \
+            BoxBatch([f], box).corners(0).min() > rel * scale:
+        return None  # round 0 of the search below decides it: the hull proves positivity
     found = {}
 
     def assess(batch, fresh, round_):

@@ -298,7 +298,8 @@ def multiply(f, g):
     Slower than ``product`` on surfaces, but every output coefficient is one weighted
     sum of the exact products f_i g_j (``product`` folds the binomials into the factors
     first, at a few more roundings)."""
-    budget.check(8.0 * f.shape[0] * np.prod(f.shape[1:]) * np.prod(g.shape[1:]) * 2,
+    # math.prod: np.prod on a shape tuple costs microseconds, and this is a hot path
+    budget.check(8.0 * f.shape[0] * math.prod(f.shape[1:]) * math.prod(g.shape[1:]) * 2,
                  f"a Bernstein product of {f.shape[0]:,} pieces",
                  "raise the tolerance or the work budget")
     if f.ndim == 2:
@@ -461,14 +462,44 @@ def blossom_weights(a, b, args):
     """Weights (N, p+1) such that the blossom of a degree-p Bezier piece on [a, b] at the
     p arguments ``args`` (N, p) is ``weights @ coefs`` (de Casteljau with one parameter
     per level; exact for arguments outside [a, b] too, at an amplification of rounding
-    errors of prod(|1 - s| + |s|))."""
+    errors of prod(|1 - s| + |s|)).
+
+    A level whose argument is an end of [a, b] (s = 0 or 1) is exact (it pads or shifts
+    the weights by one place), so only the other arguments are run through de Casteljau,
+    in their order, and the result is shifted by the count of s = 1: the same weights
+    bit for bit (up to the sign of zeros), in a few levels instead of p where the
+    arguments are knots of high multiplicity (the dual functionals of
+    ``reduction_rows``)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     args = np.asarray(args, dtype=float)
     N, p = args.shape
     s = (args - a[:, None]) / (b - a)[:, None]
+    at_a, at_b = s == 0.0, s == 1.0
+    general = ~(at_a | at_b)
+    count = np.count_nonzero(general, axis=1)
+    levels = int(count.max(initial=0))
+    if levels == p:  # nothing to skip
+        return _casteljau_weights(s)
+    # the general arguments first, in their order; rows with fewer pad with s = 0 (exact)
+    order = np.argsort(~general, axis=1, kind="stable")[:, :levels]
+    sg = np.take_along_axis(s, order, axis=1)
+    sg[np.arange(levels)[None, :] >= count[:, None]] = 0.0
+    w = _casteljau_weights(sg)  # (N, levels + 1)
+    shift = np.count_nonzero(at_b, axis=1)
+    out = np.zeros((N, p + 1))
+    j = np.arange(levels + 1)[None, :]
+    keep = j <= count[:, None]
+    rows = np.broadcast_to(np.arange(N)[:, None], keep.shape)
+    out[rows[keep], (shift[:, None] + j)[keep]] = w[keep]
+    return out
+
+
+def _casteljau_weights(s):
+    """de Casteljau on the weights, one level per column of ``s`` (N, levels)."""
+    N, levels = s.shape
     w = np.ones((N, 1))
-    for r in range(p):
+    for r in range(levels):
         sr = s[:, r:r + 1]
         new = np.zeros((N, r + 2))
         new[:, :-1] = w * (1.0 - sr)
@@ -874,10 +905,18 @@ def _power_matrix(k):
     i = np.arange(k)[:, None]
     j = np.arange(k)[None, :]
     jc = np.maximum(j, i)
-    Cji = np.array([[binomials(jj)[ii] if ii <= jj else 0.0 for jj in range(k)]
-                    for ii in range(k)])
+    Cji = _pascal(k).T  # C(j, i) at [i, j], 0 for i > j
     mat = np.where(i <= j, binomials(p)[jc] * Cji * (-1.0) ** (j - i), 0.0)
     return _frozen(mat)
+
+
+def _pascal(k):
+    """Binomials C(n, j) at [n, j] for n, j < k (0 for j > n), exact: the rows of
+    ``binomials`` (built once each) as one table instead of k * k Python lookups."""
+    table = np.zeros((k, k))
+    for n in range(k):
+        table[n, :n + 1] = binomials(n)
+    return table
 
 
 def _newton_isolated(c, max_power=6):
@@ -922,12 +961,11 @@ def _split_tables(go):
     q0 = d - r
     ok0 = j <= q0
     idx0 = np.where(ok0, q0 - j, 0)
-    K0 = np.where(ok0, [[binomials(int(q))[min(int(jj), int(q))] for jj in range(go)]
-                        for q in q0[:, 0]], 0.0)
+    pascal = _pascal(go)  # C(q, j), 0 where j > q: the masks below hold already
+    K0 = np.where(ok0, pascal[q0[:, 0]], 0.0)
     ok1 = j <= r
     idx1 = np.where(ok1, r - j, 0)
-    K1 = np.where(ok1, [[binomials(int(rr))[min(int(jj), int(rr))] for jj in range(go)]
-                        for rr in r[:, 0]], 0.0)
+    K1 = np.where(ok1, pascal[r[:, 0]], 0.0)
     conv = np.zeros((go, go, go))
     a = np.arange(go)
     ii = a[:, None] + a[None, :]
