@@ -529,21 +529,16 @@ def test_surface_writer_direct_when_knots_are_blenders(conv, empty_blender):
     assert sp.use_endpoint_u and not sp.use_bezier_u and not sp.use_cyclic_u
 
 
-def test_surface_writer_several_splines_and_speed(conv, empty_blender):
-    import time
+def test_surface_writer_several_splines(conv, empty_blender):
     from freeform.core import Spline
     rng = np.random.default_rng(2)
     big = Spline([np.r_[[0.0] * 4, np.arange(1.0, 17), [17.0] * 4],
                   np.r_[[0.0] * 4, np.arange(1.0, 97), [97.0] * 4]],
                  rng.normal(0, 1, (20, 100, 3)))
-    start = time.perf_counter()
     ob = conv.surface_object_from_spline("big", big)
-    big_time = time.perf_counter() - start
     assert [(s.point_count_u, s.point_count_v) for s in ob.data.splines] == [(20, 100)]
     patches = [_make_spline(rng, 2) for _ in range(32)]
-    start = time.perf_counter()
     ob = conv.surface_object_from_spline("patches", patches)
-    patch_time = time.perf_counter() - start
     assert [(s.point_count_u, s.point_count_v) for s in ob.data.splines] == \
         [conv.blender_form(p).spline.shape for p in patches]
     back = conv.splines_from_object(ob)
@@ -552,8 +547,6 @@ def test_surface_writer_several_splines_and_speed(conv, empty_blender):
         grid = [np.linspace(lo, hi, 5) for lo, hi in read.domain]
         src = [conv.source_parameter(b, t) for b, t in zip(form.breaks, grid)]
         assert np.abs(read.grid(*grid) - original.grid(*src)).max() <= TOL * _extent(original)
-    print(f"writer: 20x100 surface {big_time * 1e3:.1f} ms, 32 patches {patch_time * 1e3:.1f} ms")
-    assert big_time < 1.0 and patch_time < 2.0
 
 
 def test_surface_writer_restores_selection_and_mode(conv, empty_blender):

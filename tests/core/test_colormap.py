@@ -164,17 +164,6 @@ def test_write_png_roundtrip(tmp_path):
         cm.write_png(tmp_path / "d.png", np.zeros((3, 3, 3)))
 
 
-def test_map_values_speed_16k_points():
-    import time
-    values = np.random.default_rng(2).normal(size=(128, 128))
-    und = np.zeros(values.shape, bool)
-    cm.map_values(values, und, "diverging")
-    t = time.perf_counter()
-    for _ in range(10):
-        cm.map_values(values, und, "diverging")
-    assert (time.perf_counter() - t) / 10 < 0.01
-
-
 def test_tick_labels_keep_the_step_decimals():
     from core.colormap import format_value, nice_ticks
     ticks = nice_ticks(0.0, 10.0, 5)

@@ -1,5 +1,4 @@
 """core.zeros: roots of scalar curves (Alg. 2.2), built from known roots in Bernstein form."""
-import time
 
 import numpy as np
 import pytest
@@ -152,14 +151,11 @@ def test_bad_input():
         Spline([knots], np.full(5, np.nan))
 
 
-def test_level_outside_range_is_empty_and_fast():
+def test_level_outside_range_is_empty():
+    # its speed is measured in bench/bench_solve.py, not here
     c = np.random.default_rng(3).normal(size=(31,))
-    curve = bezier(c)
-    zeros(curve, 100.0)
-    t = time.perf_counter()
-    z = zeros(curve, 100.0)
+    z = zeros(bezier(c), 100.0)
     assert z.roots.size == 0 and not z.intervals
-    assert time.perf_counter() - t < 0.05
 
 
 @settings(max_examples=40, deadline=None)
