@@ -12,7 +12,7 @@ import numpy as np
 from .. import planar
 from .pack import Packer, page_size, rotate
 from .ruled import ruled_approximations
-from .seams import find_seams
+from .seams import assign_tabs, find_seams
 from .tabs import tab_section, trim
 from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
 
@@ -174,7 +174,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         queue[:0] = halves
     pieces = fitted
 
-    seams = find_seams(pieces, float(np.linalg.norm(hi - lo)))
+    seams = assign_tabs(find_seams(pieces, float(np.linalg.norm(hi - lo))), pieces)
     by_piece = {}
     for side in seams:
         by_piece.setdefault(side.piece, []).append(side)

@@ -1,13 +1,32 @@
-"""Seams between flat pieces: boundary edges that are one edge in 3-D.
+"""Seams between flat pieces: stretches of piece boundaries that are one curve in 3-D.
 
 Neighbouring strips of one surface share their rail vertices exactly (``refine_rails``),
-a closed surface's strip meets itself along its first and last ruling, and a split strip
-meets its other part along the split ruling. Every boundary edge of every piece is keyed
-by its two 3-D end points (rounded to 1e-9 of the model's size, unordered); a key found
-twice is a seam edge, and consecutive seam edges of a piece with the same partner piece
-form one seam. Both sides of a seam get its label; one side gets the tab.
+but neighbouring *patches* only share their boundary curve: one patch may meet it with a
+refined rail, the other with the straight ends of its rulings. So boundary edges are
+matched geometrically (Fig. 5.14 needs a tab and a label on every seam): an edge of
+piece p lies on piece q's boundary when its five test points (ends, quarters, middle)
+are all within d_p + d_q of q's boundary polyline and it runs along the nearest edge
+there (|cos| ≥ ``PARALLEL``, either direction: patches need not agree on orientation).
+d_p = strip bound + chord bound of piece p: the piece's boundary polyline is within its
+chord bound of the strip and the strip within its bound of the surface, so two
+polylines of one 3-D boundary curve are within d_p + d_q of each other.
+
+Candidates come from a grid hash of points sampled along every boundary edge (spacing
+h, cells of d_max + h: an edge within d of a test point has a sample in one of the 27
+neighbouring cells); all of it is vectorised. Consecutive edges of a piece with the same
+partner piece form one seam side; two sides are one seam when each holds the other's
+nearest edges. A closed surface's strip meets itself where vertices coincide (to 1e-9 of
+the model): such self-seams are matched only exactly, so the two rails of a strip
+converging at a pole are not taken for a seam.
 """
 import numpy as np
+
+from .. import budget
+
+PARALLEL = 0.7  # |cos| between matched edges (≈ 45°)
+TESTS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])  # test points along each edge
+MIDDLE = 2  # index of the middle test point
+EXACT = 1e-9  # relative to the model size: coincident vertices (self-seams)
 
 
 class SeamSide:
@@ -16,6 +35,121 @@ class SeamSide:
 
     def __init__(self, piece, vertices, seam, tab=False):
         self.piece, self.vertices, self.seam, self.tab = piece, vertices, seam, tab
+
+    def length(self, pieces):
+        chain = pieces[self.piece].points3d[self.vertices]
+        return float(np.linalg.norm(np.diff(chain, axis=0), axis=1).sum())
+
+
+class _Edges:
+    """Every boundary edge of every piece: ends ``a``, ``b`` (E, 3), ``piece``, ``index``
+    (position in its outline), ``first`` (offset of each piece's edges), ``reach``
+    (d_p per edge)."""
+
+    def __init__(self, pieces):
+        a, b, piece, index, reach, first = [], [], [], [], [], [0]
+        for p, fp in enumerate(pieces):
+            loop = fp.points3d[fp.outline]
+            a.append(loop)
+            b.append(np.roll(loop, -1, axis=0))
+            piece.append(np.full(len(loop), p))
+            index.append(np.arange(len(loop)))
+            reach.append(np.full(len(loop), fp.strip.bound + fp.chord_bound))
+            first.append(first[-1] + len(loop))
+        self.a, self.b = np.concatenate(a), np.concatenate(b)
+        self.piece, self.index = np.concatenate(piece), np.concatenate(index)
+        self.reach, self.first = np.concatenate(reach), np.array(first)
+
+
+def _point_segment(points, a, b):
+    """Distances from points (n, 3) to segments a-b (n, 3), row by row."""
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", points - a, d) / np.maximum(dd, 1e-300), 0.0, 1.0)
+    return np.linalg.norm(points - a - t[:, None] * d, axis=1)
+
+
+def _candidates(edges, h, cell):
+    """Unique edge pairs (e, f), e != f, with a sample of f within one cell of a sample
+    of e (samples every ≤ h along each edge)."""
+    length = np.linalg.norm(edges.b - edges.a, axis=1)
+    count = np.ceil(length / h).astype(np.int64) + 1
+    budget.check(int(count.sum()) * 27 * 64, "matching seams between pieces",
+                 "raise the tolerance")
+    owner = np.repeat(np.arange(len(length)), count)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    t = (np.arange(owner.size) - start[owner]) / np.maximum(count[owner] - 1, 1)
+    pts = edges.a[owner] + t[:, None] * (edges.b - edges.a)[owner]
+    ijk = np.floor(pts / cell).astype(np.int64)
+    ijk -= ijk.min(axis=0)
+    span = ijk.max(axis=0) + 3
+    key = (ijk[:, 0] * span[1] + ijk[:, 1]) * span[2] + ijk[:, 2]
+    order = np.argsort(key, kind="stable")
+    sorted_key, sorted_owner = key[order], owner[order]
+    pairs = []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                want = key + (dx * span[1] + dy) * span[2] + dz
+                lo = np.searchsorted(sorted_key, want, "left")
+                hi = np.searchsorted(sorted_key, want, "right")
+                n = hi - lo
+                rows = np.repeat(np.arange(key.size), n)
+                offs = np.arange(rows.size) - np.repeat(np.cumsum(n) - n, n)
+                f = sorted_owner[lo[rows] + offs]
+                pairs.append(np.unique(owner[rows] * len(length) + f))
+    code = np.unique(np.concatenate(pairs))
+    e, f = code // len(length), code % len(length)
+    keep = e != f
+    return e[keep], f[keep]
+
+
+def _partners(edges, size):
+    """Per edge: the partner piece (-1: none) and the partner edge (global index) nearest
+    to its middle."""
+    reach_max = float(edges.reach.max())
+    lengths = np.linalg.norm(edges.b - edges.a, axis=1)
+    eps = EXACT * max(size, 1e-300)
+    h = max(reach_max, 0.5 * float(np.median(lengths)), eps)
+    e, f = _candidates(edges, h, reach_max + h + eps)
+    same = edges.piece[e] == edges.piece[f]
+    limit = np.where(same, eps, edges.reach[e] + edges.reach[f] + eps)
+    de, df = edges.b[e] - edges.a[e], edges.b[f] - edges.a[f]
+    cos = np.einsum("ij,ij->i", de, df) / np.maximum(
+        np.linalg.norm(de, axis=1) * np.linalg.norm(df, axis=1), 1e-300)
+    # (test point, candidate) distances: a test point is covered by piece q when some
+    # candidate edge of q is within the limit
+    dist = np.stack([_point_segment(edges.a[e] + t * de, edges.a[f], edges.b[f])
+                     for t in TESTS], axis=1)
+    ok_dir = np.where(same, cos <= -PARALLEL, np.abs(cos) >= PARALLEL)
+    # per (e, q): every test point covered, the middle one by a parallel edge
+    q = edges.piece[f]
+    n_pieces = int(edges.piece.max()) + 1
+    group = e * n_pieces + q
+    uniq, inverse = np.unique(group, return_inverse=True)
+    covered = np.zeros((uniq.size, len(TESTS)), dtype=bool)
+    np.logical_or.at(covered, inverse, dist <= limit[:, None])
+    mid = np.where(ok_dir & (dist[:, MIDDLE] <= limit), dist[:, MIDDLE], np.inf)
+    best_mid = np.full(uniq.size, np.inf)
+    np.minimum.at(best_mid, inverse, mid)
+    worst = np.full(uniq.size, -np.inf)  # max over test points of the min over candidates
+    nearest = np.full((uniq.size, len(TESTS)), np.inf)
+    np.minimum.at(nearest, inverse, dist)
+    worst = nearest.max(axis=1)
+    good = covered.all(axis=1) & np.isfinite(best_mid)
+    # per edge: the matching piece whose boundary is nearest
+    partner_piece = np.full(len(lengths), -1)
+    partner_edge = np.full(len(lengths), -1)
+    ge, gq = uniq // n_pieces, uniq % n_pieces
+    score = np.where(good, worst, np.inf)
+    order = np.lexsort((score, ge))
+    first = order[np.r_[True, ge[order][1:] != ge[order][:-1]]]
+    first = first[np.isfinite(score[first])]
+    partner_piece[ge[first]] = gq[first]
+    # the nearest parallel edge at the middle: the seam's partner edge
+    chosen = np.isin(group, uniq[first]) & (mid == best_mid[inverse])
+    partner_edge[e[chosen]] = f[chosen]
+    return partner_piece, partner_edge
 
 
 def _runs(flags):
@@ -37,13 +171,12 @@ def _runs(flags):
     return runs
 
 
-def _contiguous(run, partner_edges, same_piece):
-    """Split a run of edges where the partner edges stop being consecutive (a seam is
-    one chain on both sides) or, on a piece meeting itself, where the run reaches an
-    edge that is the partner of one already in it (the two sides of a closing seam)."""
+def _split_self(run, partner_edges):
+    """A run of a piece meeting itself split where it reaches an edge that is the
+    partner of one already in it (the two sides of a closing seam)."""
     parts, current, mine = [], [run[0]], {int(partner_edges[0])}
-    for prev, edge, partner in zip(partner_edges[:-1], run[1:], partner_edges[1:]):
-        if abs(int(partner) - int(prev)) != 1 or (same_piece and int(edge) in mine):
+    for edge, partner in zip(run[1:], partner_edges[1:]):
+        if int(edge) in mine:
             parts.append(np.array(current))
             current, mine = [], set()
         current.append(edge)
@@ -53,44 +186,73 @@ def _contiguous(run, partner_edges, same_piece):
 
 
 def find_seams(pieces, size):
-    """Seam sides of ``pieces`` (FlatPiece list); ``size`` is the model's extent (for the
-    rounding of the keys). Returns a list of SeamSide, two per seam, tab on the piece that
-    comes later in assembly order (the one glued on)."""
-    quantum = 1e-9 * max(size, 1e-300)
-    edge_keys, owners = [], []
-    for p, piece in enumerate(pieces):
-        loop = piece.outline
-        q = np.round(piece.points3d[loop] / quantum).astype(np.int64)
-        a, b = q, np.roll(q, -1, axis=0)
-        keys = [tuple(sorted((tuple(x), tuple(y)))) for x, y in zip(a, b)]
-        edge_keys.append(keys)
-        owners.append(p)
-    count = {}
-    for keys in edge_keys:
-        for key in keys:
-            count[key] = count.get(key, 0) + 1
-    where = {}
-    for p, keys in enumerate(edge_keys):
-        for i, key in enumerate(keys):
-            if count[key] == 2:
-                where.setdefault(key, []).append((p, i))
-    sides, seam_of_run = [], {}
-    for p, keys in enumerate(edge_keys):
-        partner = [next(((q, j) for q, j in where[k] if (q, j) != (p, i)), None)
-                   if count[k] == 2 else None for i, k in enumerate(keys)]
-        piece_of = np.array([-1 if x is None else x[0] for x in partner])
-        for q in np.unique(piece_of[piece_of >= 0]):
-            for run in _runs(piece_of == q):
-                for part in _contiguous(run, [partner[i][1] for i in run], p == q):
-                    loop = pieces[p].outline
-                    vertices = np.concatenate([loop[part], loop[(part[-1:] + 1) % len(loop)]])
-                    ident = min(keys[i] for i in part)
-                    seam = seam_of_run.setdefault(ident, len(seam_of_run) + 1)
-                    sides.append(SeamSide(p, vertices, seam))
+    """Seam sides of ``pieces`` (FlatPiece list); ``size`` is the model's extent. Returns
+    a list of SeamSide, two per seam, with the same label; ``tab`` is not set yet
+    (``assign_tabs``)."""
+    if not pieces:
+        return []
+    edges = _Edges(pieces)
+    partner_piece, partner_edge = _partners(edges, size)
+    runs = []  # (piece, partner piece, local edge indices, global partner edges)
+    for p in range(len(pieces)):
+        lo, hi = edges.first[p], edges.first[p + 1]
+        mine, theirs = partner_piece[lo:hi], partner_edge[lo:hi]
+        for q in np.unique(mine[mine >= 0]):
+            for run in _runs(mine == q):
+                parts = _split_self(run, theirs[run] - lo) if q == p else [run]
+                for part in parts:
+                    runs.append((p, int(q), part, theirs[part]))
+    # a run's mate: the run on its partner piece holding most of its partner edges
+    # whose own partner edges are in this run (mutual)
+    holder = {}
+    for r, (p, q, part, theirs) in enumerate(runs):
+        for edge in edges.first[p] + part:
+            holder[int(edge)] = r
+    sides, label = [], 0
+    done = set()
+    for r, (p, q, part, theirs) in enumerate(runs):
+        if r in done:
+            continue
+        votes = [holder.get(int(f), -1) for f in theirs]
+        votes = [v for v in votes if v >= 0 and v != r and runs[v][1] == p]
+        if not votes:
+            continue
+        mate = max(set(votes), key=votes.count)
+        back = [holder.get(int(f), -1) for f in runs[mate][3]]
+        if mate in done or r not in back:
+            continue
+        done.update((r, mate))
+        label += 1
+        for side in (r, mate):
+            piece, _, local, _ = runs[side]
+            loop = pieces[piece].outline
+            vertices = np.concatenate([loop[local], loop[(local[-1:] + 1) % len(loop)]])
+            sides.append(SeamSide(piece, vertices, label))
+    return sides
+
+
+def assign_tabs(sides, pieces):
+    """One tab per seam, balanced over the pieces: seams longest first, each tab to the
+    side whose piece has so far the smaller tabbed share of its seam length (ties: the
+    later piece in assembly order), so that along a piece's boundary tabs and tab-free
+    seams alternate rather than one piece getting all tabs and its neighbour none."""
+    total, tabbed = {}, {}
+    length = [side.length(pieces) for side in sides]
+    for side, ell in zip(sides, length):
+        total[side.piece] = total.get(side.piece, 0.0) + ell
     by_seam = {}
-    for side in sides:
-        by_seam.setdefault(side.seam, []).append(side)
-    for group in by_seam.values():
-        group.sort(key=lambda side: side.piece)
-        group[-1].tab = True
+    for i, side in enumerate(sides):
+        by_seam.setdefault(side.seam, []).append(i)
+    order = sorted(by_seam, key=lambda s: (-max(length[i] for i in by_seam[s]), s))
+    for seam in order:
+        pair = by_seam[seam]
+
+        def share(i):
+            piece = sides[i].piece
+            return tabbed.get(piece, 0.0) / max(total[piece], 1e-300)
+
+        pick = min(pair, key=lambda i: (round(share(i), 9), -sides[i].piece, -i))
+        for i in pair:
+            sides[i].tab = i == pick
+        tabbed[sides[pick].piece] = tabbed.get(sides[pick].piece, 0.0) + length[pick]
     return sides
