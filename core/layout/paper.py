@@ -10,6 +10,8 @@ import math
 import numpy as np
 
 from .. import planar
+from .drawing import ROUNDING, fit_page
+from .folds import TAB_FOLD, creases
 from .pack import Packer, page_size, rotate
 from .ruled import ruled_approximations
 from .seams import assign_tabs, find_seams
@@ -17,34 +19,48 @@ from .tabs import tab_section, trim
 from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
 
 DIRECTIONS = ("u", "v", "auto")
+MARKS_MARGIN = 3.0  # mm: room for the registration marks
 LABEL_SIZE = 3.0  # mm, text height of piece numbers and seam labels
-FOOTER = 9.0  # mm above the bottom margin kept for the calibration bar and the scale
+FOOTER = 13.0  # mm above the bottom margin kept for the calibration bar, scale, legend
 
 
 class Page:
     """One sheet: ``width``, ``height``, ``margin`` (mm), ``scale`` (mm per unit),
     ``number`` (1-based), and its drawing in page mm: ``cuts`` (outer loops of each piece
     with its tabs), ``pieces`` and ``tabs`` (loops), ``folds`` (tab hinge polylines),
-    ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
-    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page). Pieces stay
-    inside the margins and above a footer of ``FOOTER`` mm (the calibration bar)."""
+    ``creases`` ((polyline, 'mountain' or 'valley') per fold line: the pieces' bends and
+    the tab hinges), ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
+    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page), ``marks``
+    (registration marks drawn), ``drawing_tol`` and, once fitted (``drawing.fit_page``),
+    ``curves`` and ``drawing_bound`` (mm). Pieces stay inside the margins and above a
+    footer of ``FOOTER`` mm (the calibration bar, the scale line, the legend)."""
 
-    def __init__(self, number, width, height, margin, scale):
+    def __init__(self, number, width, height, margin, scale, marks=False, drawing_tol=0.05):
         self.number, self.width, self.height = number, width, height
         self.margin, self.scale = margin, scale
         self.cuts, self.pieces, self.tabs, self.folds, self.labels = [], [], [], [], []
-        self.placed = []
+        self.creases, self.placed = [], []
+        self.marks, self.drawing_tol = marks, drawing_tol
+        self.curves, self.drawing_bound = None, None
 
 
 class PaperLayout:
     """Result of :func:`paper_layout`: ``pages``, ``strips`` (per surface), ``pieces``
     (FlatPiece, numbered 1.. in this order), ``seams`` (SeamSide list), ``scale``, and the
     figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
-    |σ|), ``chord_bound``, ``edge_error``, ``directions`` (per surface), ``rulings`` (per
-    strip, when asked: whether a developable ruling correspondence exists)."""
+    |σ|), ``chord_bound``, ``edge_error``, ``drawing_bound`` (mm: drawn cubics against
+    the laid-out lines), ``directions`` (per surface), ``rulings`` (per strip, when asked:
+    whether a developable ruling correspondence exists)."""
 
     def __init__(self, **fields):
         self.__dict__.update(fields)
+
+    @property
+    def drawing_bound(self):
+        """mm: the proven distance between the writers' cubics and the laid-out lines
+        (the pages are fitted on first use, ``drawing.fit_page``)."""
+        return max(page.drawing_bound if page.curves is not None
+                   else fit_page(page, page.drawing_tol) for page in self.pages)
 
     @property
     def strip_count(self):
@@ -55,6 +71,16 @@ def _check_lengths(margin, tab_width, gap):
     for name, value in (("margin", margin), ("tab_width", tab_width), ("gap", gap)):
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a length >= 0 mm, got {value!r}")
+
+
+def _check_drawing(fold_angle, drawing_tol, marks, margin):
+    if not (fold_angle > 0):  # also refuses NaN; inf: no fold lines inside pieces
+        raise ValueError(f"fold_angle must be > 0 degrees, got {fold_angle!r}")
+    if not (math.isfinite(drawing_tol) and drawing_tol > 2 * ROUNDING):
+        raise ValueError(f"drawing_tol must be a length in mm above {2 * ROUNDING:.2g} (the "
+                         f"rounding of the written coordinates), got {drawing_tol!r}")
+    if marks and margin < MARKS_MARGIN:
+        raise ValueError(f"marks need a margin of at least {MARKS_MARGIN:g} mm, got {margin!r}")
 
 
 def model_extent(surfaces):
@@ -115,7 +141,7 @@ def _label_point(piece2d, triangles):
 
 def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                  margin=10.0, tabs=True, tab_width=5.0, chord_tol=None, split="curvature",
-                 gap=2.0, rulings=False):
+                 gap=2.0, rulings=False, fold_angle=3.0, marks=False, drawing_tol=0.05):
     """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages.
 
     ``tol``: the proven ruled-approximation tolerance (scene units); ``chord_tol``: the
@@ -125,13 +151,18 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     (width, height) mm; ``margin``, ``tab_width``, ``gap`` in mm. ``rulings``: also look
     for developable ruling correspondences (``core.layout.rulings``) and report per strip
     in ``PaperLayout.rulings`` ('developable', 'flat' or 'none'); the layout itself keeps
-    the isoparametric rulings, whose bound is proven."""
+    the isoparametric rulings, whose bound is proven. ``fold_angle`` (degrees): interior
+    edges bending at least this much are drawn as mountain or valley folds (``folds``;
+    ``math.inf`` for none); ``marks``: corner registration marks on every page;
+    ``drawing_tol`` (mm): the writers' cubic Béziers stay this close to the laid-out
+    lines (fitted when first written; ``PaperLayout.drawing_bound`` the proven figure)."""
     surfaces = list(surfaces)
     if not surfaces:
         raise ValueError("surfaces: nothing to lay out")
     if direction not in DIRECTIONS:
         raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
     _check_lengths(margin, tab_width, gap)
+    _check_drawing(fold_angle, drawing_tol, marks, margin)
     width, height = page_size(page)
     if width <= 2 * margin + 20.0 or height <= 2 * margin + FOOTER + 10.0:
         raise ValueError(f"margin {margin} mm leaves no printable area on a {width} x {height}"
@@ -203,7 +234,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
             raise ValueError("packing: a piece does not fit an empty page")
         placement[i] = where
     for n in range(len(packer.pages)):
-        pages.append(Page(n + 1, width, height, margin, scale))
+        pages.append(Page(n + 1, width, height, margin, scale, marks, drawing_tol))
 
     origin = np.array([margin, margin + FOOTER])
 
@@ -218,6 +249,9 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         sheet.placed.append((p + 1, angle, offset))
         sheet.pieces.append(move(loop, angle, offset))
         sheet.folds += [move(c, angle, offset) for c in folds]
+        sheet.creases += [(move(flat[e], angle, offset), style)
+                          for e, style in creases(pieces[p], math.radians(fold_angle))]
+        sheet.creases += [(move(c, angle, offset), TAB_FOLD) for c in folds]
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
             (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs

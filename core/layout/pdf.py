@@ -1,22 +1,41 @@
 """PDF writer, by hand (PDF 1.4, no library): one page per sheet, MediaBox the page in
 points, content drawn in mm through one ``cm`` of 72 / 25.4, Helvetica (a standard font,
 not embedded). Each role of ``core.layout.drawing`` is a marked-content sequence
-(``/Cut BMC ... EMC``), so readers can tell the calibration bar from the pieces."""
+(``/Cut BMC ... EMC``), so readers can tell the calibration bar from the pieces. Outlines
+and fold lines are cubic Béziers (``c`` operators, ``drawing.fit_page``)."""
 from pathlib import Path
 
-from .drawing import primitives
+from .drawing import DIGITS, primitives
 from .svg import _write_atomic
 
 PT_PER_MM = 72.0 / 25.4
 STYLES = {  # role: (stroke gray, fill gray or None, line width mm, dash or None)
     "piece": (None, 0.95, 0.0, None), "tab": (None, 0.85, 0.0, None),
-    "cut": (0.0, None, 0.25, None), "fold": (0.33, None, 0.2, "[1.5 1] 0 d"),
+    "cut": (0.0, None, 0.25, None), "mountain": (0.33, None, 0.2, "[2 0.6 0.4 0.6] 0 d"),
+    "valley": (0.33, None, 0.2, "[1.5 1] 0 d"), "marks": (0.0, None, 0.2, None),
     "calibration": (0.0, None, 0.3, None), "label": (None, 0.2, 0.0, None),
-    "scale": (None, 0.0, 0.0, None)}
+    "legend": (None, 0.0, 0.0, None), "scale": (None, 0.0, 0.0, None)}
 
 
 def _num(x):
-    return f"{x:.3f}".rstrip("0").rstrip(".") if abs(x) >= 5e-4 else "0"
+    return f"{x:.{DIGITS}f}".rstrip("0").rstrip(".") if abs(x) >= 5e-4 else "0"
+
+
+def _xy(p):
+    return f"{_num(p[0])} {_num(p[1])}"
+
+
+def _path_ops(kind, data):
+    """The path construction operators: ``m``/``l`` for polylines, ``m``/``c`` (one per
+    cubic Bézier) for curves, ``h`` for closed ones."""
+    if kind == "curve":
+        pieces, closed = data
+        ops = [f"{_xy(pieces[0][0])} m"]
+        ops += [" ".join(_xy(p) for p in piece[1:]) + " c" for piece in pieces]
+        return ops + (["h"] if closed else [])
+    points = data[1] if kind == "sample" else data
+    ops = [f"{_xy(points[0])} m"] + [f"{_xy(p)} l" for p in points[1:]]
+    return ops + (["h"] if kind == "loop" else [])
 
 
 def _text(s):
@@ -32,17 +51,15 @@ def content_stream(page, count=1):
                 out.append("EMC")
             out.append(f"/{role.capitalize()} BMC")
             current = role
-        stroke, fill, width, dash = STYLES[role]
+        stroke, fill, width, dash = STYLES[data[0] if kind == "sample" else role]
         if kind == "text":
             text, x, y, size = data
             out.append(f"BT {fill or 0.0:g} g /F1 {_num(size)} Tf 1 0 0 1 {_num(x)} {_num(y)} Tm "
                        f"({_text(text)}) Tj ET")
             continue
-        path = [f"{_num(data[0][0])} {_num(data[0][1])} m"]
-        path += [f"{_num(x)} {_num(y)} l" for x, y in data[1:]]
-        if kind == "loop":
-            path.append("h")
-        if fill is not None and kind == "loop":
+        path = _path_ops(kind, data)
+        closed = kind == "loop" or kind == "curve" and data[1]
+        if fill is not None and closed:
             out.append(f"{fill:g} g " + " ".join(path) + " f")
         if stroke is not None:
             style = f"{stroke:g} G {_num(width)} w " + (dash + " " if dash else "[] 0 d ")
