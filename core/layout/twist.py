@@ -17,6 +17,7 @@ import numpy as np
 from ..algebra import add, cross, derivative, divide, dot, multiply, subtract
 from ..solve import extrema
 from ..spline import Spline, basis
+from .pole import cancel_pole_factors
 
 # A numerator whose coefficients are this small relative to |C1'| |D| |C2'| is zero:
 # the strip is developable up to rounding.
@@ -64,11 +65,17 @@ def ruled_twist(rail1, rail2):
     ruling_normal = add(a2, multiply(s, subtract(b2, a2)))
     normsq = dot(ruling_normal, ruling_normal)
     num2 = _lift(numerator, np.array([0.0, 1.0]))
-    sigma2 = _positive_denominator(divide(multiply(num2, num2), normsq))
-    if sigma2 is None:
+    # rails meeting at an end (a pole): σ's limit there, the common factor cancelled
+    parts = cancel_pole_factors(divide(multiply(num2, num2), normsq))
+    parts = None if parts is None else [_positive_denominator(p) for p in parts]
+    if parts is None or any(p is None for p in parts):
         return math.inf  # the ruling normal vanishes somewhere: σ is unbounded there
+    return max(_max_value(p) for p in parts)
+
+
+def _max_value(sigma2):
+    """sqrt of the guaranteed upper end of max σ², within TWIST_RTOL of the attained."""
     coefs = sigma2.coefs[..., 0] / sigma2.coefs[..., -1]
-    # the guaranteed upper end, within TWIST_RTOL of the attained maximum of σ²
     tol = TWIST_RTOL * max(float(np.abs(coefs).max()), 1e-300)
     return math.sqrt(max(float(extrema(sigma2, tol=tol).hi), 0.0))
 

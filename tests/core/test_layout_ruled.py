@@ -181,15 +181,19 @@ def test_twist_matches_finite_differences():
 
 def _sampled_twist(c1, c2, count=401):
     """max |σ| = |⟨n_r, R_us⟩| pointwise on a (count x 41) grid of (u, s), from the rails'
-    exact derivatives evaluated at each point."""
+    exact derivatives evaluated at each point. Where the rails meet (a pole) σ is 0/0:
+    points whose ruling normal is rounding-level are left out (σ's limit there is
+    approached by the samples next to them)."""
     u = np.linspace(*c1.domain[0], count)
     d1, d2 = c1.derivative()(u), c2.derivative()(u)
     gap = c2(u) - c1(u)
     best = 0.0
     for sv in np.linspace(0, 1, 41):
         n = np.cross((1 - sv) * d1 + sv * d2, gap)
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
-        best = max(best, np.abs(np.einsum("ij,ij->i", n, d2 - d1)).max())
+        length = np.linalg.norm(n, axis=1)
+        keep = length > 1e-9 * length.max()
+        n = n[keep] / length[keep, None]
+        best = max(best, np.abs(np.einsum("ij,ij->i", n, (d2 - d1)[keep])).max())
     return best
 
 
@@ -202,6 +206,21 @@ def test_teapot_spout_and_lid_twists_are_finite(patch):
         assert np.isfinite(strip.twist)
         assert best <= strip.twist * (1 + 1e-6)
         assert strip.twist == pytest.approx(best, rel=1e-2)
+
+
+def test_pole_strip_twist_is_its_limit():
+    """The teapot lid's knob (patches 20-23) collapses to a pole at u = 0: both rails of
+    every strip meet there, σ is 0/0, and the twist is its limit by continuity (the
+    common factor cancelled, ``core.layout.pole``): finite, an upper bound of the
+    sampled σ away from the pole, and tight (within 1 %), at two tolerances."""
+    for tol in (0.01, 0.002):
+        for strip in ruled_approximation(teapot()[20], tol, "v", split="middle"):
+            c1, c2 = strip.rails
+            assert np.allclose(c1(0.0), c2(0.0))  # the rails meet: a pole strip
+            best = _sampled_twist(c1, c2, 2001)
+            assert np.isfinite(strip.twist)
+            assert best <= strip.twist * (1 + 1e-6)
+            assert strip.twist == pytest.approx(best, rel=1e-2)
 
 
 def test_flat_surface_is_one_strip():
