@@ -10,8 +10,11 @@ import numpy as np
 import pypdf
 import pytest
 from pypdf.generic import ContentStream
+import shapely
+from shapely.geometry import LineString
 
 from core.layout import paper_layout, pdf_bytes, sphere, svg_text, write_pdf, write_svg
+from core.layout.drawing import primitives
 from core.spline import Spline
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -144,3 +147,167 @@ def test_writers_refuse_missing_directories(tmp_path):
     with pytest.raises(ValueError, match="directory"):
         write_svg(layout.pages, tmp_path / "nope")
     assert not list(tmp_path.iterdir())
+
+
+# --- cubic Bézier paths read back ----------------------------------------------------
+
+BEZIER_T = np.linspace(0.0, 1.0, 101)
+BERNSTEIN = np.stack([(1 - BEZIER_T) ** 3, 3 * BEZIER_T * (1 - BEZIER_T) ** 2,
+                      3 * BEZIER_T ** 2 * (1 - BEZIER_T), BEZIER_T ** 3], 1)
+
+
+def _sample_cubics(pieces):
+    """Dense points (k, 2) along cubic Béziers (n, 4, 2), in order."""
+    return np.concatenate([BERNSTEIN @ piece for piece in pieces])
+
+
+def _both_ways(pieces, polyline, closed):
+    """``(cubics -> polyline, polyline -> cubics)`` distances (mm), shapely point-to-line
+    distances: points sampled on the cubics against the polyline (exact distances of
+    points on the curves), and the polyline's points (every 0.5 mm) against the cubics
+    sampled as a polyline, minus that sampling's chord error (≤ h²/8 max‖B''‖ per piece
+    for the parameter step h), so that neither side overstates the distance."""
+    line = LineString(np.vstack([polyline, polyline[:1]]) if closed else polyline)
+    drawn = _sample_cubics(pieces)
+    to_line = shapely.distance(shapely.points(drawn), line).max()
+    second = 6.0 * np.stack([pieces[:, 2] - 2 * pieces[:, 1] + pieces[:, 0],
+                             pieces[:, 3] - 2 * pieces[:, 2] + pieces[:, 1]], 1)
+    chord = (BEZIER_T[1] - BEZIER_T[0]) ** 2 / 8.0 * np.linalg.norm(second, axis=2).max()
+    dense = shapely.get_coordinates(shapely.segmentize(line, 0.5))
+    to_cubics = shapely.distance(shapely.points(dense), LineString(drawn)).max() - chord
+    return max(to_line, to_cubics)
+
+
+def _svg_cubics(d, height):
+    """Cubic pieces (n, 4, 2) of an SVG path 'M x,y C x,y x,y x,y ... [Z]' in page mm
+    (y up again)."""
+    assert d.startswith("M ") and d.count("M") == 1
+    xy = np.array(NUMBER.findall(d), float).reshape(-1, 2) * [1, -1] + [0, height]
+    assert d.count("C") == (len(xy) - 1) // 3 and (len(xy) - 1) % 3 == 0
+    return np.stack([xy[3 * i:3 * i + 4] for i in range((len(xy) - 1) // 3)])
+
+
+@pytest.fixture(scope="module")
+def fine_sphere():
+    return paper_layout([sphere()], 0.01, size=90.0, page="A3", drawing_tol=0.05)
+
+
+def test_svg_cubics_read_back_within_the_drawing_tolerance(fine_sphere):
+    """Every cut outline and fold line of the SVG is cubic Béziers (C commands), and
+    the parsed cubics lie within the drawing tolerance of the laid-out polylines, both
+    ways; the reported bound is within the tolerance, and cubics are fewer than the
+    polyline's vertices."""
+    layout = fine_sphere
+    assert layout.drawing_bound <= 0.05
+    ns = {"s": "http://www.w3.org/2000/svg"}
+    for page in layout.pages:
+        root = ET.fromstring(svg_text(page, len(layout.pages)))
+        cuts = [p.get("d") for p in root.findall("s:g[@id='cut']/s:path", ns)]
+        assert len(cuts) == len(page.cuts)
+        cubics, vertices = 0, 0
+        for d, loop in zip(cuts, page.cuts):
+            pieces = _svg_cubics(d, page.height)
+            assert d.rstrip().endswith("Z") and np.allclose(pieces[0, 0], pieces[-1, 3])
+            assert _both_ways(pieces, loop, True) <= 0.05 + 1e-9
+            cubics, vertices = cubics + len(pieces), vertices + len(loop)
+        assert cubics < vertices
+        folds = [(p.get("class"), p.get("d")) for role in ("mountain", "valley")
+                 for p in root.findall(f"s:g[@id='{role}']/s:path", ns)]
+        assert len(folds) == len(page.creases)
+        for (style, d), (line, crease_style) in zip(folds, sorted(
+                page.creases, key=lambda c: ("mountain", "valley").index(c[1]))):
+            assert style == crease_style
+            assert _both_ways(_svg_cubics(d, page.height), line, False) <= 0.05 + 1e-9
+
+
+def _marked_cubics(page, tag):
+    """Paths inside ``/tag BMC ... EMC`` as cubic pieces (n, 4, 2) in page mm (lines as
+    cubics), through the full ``cm`` matrix, and whether each was closed (``h``)."""
+    ops = ContentStream(page.get_contents(), page.pdf).operations
+    ctm, saved, inside, paths, current, closed = np.eye(3), [], False, [], [], False
+
+    def to_mm(*xy):
+        pts = np.array([float(v) for v in xy]).reshape(-1, 2)
+        return (np.column_stack([pts, np.ones(len(pts))]) @ ctm)[:, :2] / PT_PER_MM
+
+    for operands, op in ops:
+        if op == b"q":
+            saved.append(ctm)
+        elif op == b"Q":
+            ctm = saved.pop()
+        elif op == b"cm":
+            a, b, c, d, e, f = (float(x) for x in operands)
+            ctm = np.array([[a, b, 0], [c, d, 0], [e, f, 1]]) @ ctm
+        elif op == b"BMC":
+            inside = operands[0] == "/" + tag
+        elif op == b"EMC":
+            inside = False
+        elif inside and op == b"m":
+            current, closed, at = [], False, to_mm(*operands)[0]
+        elif inside and op == b"c":
+            p = to_mm(*operands)
+            current.append(np.vstack([at, p]))
+            at = p[-1]
+        elif inside and op == b"l":
+            p = to_mm(*operands)[0]
+            current.append(np.array([at, (2 * at + p) / 3, (at + 2 * p) / 3, p]))
+            at = p
+        elif inside and op == b"h":
+            closed = True
+        elif inside and op in (b"S", b"f"):
+            paths.append((np.array(current), closed))
+    return paths
+
+
+def test_pdf_cubics_read_back_within_the_drawing_tolerance(fine_sphere, tmp_path):
+    """pypdf reads the cut outlines and fold lines as ``c`` operators; the cubics lie
+    within the drawing tolerance of the polylines, both ways."""
+    layout = fine_sphere
+    reader = pypdf.PdfReader(write_pdf(layout.pages, tmp_path / "fine.pdf"))
+    for page, sheet in zip(reader.pages, layout.pages):
+        ops = {op for _, op in ContentStream(page.get_contents(), page.pdf).operations}
+        assert b"c" in ops
+        cuts = _marked_cubics(page, "Cut")
+        assert len(cuts) == len(sheet.cuts)
+        for (pieces, closed), loop in zip(cuts, sheet.cuts):
+            assert closed and _both_ways(pieces, loop, True) <= 0.05 + 1e-9
+        folds = _marked_cubics(page, "Mountain") + _marked_cubics(page, "Valley")
+        lines = [c for style in ("mountain", "valley") for c in sheet.creases
+                 if c[1] == style]
+        assert len(folds) == len(lines)
+        for (pieces, closed), (line, _) in zip(folds, lines):
+            assert not closed and _both_ways(pieces, line, False) <= 0.05 + 1e-9
+
+
+def test_registration_marks(tmp_path):
+    """``marks=True``: four L-shaped crop marks (eight strokes) per page, in the margins
+    (outside the printable area, inside the page), in the SVG and the PDF; none by
+    default; a margin too small for them is refused."""
+    plain = paper_layout([square()], 0.01, scale=50.0, page=(130.0, 100.0), margin=8.0)
+    assert not any(role == "marks" for role, _, _ in primitives(plain.pages[0], 1))
+    layout = paper_layout([square()], 0.01, scale=50.0, page=(130.0, 100.0), margin=8.0,
+                          marks=True)
+    page = layout.pages[0]
+    marks = [data for role, kind, data in primitives(page, 1) if role == "marks"]
+    assert len(marks) == 8
+    for line in marks:
+        inside_page = np.all((line >= 0) & (line <= [page.width, page.height]))
+        in_margin = np.all((line[:, 0] <= page.margin) | (line[:, 0] >= page.width - page.margin)
+                           | (line[:, 1] <= page.margin)
+                           | (line[:, 1] >= page.height - page.margin))
+        assert inside_page and in_margin
+    root = ET.fromstring(svg_text(page, 1))
+    ns = {"s": "http://www.w3.org/2000/svg"}
+    assert len(root.findall("s:g[@id='marks']/s:path", ns)) == 8
+    reader = pypdf.PdfReader(write_pdf(layout.pages, tmp_path / "marks.pdf"))
+    assert len(_marked_cubics(reader.pages[0], "Marks")) == 8
+    with pytest.raises(ValueError, match="marks need a margin"):
+        paper_layout([square()], 0.01, scale=50.0, page=(130.0, 100.0), margin=2.0, marks=True)
+
+
+def test_legend_on_every_page(fine_sphere):
+    for page in fine_sphere.pages:
+        root = ET.fromstring(svg_text(page, len(fine_sphere.pages)))
+        texts = [t.text for t in root.iter("{http://www.w3.org/2000/svg}text")
+                 if t.get("class") == "legend"]
+        assert texts == ["cut", "mountain fold", "valley fold"]
