@@ -12,6 +12,7 @@ from core.layout.pack import Packer, page_size, scanline_fill
 from core.layout.paper import FOOTER, paper_layout
 from core.layout.unrolling import triangle_areas
 from core.samples import teapot
+from core.spline import Spline
 from core import planar
 
 
@@ -65,13 +66,19 @@ def test_teapot_on_letter_without_tabs():
     assert all(not page.tabs for page in layout.pages)
 
 
-def test_whole_teapot_with_tabs_as_in_the_demo():
-    """The demo's teapot (1 % of the bounding-box diagonal, A4, tabs): no piece or tab
-    overlaps another (shapely), the flat area is the 3-D triangulated area at scale²."""
+@pytest.fixture(scope="module")
+def demo_teapot():
+    """The demo's teapot: 1 % of the bounding-box diagonal, A4, tabs."""
     pot = teapot()
     pts = np.concatenate([s.cartesian_coefs().reshape(-1, 3) for s in pot])
     tol = 0.01 * float(np.linalg.norm(np.ptp(pts, axis=0)))
-    layout = paper_layout(pot, tol, direction="auto", size=150.0)
+    return pot, tol, paper_layout(pot, tol, direction="auto", size=150.0)
+
+
+def test_whole_teapot_with_tabs_as_in_the_demo(demo_teapot):
+    """No piece or tab overlaps another (shapely), the flat area is the 3-D triangulated
+    area at scale²."""
+    pot, tol, layout = demo_teapot
     _check_pages(layout)
     assert layout.bound <= tol and sum(len(page.tabs) for page in layout.pages) > 0
     flat = sum(Polygon(p).area for page in layout.pages for p in page.pieces)
@@ -132,3 +139,119 @@ def test_bad_input(kwargs, match):
 
 def test_page_sizes():
     assert page_size("a4") == (210.0, 297.0) and page_size((100, 50)) == (100.0, 50.0)
+
+
+def _bezier_rows(patch):
+    """The four boundary control rows of a bicubic patch (skipping collapsed ones)."""
+    c = patch.cartesian_coefs()
+    return [row for row in (c[0], c[-1], c[:, 0], c[:, -1]) if np.ptp(row, axis=0).max() > 1e-9]
+
+
+def _shared_boundaries(pot):
+    """Pairs of teapot patches sharing a boundary curve (equal control rows, either
+    direction) with the curve's control row: the interior patch boundaries."""
+    out = []
+    for i, j in itertools.combinations(range(len(pot)), 2):
+        for a in _bezier_rows(pot[i]):
+            for b in _bezier_rows(pot[j]):
+                if np.allclose(a, b, atol=1e-9) or np.allclose(a, b[::-1], atol=1e-9):
+                    out.append((i, j, a))
+    return out
+
+
+def _curve_length(row, count=2001):
+    t = np.linspace(0, 1, count)[:, None]
+    n = len(row) - 1
+    from math import comb
+    basis = np.hstack([comb(n, k) * t ** k * (1 - t) ** (n - k) for k in range(n + 1)])
+    return np.linalg.norm(np.diff(basis @ row, axis=0), axis=1).sum()
+
+
+def test_teapot_seams_across_patches(demo_teapot):
+    """Every interior patch boundary of the teapot (52 curves shared by 48 pairs of
+    patches) gets a
+    seam: both sides carry the same label, exactly one has the tab; seams cover at least
+    95 % of the shared boundary length (the rest: end edges only partly along it); no
+    seam joins patches that do not touch; both sides of a seam have equal length within
+    the matching tolerance at both ends."""
+    pot, tol, layout = demo_teapot
+    shared = _shared_boundaries(pot)
+    assert len(shared) == 52 and len({(i, j) for i, j, _ in shared}) == 48
+    groups = {}
+    for side in layout.seams:
+        groups.setdefault(side.seam, []).append(side)
+    assert all(len(g) == 2 and sum(s.tab for s in g) == 1 for g in groups.values())
+    patches = {seam: tuple(sorted(layout.pieces[s.piece].surface_index for s in g))
+               for seam, g in groups.items()}
+    touching = {(i, j) for i, j, _ in shared}
+    across = {pair for pair in patches.values() if pair[0] != pair[1]}
+    assert touching <= across and across <= touching
+    covered = sum(np.mean([s.length(layout.pieces) for s in groups[seam]])
+                  for seam, pair in patches.items() if pair in touching)
+    length = sum(_curve_length(row) for _, _, row in shared)
+    assert covered >= 0.95 * length
+    reach = 2 * (layout.bound + layout.chord_bound)
+    for g in groups.values():
+        a, b = (s.length(layout.pieces) for s in g)
+        assert abs(a - b) <= 2 * reach + 0.05 * max(a, b)
+    # labels: every seam side of every page carries its seam's label
+    texts = [label[0] for page in layout.pages for label in page.labels if label[4] == "seam"]
+    assert sorted(texts) == sorted(f"S{s.seam}" for s in layout.seams)
+
+
+def test_tabs_alternate_between_pieces(demo_teapot):
+    """Tabs are balanced: of the pieces with two or more seams, at most 10 % get tabs on
+    all of them or on none (the rule "tab on the later piece" gives many more)."""
+    _, _, layout = demo_teapot
+    sides = {}
+    for side in layout.seams:
+        sides.setdefault(side.piece, []).append(side.tab)
+    several = [tabs for tabs in sides.values() if len(tabs) >= 2]
+    lopsided = sum(all(t) or not any(t) for t in several)
+    assert lopsided <= 0.1 * len(several)
+
+
+def _trough(sign):
+    """A parabolic cylinder z = sign (u - 1/2)², y = v (u, v in [0, 1]): a trough
+    (sign +1, concave towards +z) or a ridge (sign -1), bent one way only."""
+    k = np.array([0, 0, 0, 1, 1, 1.0])
+    kv = np.array([0, 0, 1, 1.0])
+    x = np.array([0.0, 0.5, 1.0])
+    z = sign * np.array([0.25, -0.25, 0.25])  # Bézier of (u - 1/2)²
+    ctrl = np.zeros((3, 2, 3))
+    ctrl[:, :, 0] = x[:, None]
+    ctrl[:, :, 1] = np.array([0.0, 1.0])[None]
+    ctrl[:, :, 2] = z[:, None]
+    return Spline([k, kv], ctrl)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_fold_styles_follow_the_dihedral_sign(sign):
+    """A cylinder strip bent one way: every ruling is a fold of one style, decided by the
+    printed side: seen from +z the trough (sign +1) is a valley, the ridge a mountain,
+    and the other way round seen from -z. The printed side is the side of a triangle
+    whose 3-D normal, oriented by its winding on paper, points at the viewer."""
+    layout = paper_layout([_trough(sign)], 1e-3, direction="v", size=100.0, tabs=False,
+                          fold_angle=0.01)
+    (piece,) = layout.pieces
+    (page,) = layout.pages
+    a, b, c = (piece.points3d[piece.triangles[0, i]] for i in range(3))
+    p, q, r = (piece.points2d[piece.triangles[0, i]] for i in range(3))
+    winding = np.sign((q - p)[0] * (r - p)[1] - (q - p)[1] * (r - p)[0])
+    viewer_z = np.sign(np.cross(b - a, c - a)[2] * winding)
+    expected = "valley" if sign * viewer_z > 0 else "mountain"
+    styles = [style for _, style in page.creases]
+    # the rulings between the rail points are the folds (the quads are planar: the
+    # diagonals do not bend)
+    assert len(styles) == piece.count - 2
+    assert set(styles) == {expected}
+
+
+def test_fold_angle_threshold_and_tab_hinges():
+    """A threshold above every bend leaves only the tab hinges, which are valley folds."""
+    layout = paper_layout([sphere()], 0.05, size=80.0, fold_angle=90.0)
+    for page in layout.pages:
+        assert len(page.creases) == len(page.folds)
+        assert {style for _, style in page.creases} <= {"valley"}
+    with pytest.raises(ValueError, match="fold_angle"):
+        paper_layout([sphere()], 0.05, size=80.0, fold_angle=0.0)
