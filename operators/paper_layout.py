@@ -59,13 +59,16 @@ class LayoutOptions:
 
     def __init__(self, tolerance, direction='V', sizing='SIZE', size=150.0, scale=10.0,
                  page='A4', page_width=210.0, page_height=297.0, margin=10.0, tabs=True,
-                 tab_width=5.0, chord_tolerance=0.0, rulings=False):
+                 tab_width=5.0, chord_tolerance=0.0, rulings=False, marks=False,
+                 fold_angle=3.0, drawing_tolerance=0.05):
         self.tolerance, self.direction = tolerance, direction
         self.sizing, self.size, self.scale = sizing, size, scale
         self.page, self.page_width, self.page_height = page, page_width, page_height
         self.margin, self.tabs, self.tab_width = margin, tabs, tab_width
         self.chord_tolerance = chord_tolerance
         self.rulings = rulings
+        self.marks, self.fold_angle = marks, fold_angle
+        self.drawing_tolerance = drawing_tolerance
 
     def core_arguments(self):
         page = (self.page_width, self.page_height) if self.page == 'CUSTOM' else self.page
@@ -74,7 +77,8 @@ class LayoutOptions:
                     size=self.size if self.sizing == 'SIZE' else None, page=page,
                     margin=self.margin, tabs=self.tabs, tab_width=self.tab_width,
                     chord_tol=self.chord_tolerance if self.chord_tolerance > 0 else None,
-                    rulings=self.rulings)
+                    rulings=self.rulings, marks=self.marks, fold_angle=self.fold_angle,
+                    drawing_tol=self.drawing_tolerance)
 
 
 def surfaces_of(objects):
@@ -261,6 +265,12 @@ def summary_line(layout, tolerance):
     return line
 
 
+def drawing_line(layout):
+    """What the files hold beyond the sheets: the cubics' proven distance to the lines."""
+    return (f"outlines and folds drawn as cubic Béziers within {layout.drawing_bound:.3g} mm "
+            "of the laid-out lines")
+
+
 def run_layout(context, objects, options, label="Paper Layout"):
     """Compute and write; returns ``(layout, page objects, warnings)``. Nothing is
     written when the layout fails (``LayoutFailure``)."""
@@ -296,12 +306,23 @@ class _LayoutProperties:
         name="Developable Rulings", default=False,
         description="Also look for developable ruling correspondences per strip and report "
                     "them (the layout keeps the isoparametric rulings, whose bound is proven)")
+    marks: bpy.props.BoolProperty(
+        name="Registration Marks", default=False,
+        description="Crop marks at the corners of every page's printable area")
+    fold_angle: bpy.props.FloatProperty(
+        name="Fold Angle (deg)", default=3.0, min=0.01, max=180.0,
+        description="Draw a mountain or valley fold where a piece bends at least this much")
+    drawing_tolerance: bpy.props.FloatProperty(
+        name="Drawing Tolerance (mm)", default=0.05, min=0.002, precision=3,
+        description="Cubic Bézier outlines and folds in the files stay this close to the "
+                    "laid-out lines")
 
     def layout_options(self):
         return LayoutOptions(self.tolerance, self.direction, self.sizing, self.size,
                              self.scale, self.page, self.page_width, self.page_height,
                              self.margin, self.tabs, self.tab_width, self.chord_tolerance,
-                             self.rulings)
+                             self.rulings, self.marks, self.fold_angle,
+                             self.drawing_tolerance)
 
 
 def _surfaces_selected(context):
@@ -369,7 +390,8 @@ class FREEFORM_OT_export_layout(_LayoutProperties, bpy.types.Operator):
         for text in warnings:
             self.report({'WARNING'}, text)
         self.report({'INFO'}, f"wrote {', '.join(p.name for p in written)}: "
-                              + summary_line(layout, self.tolerance))
+                              + summary_line(layout, self.tolerance) + "; "
+                              + drawing_line(layout))
         return {'FINISHED'}
 
 
@@ -392,6 +414,12 @@ def _arguments(parser):
                         help="triangulation bound, scene units (default: the tolerance)")
     parser.add_argument("--rulings", action="store_true",
                         help="report developable ruling correspondences per strip")
+    parser.add_argument("--marks", action="store_true",
+                        help="registration (crop) marks at the corners of every page")
+    parser.add_argument("--fold-angle", type=float, default=3.0,
+                        help="draw folds where a piece bends at least this much, degrees")
+    parser.add_argument("--drawing-tolerance", type=float, default=0.05,
+                        help="cubic Béziers in the files within this of the lines, mm")
     parser.add_argument("--objects", nargs="+", metavar="NAME",
                         help="surface objects (default: every NURBS surface)")
     parser.add_argument("--files", nargs="+", metavar="PATH",
@@ -419,7 +447,7 @@ def _command(args):
                             args.size if args.size is not None else 150.0,
                             args.scale if args.scale is not None else 1.0, page, width, height,
                             args.margin, args.tabs, args.tab_width, args.chord_tolerance,
-                            args.rulings)
+                            args.rulings, args.marks, args.fold_angle, args.drawing_tolerance)
     for folder, option in ((Path(args.pdf).parent if args.pdf else None, "--pdf"),
                            (Path(args.svg) if args.svg else None, "--svg")):
         if folder is not None and not folder.is_dir():  # check before writing anything
@@ -455,6 +483,8 @@ def _command(args):
             if args.svg:
                 for item in write_svg(layout.pages, Path(args.svg), stem):
                     print(f"freeform: wrote {item}")
+            if args.pdf or args.svg:
+                print(f"freeform: {drawing_line(layout)}")
         except (ValueError, OSError) as error:
             raise cli.CommandError(str(error)) from None
     if args.out:

@@ -63,8 +63,11 @@ def test_export_layout_pdf_and_svg(freeform, tmp_path):
     assert float(reader.pages[0].mediabox.width) == pytest.approx(215.9 * 72 / 25.4, abs=1e-3)
     assert "100 mm" in reader.pages[0].extract_text()
     assert bpy.ops.freeform.export_layout(filepath=str(tmp_path / "ball.svg"),
-                                          file_format='SVG', tolerance=0.05) == {'FINISHED'}
-    assert sorted(p.name for p in tmp_path.glob("ball_page*.svg"))
+                                          file_format='SVG', tolerance=0.05, marks=True,
+                                          fold_angle=5.0) == {'FINISHED'}
+    svgs = sorted(tmp_path.glob("ball_page*.svg"))
+    assert svgs and all('<g id="marks"' in p.read_text() for p in svgs)
+    assert all(" C " in p.read_text() for p in svgs)  # cubic Bézier outlines
 
 
 def test_layout_cli(freeform, tmp_path, capsys):
@@ -73,9 +76,11 @@ def test_layout_cli(freeform, tmp_path, capsys):
     pdf, svg = tmp_path / "out.pdf", tmp_path / "svg"
     svg.mkdir()
     code = cli.main(["layout", "--tolerance", "0.05", "--scale", "20", "--page", "300x400",
-                     "--no-tabs", "--rulings", "--pdf", str(pdf), "--svg", str(svg)])
+                     "--no-tabs", "--rulings", "--marks", "--pdf", str(pdf), "--svg", str(svg)])
     out = capsys.readouterr().out
     assert code == cli.EXIT_OK and "strips" in out and "worst twist" in out
+    assert "cubic Béziers within" in out
+    assert b"/Marks BMC" in pdf.read_bytes()
     assert "strips have developable rulings" in out
     reader = pypdf.PdfReader(pdf)
     assert float(reader.pages[0].mediabox.height) == pytest.approx(400 * 72 / 25.4, abs=1e-3)
