@@ -129,10 +129,11 @@ def _partners(edges, size):
     uniq, inverse = np.unique(group, return_inverse=True)
     covered = np.zeros((uniq.size, len(TESTS)), dtype=bool)
     np.logical_or.at(covered, inverse, dist <= limit[:, None])
+    # the middle test point must be covered by an edge running along e
     mid = np.where(ok_dir & (dist[:, MIDDLE] <= limit), dist[:, MIDDLE], np.inf)
     best_mid = np.full(uniq.size, np.inf)
     np.minimum.at(best_mid, inverse, mid)
-    worst = np.full(uniq.size, -np.inf)  # max over test points of the min over candidates
+    # how far q's boundary is from e: the max over test points of the nearest candidate
     nearest = np.full((uniq.size, len(TESTS)), np.inf)
     np.minimum.at(nearest, inverse, dist)
     worst = nearest.max(axis=1)
