@@ -236,7 +236,8 @@ def assign_tabs(sides, pieces):
     """One tab per seam, balanced over the pieces: seams longest first, each tab to the
     side whose piece has so far the smaller tabbed share of its seam length (ties: the
     later piece in assembly order), so that along a piece's boundary tabs and tab-free
-    seams alternate rather than one piece getting all tabs and its neighbour none."""
+    seams alternate rather than one piece getting all tabs and its neighbour none; then
+    single flips repair the pieces still left with all tabs or none where they can."""
     total, tabbed = {}, {}
     length = [side.length(pieces) for side in sides]
     for side, ell in zip(sides, length):
@@ -256,4 +257,40 @@ def assign_tabs(sides, pieces):
         for i in pair:
             sides[i].tab = i == pick
         tabbed[sides[pick].piece] = tabbed.get(sides[pick].piece, 0.0) + length[pick]
+    _repair(sides, by_seam)
     return sides
+
+
+def _lopsided(tabs):
+    return len(tabs) >= 2 and (all(tabs) or not any(tabs))
+
+
+def _repair(sides, by_seam):
+    """Flip single seams of pieces left with all tabs or none, where the flip leaves
+    neither piece lopsided (each flip removes at least one lopsided piece and adds none,
+    so the loop ends)."""
+    of_piece = {}
+    for i, side in enumerate(sides):
+        of_piece.setdefault(side.piece, []).append(i)
+
+    def tabs(piece):
+        return [sides[i].tab for i in of_piece[piece]]
+
+    changed = True
+    while changed:
+        changed = False
+        for piece, own in of_piece.items():
+            if not _lopsided(tabs(piece)):
+                continue
+            for i in own:
+                pair = by_seam[sides[i].seam]
+                other = next(j for j in pair if j != i)
+                partner = sides[other].piece
+                if partner == piece:
+                    continue
+                before = _lopsided(tabs(partner))
+                sides[i].tab, sides[other].tab = sides[other].tab, sides[i].tab
+                if not _lopsided(tabs(piece)) and (before or not _lopsided(tabs(partner))):
+                    changed = True
+                    break
+                sides[i].tab, sides[other].tab = sides[other].tab, sides[i].tab

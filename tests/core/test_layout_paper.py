@@ -200,15 +200,15 @@ def test_teapot_seams_across_patches(demo_teapot):
 
 
 def test_tabs_alternate_between_pieces(demo_teapot):
-    """Tabs are balanced: of the pieces with two or more seams, at most 10 % get tabs on
-    all of them or on none (the rule "tab on the later piece" gives many more)."""
+    """Tabs are balanced: of the pieces with two or more seams, at most 5 % get tabs on
+    all of them or on none (1 of 64 here; the rule "tab on the later piece" gives 13)."""
     _, _, layout = demo_teapot
     sides = {}
     for side in layout.seams:
         sides.setdefault(side.piece, []).append(side.tab)
     several = [tabs for tabs in sides.values() if len(tabs) >= 2]
     lopsided = sum(all(t) or not any(t) for t in several)
-    assert lopsided <= 0.1 * len(several)
+    assert lopsided <= 0.05 * len(several)
 
 
 def _trough(sign):
