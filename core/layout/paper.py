@@ -116,6 +116,33 @@ def split_piece(piece):
     return out
 
 
+def _normal_at(surface, derivatives, u, v):
+    du, dv = derivatives
+    return np.cross(np.asarray(du(u, v), float).ravel(), np.asarray(dv(u, v), float).ravel())
+
+
+def print_along_normal(piece, surface, derivatives):
+    """Mirror ``piece`` on the paper when needed so that its printed side is the side of
+    the surface normal S_u × S_v (then every piece, whichever direction its strips run,
+    shows the same side of the model, and the fold styles agree across pieces): the
+    largest triangle's printed-side normal (3-D normal times its winding sign on paper)
+    is compared with S_u × S_v at the triangle's parameters. Mirroring keeps every edge
+    length; the outline is reversed so that it stays counter-clockwise."""
+    m = piece.count
+    tri = piece.triangles[int(np.argmax(triangle_areas(piece.points3d, piece.triangles)))]
+    a, b, c = piece.points3d[tri]
+    p, q, r = piece.points2d[tri]
+    winding = (q - p)[0] * (r - p)[1] - (q - p)[1] * (r - p)[0]
+    printed = np.cross(b - a, c - a) * np.sign(winding)
+    along = float(np.mean(piece.params[tri % m]))
+    lo, hi = piece.strip.span
+    across = float(np.mean(np.where(tri < m, lo, hi)))
+    u, v = (along, across) if piece.strip.direction == "v" else (across, along)
+    if float(np.dot(printed, _normal_at(surface, derivatives, u, v))) < 0:
+        piece.points2d = piece.points2d * np.array([-1.0, 1.0])
+        piece.outline = piece.outline[::-1].copy()
+
+
 def canonical(loop):
     """The loop counter-clockwise from its lowest-then-leftmost vertex (ties within 1 nm
     broken by x), so the output does not depend on where a manifold3d version starts."""
@@ -155,7 +182,8 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     edges bending at least this much are drawn as mountain or valley folds (``folds``;
     ``math.inf`` for none); ``marks``: corner registration marks on every page;
     ``drawing_tol`` (mm): the writers' cubic Béziers stay this close to the laid-out
-    lines (fitted when first written; ``PaperLayout.drawing_bound`` the proven figure)."""
+    lines (fitted when first written; ``PaperLayout.drawing_bound`` the proven figure).
+    Every piece shows the side of the surface normal S_u × S_v (``print_along_normal``)."""
     surfaces = list(surfaces)
     if not surfaces:
         raise ValueError("surfaces: nothing to lay out")
@@ -204,6 +232,12 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                              f"{0.95 * largest:.4g} mm per unit")
         queue[:0] = halves
     pieces = fitted
+    derivatives = {}
+    for piece in pieces:
+        index = piece.surface_index
+        if index not in derivatives:
+            derivatives[index] = (surfaces[index].derivative(0), surfaces[index].derivative(1))
+        print_along_normal(piece, surfaces[index], derivatives[index])
 
     seams = assign_tabs(find_seams(pieces, float(np.linalg.norm(hi - lo))), pieces)
     by_piece = {}

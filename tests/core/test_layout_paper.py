@@ -228,9 +228,10 @@ def _trough(sign):
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_fold_styles_follow_the_dihedral_sign(sign):
     """A cylinder strip bent one way: every ruling is a fold of one style, decided by the
-    printed side: seen from +z the trough (sign +1) is a valley, the ridge a mountain,
-    and the other way round seen from -z. The printed side is the side of a triangle
-    whose 3-D normal, oriented by its winding on paper, points at the viewer."""
+    printed side: seen from +z the trough (sign +1) is a valley, the ridge a mountain.
+    The printed side is the side of a triangle whose 3-D normal, oriented by its winding
+    on paper, points at the viewer; the layout prints the side of S_u × S_v, which is
+    +z for both surfaces ((∓2 (u - 1/2), 0, 1))."""
     layout = paper_layout([_trough(sign)], 1e-3, direction="v", size=100.0, tabs=False,
                           fold_angle=0.01)
     (piece,) = layout.pieces
@@ -239,7 +240,8 @@ def test_fold_styles_follow_the_dihedral_sign(sign):
     p, q, r = (piece.points2d[piece.triangles[0, i]] for i in range(3))
     winding = np.sign((q - p)[0] * (r - p)[1] - (q - p)[1] * (r - p)[0])
     viewer_z = np.sign(np.cross(b - a, c - a)[2] * winding)
-    expected = "valley" if sign * viewer_z > 0 else "mountain"
+    assert viewer_z > 0  # the printed side is the normal's side
+    expected = "valley" if sign > 0 else "mountain"
     styles = [style for _, style in page.creases]
     # the rulings between the rail points are the folds (the quads are planar: the
     # diagonals do not bend)
