@@ -5,7 +5,7 @@ scale line. Coordinates are page mm, origin at the lower left.
 
 Roles (the SVG classes / PDF marked-content tags): ``cut`` (outer boundary of each piece
 with its tabs, solid), ``piece`` and ``tab`` (fills, no stroke), ``mountain`` and
-``valley`` (fold lines, two dash patterns; tab hinges are valley folds, see
+``valley`` (fold lines, two dash patterns; tab hinges are mountain folds, see
 ``core.layout.folds``), ``label`` (piece numbers, seam labels), ``legend`` (a sample of
 each line style with its name), ``marks`` (corner crop marks outside the printable area,
 when asked), ``calibration`` (a bar of ``bar_length`` mm with end ticks, 100 mm when the

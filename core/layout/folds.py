@@ -7,12 +7,14 @@ normal (b - a) × (c - a) times the sign of its orientation on paper (the page s
 side whose normal points at the viewer). Across an interior edge of triangles T1, T2, the
 fold is a *mountain* (the crease points at the viewer) when T2's far vertex lies behind
 T1's plane, i.e. below it along T1's printed-side normal, and a *valley* when it lies in
-front. Glue tabs fold under their piece: their hinges are valley folds (``TAB_FOLD``).
+front. The layout prints the side of the surface normal (``paper.print_along_normal``),
+the outside of a model whose normals point out; a glue tab folds behind the neighbour it
+is glued to, away from the printed side, so its hinge is a mountain fold (``TAB_FOLD``).
 """
 import numpy as np
 
 MOUNTAIN, VALLEY = "mountain", "valley"
-TAB_FOLD = VALLEY
+TAB_FOLD = MOUNTAIN
 
 
 def interior_edges(triangles):

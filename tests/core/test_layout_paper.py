@@ -250,10 +250,11 @@ def test_fold_styles_follow_the_dihedral_sign(sign):
 
 
 def test_fold_angle_threshold_and_tab_hinges():
-    """A threshold above every bend leaves only the tab hinges, which are valley folds."""
+    """A threshold above every bend leaves only the tab hinges: mountain folds (the tab
+    folds behind its neighbour, away from the printed side)."""
     layout = paper_layout([sphere()], 0.05, size=80.0, fold_angle=90.0)
     for page in layout.pages:
         assert len(page.creases) == len(page.folds)
-        assert {style for _, style in page.creases} <= {"valley"}
+        assert {style for _, style in page.creases} <= {"mountain"}
     with pytest.raises(ValueError, match="fold_angle"):
         paper_layout([sphere()], 0.05, size=80.0, fold_angle=0.0)

@@ -132,7 +132,7 @@ def test_svg_true_scale_and_roles(tmp_path):
     assert root.get("width") == "215.9mm" and root.get("height") == "279.4mm"
     assert root.get("viewBox") == "0 0 215.9 279.4"
     groups = {g.get("id") for g in root.findall("s:g", ns)}
-    assert {"piece", "tab", "cut", "valley", "label", "legend", "calibration", "scale"} <= groups
+    assert {"piece", "tab", "cut", "mountain", "label", "legend", "calibration", "scale"} <= groups
     bar = root.find("s:g[@id='calibration']/s:path", ns).get("d")
     (x0, y0), (x1, y1) = np.array(NUMBER.findall(bar), float).reshape(-1, 2)[:2]
     assert abs(x1 - x0) == pytest.approx(100.0) and y0 == y1
