@@ -258,3 +258,32 @@ def test_fold_angle_threshold_and_tab_hinges():
         assert {style for _, style in page.creases} <= {"mountain"}
     with pytest.raises(ValueError, match="fold_angle"):
         paper_layout([sphere()], 0.05, size=80.0, fold_angle=0.0)
+
+
+def test_seam_between_patches_partial_and_reversed():
+    """Two patches meeting along part of a curved boundary, parametrised the other way:
+    A is the trough z = (x - 1/2)² over [0, 1]², B continues it beyond y = 1 over
+    x in [1/2, 1] only, with x running backwards. Their rails are refined separately (no
+    shared vertices), yet they get one seam, matched in 3-D: one label on both sides,
+    one tab, and sides of equal length up to one edge of A's rail."""
+    b_ctrl = np.zeros((3, 2, 3))
+    b_ctrl[:, :, 0] = np.array([1.0, 0.75, 0.5])[:, None]
+    b_ctrl[:, :, 1] = np.array([1.0, 2.0])[None]
+    b_ctrl[:, :, 2] = np.array([0.25, 0.0, 0.0])[:, None]
+    k3, k2 = np.array([0, 0, 0, 1, 1, 1.0]), np.array([0, 0, 1, 1.0])
+    patch_b = Spline([k3, k2], b_ctrl)
+    layout = paper_layout([_trough(1.0), patch_b], 1e-3, direction="v", size=100.0)
+    _check_pages(layout)
+    across = [s for s in layout.seams
+              if {layout.pieces[t.piece].surface_index for t in layout.seams
+                  if t.seam == s.seam} == {0, 1}]
+    assert len(across) == 2 and len({s.seam for s in across}) == 1
+    assert sum(s.tab for s in across) == 1
+    a_side = next(s for s in across if layout.pieces[s.piece].surface_index == 0)
+    b_side = next(s for s in across if layout.pieces[s.piece].surface_index == 1)
+    rail = layout.pieces[a_side.piece].points3d
+    step = np.linalg.norm(np.diff(rail[:layout.pieces[a_side.piece].count], axis=0), axis=1)
+    assert abs(a_side.length(layout.pieces) - b_side.length(layout.pieces)) <= step.max()
+    # the seam lies on the shared curve: B's side is its whole boundary y = 1
+    chain = layout.pieces[b_side.piece].points3d[b_side.vertices]
+    assert np.allclose(chain[:, 1], 1.0) and np.ptp(chain[:, 0]) == pytest.approx(0.5)
