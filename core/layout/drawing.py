@@ -28,6 +28,10 @@ ROLES = ("piece", "tab", "cut", "mountain", "valley", "label", "legend", "marks"
 CURVED = ("cut", "mountain", "valley")  # drawn as cubic Béziers
 BAR_LENGTHS = (100.0, 50.0, 20.0, 10.0)
 CORNER = math.radians(30.0)  # a turn above this is a corner of the drawn path
+# the thesis' tangent speeds (a = b = 1): on the layout's polylines both faster and fewer
+# cubics than "optimal" (sphere at 0.01, 0.05 mm: 1506 cubics in 3.5 s against 2014 in
+# 5.5 s, under load)
+SPEEDS = "source"
 DIGITS = 3  # decimals of mm written (both writers)
 ROUNDING = 0.5 * 10.0 ** -DIGITS * math.sqrt(2.0)  # written control points move this much
 LEGEND_Y = 10.0  # mm above the bottom margin: the legend row
@@ -98,7 +102,7 @@ def cubic_path(points, closed, tol):
         if len(run) == 2:
             pieces.append(_line(run[0], run[1]))
             continue
-        fit = fit_cubics(run, tol)
+        fit = fit_cubics(run, tol, speeds=SPEEDS)
         pieces.append(fit.pieces)
         bound = max(bound, fit.bound)
     return np.concatenate(pieces), bound
