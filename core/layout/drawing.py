@@ -32,6 +32,10 @@ CORNER = math.radians(30.0)  # a turn above this is a corner of the drawn path
 # cubics than "optimal" (sphere at 0.01, 0.05 mm: 1506 cubics in 3.5 s against 2014 in
 # 5.5 s, under load)
 SPEEDS = "source"
+# runs shorter than this are written as their own segments: a smooth curve through
+# two or three segments within the tolerance takes more cubics than there are segments
+# (teapot: 125 three-point runs gave 536 cubics for 250 segments)
+MIN_FIT_POINTS = 5
 DIGITS = 3  # decimals of mm written (both writers)
 ROUNDING = 0.5 * 10.0 ** -DIGITS * math.sqrt(2.0)  # written control points move this much
 LEGEND_Y = 10.0  # mm above the bottom margin: the legend row
@@ -78,7 +82,9 @@ def _line(a, b):
 def cubic_path(points, closed, tol):
     """The polyline ``points`` (k, 2) as cubic Bézier pieces (n, 4, 2) in order (each
     starting where the previous ends; closed paths end at their start) within ``tol``
-    mm: ``(pieces, bound)``, the bound proven by ``fit_cubics`` per corner-to-corner run."""
+    mm: ``(pieces, bound)``, the bound proven by ``fit_cubics`` per corner-to-corner run
+    (a run that would take as many cubics as it has segments is written as its segments,
+    exactly)."""
     pts = np.asarray(points, dtype=float)
     keep = np.linalg.norm(pts - np.roll(pts, 1, axis=0), axis=1) > 0
     if not closed:
@@ -99,10 +105,11 @@ def cubic_path(points, closed, tol):
         runs = [pts[a:b + 1] for a, b in zip(corners[:-1], corners[1:])]
     pieces, bound = [], 0.0
     for run in runs:
-        if len(run) == 2:
-            pieces.append(_line(run[0], run[1]))
+        fit = fit_cubics(run, tol, speeds=SPEEDS) if len(run) >= MIN_FIT_POINTS else None
+        if fit is None or len(fit) >= len(run) - 1:
+            # the run's own segments, as exact cubics, when they are no more
+            pieces.append(np.concatenate([_line(a, b) for a, b in zip(run[:-1], run[1:])]))
             continue
-        fit = fit_cubics(run, tol, speeds=SPEEDS)
         pieces.append(fit.pieces)
         bound = max(bound, fit.bound)
     return np.concatenate(pieces), bound
