@@ -10,41 +10,57 @@ import math
 import numpy as np
 
 from .. import planar
+from .drawing import ROUNDING, fit_page
+from .folds import TAB_FOLD, creases
 from .pack import Packer, page_size, rotate
 from .ruled import RULINGS, ruled_approximations, use_developable_rulings
-from .seams import find_seams
+from .seams import assign_tabs, find_seams
 from .tabs import tab_section, trim
 from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
 
 DIRECTIONS = ("u", "v", "auto")
+MARKS_MARGIN = 3.0  # mm: room for the registration marks
 LABEL_SIZE = 3.0  # mm, text height of piece numbers and seam labels
-FOOTER = 9.0  # mm above the bottom margin kept for the calibration bar and the scale
+FOOTER = 13.0  # mm above the bottom margin kept for the calibration bar, scale, legend
 
 
 class Page:
     """One sheet: ``width``, ``height``, ``margin`` (mm), ``scale`` (mm per unit),
     ``number`` (1-based), and its drawing in page mm: ``cuts`` (outer loops of each piece
     with its tabs), ``pieces`` and ``tabs`` (loops), ``folds`` (tab hinge polylines),
-    ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
-    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page). Pieces stay
-    inside the margins and above a footer of ``FOOTER`` mm (the calibration bar)."""
+    ``creases`` ((polyline, 'mountain' or 'valley') per fold line: the pieces' bends and
+    the tab hinges), ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
+    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page), ``marks``
+    (registration marks drawn), ``drawing_tol`` and, once fitted (``drawing.fit_page``),
+    ``curves`` and ``drawing_bound`` (mm). Pieces stay inside the margins and above a
+    footer of ``FOOTER`` mm (the calibration bar, the scale line, the legend)."""
 
-    def __init__(self, number, width, height, margin, scale):
+    def __init__(self, number, width, height, margin, scale, marks=False, drawing_tol=0.05):
         self.number, self.width, self.height = number, width, height
         self.margin, self.scale = margin, scale
         self.cuts, self.pieces, self.tabs, self.folds, self.labels = [], [], [], [], []
-        self.placed = []
+        self.creases, self.placed = [], []
+        self.marks, self.drawing_tol = marks, drawing_tol
+        self.curves, self.drawing_bound = None, None
 
 
 class PaperLayout:
     """Result of :func:`paper_layout`: ``pages``, ``strips`` (per surface), ``pieces``
     (FlatPiece, numbered 1.. in this order), ``seams`` (SeamSide list), ``scale``, and the
     figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
-    |σ|), ``chord_bound``, ``edge_error``, ``directions`` (per surface), ``rulings`` (per
-    strip: 'developable' or 'isoparametric', the rulings it is laid out along)."""
+    |σ|), ``chord_bound``, ``edge_error``, ``drawing_bound`` (mm: drawn cubics against
+    the laid-out lines), ``directions`` (per surface), ``rulings`` (per strip:
+    'developable' or 'isoparametric', the rulings it is laid out along)."""
 
     def __init__(self, **fields):
         self.__dict__.update(fields)
+
+    @property
+    def drawing_bound(self):
+        """mm: the proven distance between the writers' cubics and the laid-out lines
+        (the pages are fitted on first use, ``drawing.fit_page``)."""
+        return max(page.drawing_bound if page.curves is not None
+                   else fit_page(page, page.drawing_tol) for page in self.pages)
 
     @property
     def strip_count(self):
@@ -55,6 +71,16 @@ def _check_lengths(margin, tab_width, gap):
     for name, value in (("margin", margin), ("tab_width", tab_width), ("gap", gap)):
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a length >= 0 mm, got {value!r}")
+
+
+def _check_drawing(fold_angle, drawing_tol, marks, margin):
+    if not (fold_angle > 0):  # also refuses NaN; inf: no fold lines inside pieces
+        raise ValueError(f"fold_angle must be > 0 degrees, got {fold_angle!r}")
+    if not (math.isfinite(drawing_tol) and drawing_tol > 2 * ROUNDING):
+        raise ValueError(f"drawing_tol must be a length in mm above {2 * ROUNDING:.2g} (the "
+                         f"rounding of the written coordinates), got {drawing_tol!r}")
+    if marks and margin < MARKS_MARGIN:
+        raise ValueError(f"marks need a margin of at least {MARKS_MARGIN:g} mm, got {margin!r}")
 
 
 def model_extent(surfaces):
@@ -91,6 +117,33 @@ def split_piece(piece):
     return out
 
 
+def _normal_at(surface, derivatives, u, v):
+    du, dv = derivatives
+    return np.cross(np.asarray(du(u, v), float).ravel(), np.asarray(dv(u, v), float).ravel())
+
+
+def print_along_normal(piece, surface, derivatives):
+    """Mirror ``piece`` on the paper when needed so that its printed side is the side of
+    the surface normal S_u × S_v (then every piece, whichever direction its strips run,
+    shows the same side of the model, and the fold styles agree across pieces): the
+    largest triangle's printed-side normal (3-D normal times its winding sign on paper)
+    is compared with S_u × S_v at the triangle's parameters. Mirroring keeps every edge
+    length; the outline is reversed so that it stays counter-clockwise."""
+    m = piece.count
+    tri = piece.triangles[int(np.argmax(triangle_areas(piece.points3d, piece.triangles)))]
+    a, b, c = piece.points3d[tri]
+    p, q, r = piece.points2d[tri]
+    winding = (q - p)[0] * (r - p)[1] - (q - p)[1] * (r - p)[0]
+    printed = np.cross(b - a, c - a) * np.sign(winding)
+    along = float(np.mean(piece.params[tri % m]))
+    lo, hi = piece.strip.span
+    across = float(np.mean(np.where(tri < m, lo, hi)))
+    u, v = (along, across) if piece.strip.direction == "v" else (across, along)
+    if float(np.dot(printed, _normal_at(surface, derivatives, u, v))) < 0:
+        piece.points2d = piece.points2d * np.array([-1.0, 1.0])
+        piece.outline = piece.outline[::-1].copy()
+
+
 def canonical(loop):
     """The loop counter-clockwise from its lowest-then-leftmost vertex (ties within 1 nm
     broken by x), so the output does not depend on where a manifold3d version starts."""
@@ -116,7 +169,7 @@ def _label_point(piece2d, triangles):
 
 def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                  margin=10.0, tabs=True, tab_width=5.0, chord_tol=None, split="curvature",
-                 gap=2.0, rulings="auto"):
+                 gap=2.0, rulings="auto", fold_angle=3.0, marks=False, drawing_tol=0.05):
     """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages.
 
     ``tol``: the proven ruled-approximation tolerance (scene units); ``chord_tol``: the
@@ -127,7 +180,12 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     lays each strip out along its developable ruling correspondence where one runs across
     within ``tol`` (``core.layout.ruled.choose_ruling``; paper bends without creases),
     'iso' keeps the isoparametric rulings; ``PaperLayout.rulings`` lists the ruling used
-    per strip ('developable' or 'isoparametric')."""
+    per strip ('developable' or 'isoparametric'). ``fold_angle`` (degrees): interior
+    edges bending at least this much are drawn as mountain or valley folds (``folds``;
+    ``math.inf`` for none); ``marks``: corner registration marks on every page;
+    ``drawing_tol`` (mm): the writers' cubic Béziers stay this close to the laid-out
+    lines (fitted when first written; ``PaperLayout.drawing_bound`` the proven figure).
+    Every piece shows the side of the surface normal S_u × S_v (``print_along_normal``)."""
     surfaces = list(surfaces)
     if not surfaces:
         raise ValueError("surfaces: nothing to lay out")
@@ -136,6 +194,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     if rulings not in RULINGS:
         raise ValueError(f"rulings must be one of {RULINGS}, got {rulings!r}")
     _check_lengths(margin, tab_width, gap)
+    _check_drawing(fold_angle, drawing_tol, marks, margin)
     width, height = page_size(page)
     if width <= 2 * margin + 20.0 or height <= 2 * margin + FOOTER + 10.0:
         raise ValueError(f"margin {margin} mm leaves no printable area on a {width} x {height}"
@@ -177,8 +236,14 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                              f"{0.95 * largest:.4g} mm per unit")
         queue[:0] = halves
     pieces = fitted
+    derivatives = {}
+    for piece in pieces:
+        index = piece.surface_index
+        if index not in derivatives:
+            derivatives[index] = (surfaces[index].derivative(0), surfaces[index].derivative(1))
+        print_along_normal(piece, surfaces[index], derivatives[index])
 
-    seams = find_seams(pieces, float(np.linalg.norm(hi - lo)))
+    seams = assign_tabs(find_seams(pieces, float(np.linalg.norm(hi - lo))), pieces)
     by_piece = {}
     for side in seams:
         by_piece.setdefault(side.piece, []).append(side)
@@ -207,7 +272,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
             raise ValueError("packing: a piece does not fit an empty page")
         placement[i] = where
     for n in range(len(packer.pages)):
-        pages.append(Page(n + 1, width, height, margin, scale))
+        pages.append(Page(n + 1, width, height, margin, scale, marks, drawing_tol))
 
     origin = np.array([margin, margin + FOOTER])
 
@@ -222,6 +287,9 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         sheet.placed.append((p + 1, angle, offset))
         sheet.pieces.append(move(loop, angle, offset))
         sheet.folds += [move(c, angle, offset) for c in folds]
+        sheet.creases += [(move(flat[e], angle, offset), style)
+                          for e, style in creases(pieces[p], math.radians(fold_angle))]
+        sheet.creases += [(move(c, angle, offset), TAB_FOLD) for c in folds]
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
             (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs
