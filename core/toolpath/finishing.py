@@ -17,6 +17,7 @@ import numpy as np
 from ..spline import basis
 from ..algebra import cross, derivative
 from ..offset import offset
+from .clearance import ModelClearance, trim_passes, unreachable_share
 from .flatten import flatten
 from .isocurves import adaptive_isocurves
 from .scallop import check_tool, spacing_for_scallop
@@ -25,11 +26,13 @@ from .scallop import check_tool, spacing_for_scallop
 class Pass:
     """One cutting pass: ``tips`` (n, 3) the tool-tip polyline, ``centres`` (n, 3),
     ``surface`` (index), ``fixed``, ``span`` (running parameters at the ends, in the
-    order travelled), ``direction``."""
+    order travelled), ``direction``, ``params`` (n,) the running parameter per point
+    (exact at the flattening's vertices, linear between them on subdivided segments)."""
 
-    def __init__(self, tips, centres, surface, fixed, span, direction):
+    def __init__(self, tips, centres, surface, fixed, span, direction, params=None):
         self.tips, self.centres = tips, centres
         self.surface, self.fixed, self.span, self.direction = surface, fixed, span, direction
+        self.params = params
 
     @property
     def length(self):
@@ -37,7 +40,8 @@ class Pass:
 
     def reversed(self):
         return Pass(self.tips[::-1], self.centres[::-1], self.surface, self.fixed,
-                    self.span[::-1], self.direction)
+                    self.span[::-1], self.direction,
+                    None if self.params is None else self.params[::-1])
 
 
 def tool_side(surface, up=(0.0, 0.0, 1.0), flip=False, side="up"):
@@ -127,13 +131,25 @@ def _shorter_direction(surface, delta):
 
 def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="auto",
                      up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
-                     chord_tol=None, on_surface=None):
+                     chord_tol=None, on_surface=None, manufacturing=True, mesh_tol=None,
+                     area_samples=48):
     """Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
     ``scallop`` (h, turned into δ by the curvature bound, ``core.toolpath.scallop``).
     Surfaces are milled in their smooth pieces (``smooth_pieces``; ``Pass.surface``
     indexes those, and the rounding they remove is added to the offset bound). ``on_surface(index)``, when given, is called after each (progress).
+
+    With ``manufacturing`` (the default) the passes are cut to the manufacturing offset Ô
+    of the whole model (eq. 5.2) and the 3-axis shaft check (``core.toolpath.clearance``,
+    a mesh with chord bound ``mesh_tol``, default 1 % of r): every kept point has its
+    ball and shaft at least r − ``info['clearance_bound']`` from every surface. The area
+    whose finishing point cannot be reached is reported (``area_samples``² midpoints per
+    surface); a model with no reachable area at all is an error naming it.
+
     Returns (passes, info) with info: delta, max_spacing, offset_bound, chord_tol,
-    direction per surface, curvature bound (scallop mode)."""
+    direction per surface, curvature bound (scallop mode); with ``manufacturing`` also
+    clearance (the ``ModelClearance``), clearance_bound, mesh_bound, removed_length,
+    unreachable_share (total), unreachable_shares and surface_areas (per surface),
+    unreachable_surfaces (indices of surfaces with no reachable area)."""
     r, _ = check_tool(radius)
     if (spacing is None) == (scallop is None):
         raise ValueError("give exactly one of spacing and scallop")
@@ -162,11 +178,12 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
     offset_tol = 1e-3 * r if offset_tol is None else float(offset_tol)
     chord_tol = 1e-3 * r if chord_tol is None else float(chord_tol)
     up = np.asarray(up, float) / np.linalg.norm(up)
-    passes, bounds, spacings, directions, offsets = [], [], [], [], []
+    passes, bounds, spacings, directions, offsets, signs = [], [], [], [], [], []
     for index, s in enumerate(surfaces):
         iso = _shorter_direction(s, delta) if direction == "auto" else \
             adaptive_isocurves(s, delta, direction)
         sign = tool_side(s, up, flip, side)
+        signs.append(sign)
         off, bound = offset(s, sign * r, offset_tol)
         bounds.append(bound)
         offsets.append(off)
@@ -178,14 +195,41 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
             lo, hi = curve.domain[0]
             if c.span[0] > lo or c.span[1] < hi:
                 curve = curve.subdomain(0, c.span[0], c.span[1])
-            centres, _ = flatten(curve, chord_tol)
-            passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span, iso.direction))
+            centres, params = flatten(curve, chord_tol)
+            passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span,
+                               iso.direction, params))
         if on_surface is not None:
             on_surface(index)
     info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds) + moved,
                 chord_tol=chord_tol, directions=directions, radius=r, offsets=offsets,
-                up=up)
+                up=up, signs=signs)
+    if manufacturing:
+        passes = _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples)
     return passes, info
+
+
+def _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples):
+    """Ô and the shaft check (``clearance``): the kept pieces of the passes; fills info."""
+    r, up = info["radius"], info["up"]
+    clear = ModelClearance(surfaces, r, info["offset_bound"], info["chord_tol"], mesh_tol,
+                           up)
+
+    def piece(p, centres, params):
+        return Pass(centres - r * up, centres, p.surface, p.fixed,
+                    (float(params[0]), float(params[-1])), p.direction, params)
+
+    kept, tau, removed = trim_passes(passes, clear, piece)
+    shares, areas, total = unreachable_share(surfaces, info["signs"], clear, area_samples)
+    none = [i for i, share in enumerate(shares) if share >= 1.0]
+    if len(none) == len(surfaces) or not kept:
+        which = f"surface {none[0]}" if len(surfaces) == 1 else "every surface of the model"
+        raise ValueError(f"{which} has no milling-reachable area from up = "
+                         f"{tuple(np.round(up, 6))} (tool radius {r:g})")
+    info.update(clearance=clear, clearance_bound=clear.base_bound + tau,
+                mesh_bound=clear.mesh_bound, removed_length=removed,
+                unreachable_share=total, unreachable_shares=shares, surface_areas=areas,
+                unreachable_surfaces=none)
+    return kept
 
 
 def tip_curve(cut, info):

@@ -5,7 +5,9 @@ Passes are taken per surface in order of their fixed parameter, each travelled i
 direction whose start is nearer the previous end (alternating on full-width passes).
 Two consecutive passes of one surface that end and start at the same running parameter
 are joined on the surface: along the offset's cross isocurve at that parameter (a feed
-move on the tool-centre surface, so as safe as the passes). Otherwise the tool retracts
+move on the tool-centre surface, so as safe as the passes; with the manufacturing offset
+Ô the link is checked against the whole model like a pass and replaced by a retract when
+it fails). Otherwise the tool retracts
 to the safe height, moves there at rapid, and plunges at the plunge feed.
 """
 import numpy as np
@@ -65,6 +67,13 @@ def _surface_link(offset, fixed_axis, t, s0, s1, r, up, chord_tol):
     return centres - r * up
 
 
+def _link_clear(tips, r, up, info):
+    """A surface link keeps the passes' guarantee: with the manufacturing offset
+    (``info['clearance']``) it is checked like a pass, else it rides the same offset."""
+    clearance = info.get("clearance")
+    return clearance is None or clearance.path_clear(tips + r * up)
+
+
 def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rapid=None):
     """Zig-zag order and links of ``finishing_passes`` output. Feeds in scene units per
     minute; ``safe_height`` (tip z for rapids) defaults to the highest tip plus the tool
@@ -96,10 +105,10 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
             start = lift(p.tips[0])
             moves.append(Move("rapid", [start, start]))
             moves.append(Move("plunge", [start, p.tips[0]]))
-        elif prev.surface == p.surface and prev.span[1] == p.span[0]:
-            fixed_axis = 1 if p.direction == "u" else 0
-            link = _surface_link(info["offsets"][p.surface], fixed_axis, p.span[0], prev.fixed,
-                                 p.fixed, r, up, info["chord_tol"])
+        elif prev.surface == p.surface and prev.span[1] == p.span[0] and \
+                _link_clear(link := _surface_link(
+                    info["offsets"][p.surface], 1 if p.direction == "u" else 0, p.span[0],
+                    prev.fixed, p.fixed, r, up, info["chord_tol"]), r, up, info):
             moves.append(Move("link", link))
         else:
             a, b = lift(prev.tips[-1]), lift(p.tips[0])
