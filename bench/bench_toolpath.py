@@ -9,16 +9,23 @@ v (198.3) in 10.5 ms; delta = 0.05: 50 / 42 in 2 ms. Teapot rim and body (first 
 patches, each on its own) at delta = 0.05: 924 curves along the profile (length 765) /
 340 around (935), in 15 / 5 ms. Target: no more curves and length, within 2x the time.
 
-Usage: python bench/bench_toolpath.py [--repeat N]
+The whole teapot (all 32 patches, r = 0.1, delta = 0.05) finishing end to end with the
+manufacturing offset Ô (offsets, Ô and the shaft check on the model mesh, ordering,
+G-code text): target < 5 s.
+
+Usage: python bench/bench_toolpath.py [--repeat N] [--teapot-repeat N]
 """
 import argparse
+import os
+import time
 
 import _common  # noqa: F401  (puts the repository root on sys.path)
 import numpy as np
 from _common import median_ms
 
 from core import samples
-from core.toolpath import adaptive_isocurves, uniform_isocurves
+from core.toolpath import (adaptive_isocurves, finishing_passes, gcode, order_passes,
+                           uniform_isocurves)
 from tests.helpers.toolpath_surfaces import teapot_body, wavy_issue
 
 # (label, C curves, C length, C ms); constant u = our direction 'v' (curves run along v)
@@ -36,7 +43,9 @@ def run_set(surfaces, delta, direction):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=15)
+    parser.add_argument("--teapot-repeat", type=int, default=3)
     args = parser.parse_args()
+    whole_teapot(args.teapot_repeat)
     cases = {"wavy": [wavy_issue()], "teapot12": samples.teapot()[:12]}
     print(f"{'case':10} {'delta':>6} {'run':>4} {'curves':>7} {'length':>8} {'ms':>7}   "
           f"{'C: curves':>9} {'length':>7} {'ms':>5}   uniform curves / length (ratio)")
@@ -60,6 +69,40 @@ def main():
     r = adaptive_isocurves(wavy, 0.01, "u")
     ms = median_ms(lambda: [c.curve for c in adaptive_isocurves(wavy, 0.01, "u")], 5)
     print(f"wavy 0.01 u with every exact .curve Spline built: {ms:.1f} ms")
+
+
+def whole_teapot(repeat, target_s=5.0):
+    """The whole teapot finishing end to end with Ô (issue 11 target: under 5 s)."""
+    patches = samples.teapot()
+    stages = {}
+
+    def run():
+        t0 = time.perf_counter()
+        passes, info = finishing_passes(patches, 0.1, spacing=0.05, side="normal",
+                                        manufacturing=False)
+        t1 = time.perf_counter()
+        passes, info = finishing_passes(patches, 0.1, spacing=0.05, side="normal")
+        t2 = time.perf_counter()
+        tp = order_passes(passes, info)
+        text = gcode(tp)
+        t3 = time.perf_counter()
+        stages.setdefault("passes without Ô", []).append(t1 - t0)
+        stages.setdefault("passes with Ô", []).append(t2 - t1)
+        stages.setdefault("order + G-code", []).append(t3 - t2)
+        return tp, info, text
+
+    for _ in range(repeat):
+        tp, info, text = run()
+    total = np.median(stages["passes with Ô"]) + np.median(stages["order + G-code"])
+    print(f"whole teapot, 32 patches, r 0.1, δ 0.05, with Ô: median {total:.2f} s end to end "
+          f"(target < {target_s:g} s{'' if total < target_s else ': missed'}); "
+          + ", ".join(f"{k} {np.median(v):.2f} s" for k, v in stages.items()))
+    print(f"  {len([m for m in tp.moves if m.kind == 'cut'])} cuts, cutting "
+          f"{tp.length('cut'):.1f}, {tp.retracts} retracts, {len(text.splitlines())} "
+          f"G-code lines; Ô removed {info['removed_length']:.1f}; unreachable "
+          f"{100 * info['unreachable_share']:.1f}% of the area; clear of every patch to "
+          f"r - {info['clearance_bound']:.2g} (mesh ε {info['mesh_bound']:.2g}); load "
+          f"{os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

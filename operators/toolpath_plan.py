@@ -89,6 +89,10 @@ class Plan:
                 f"offset bound {info['offset_bound']:.2g}, chord {info['chord_tol']:.2g}")
         if "scallop" in info:
             text += f", scallop ≤ {info['scallop']:.4g}"
+        if "unreachable_share" in info:
+            text += (f"; Ô: clear of every surface to r − {info['clearance_bound']:.2g}, "
+                     f"{100 * info['unreachable_share']:.3g}% of the area unreachable from "
+                     f"above")
         sim = self.simulation
         if sim is not None:
             text += (f"; simulated: scallop {sim.max_scallop:.3g}, gouge {sim.max_gouge:.2g} "
@@ -122,6 +126,8 @@ def plan_toolpath(context, objects, options, progress=None):
     context.view_layer.update()  # world matrices of objects moved since the last update
     model = read_model(objects)
     # smooth pieces: the offset needs a continuous normal (Blender's float32 Bézier form)
+    owners = [obj.name for obj, splines in model for s in splines
+              for _ in smooth_pieces(s)[0]]
     surfaces = [p for _, splines in model for s in splines for p in smooth_pieces(s)[0]]
     own = progress is None
     steps = len(surfaces) + 1 + bool(options.simulate) + bool(options.roughing)
@@ -155,6 +161,10 @@ def plan_toolpath(context, objects, options, progress=None):
     except (ValueError, OffsetError) as error:
         if isinstance(error, ToolpathError):
             raise
+        if "no milling-reachable area" in str(error):  # name the objects, not pieces
+            names = ", ".join(repr(n) for n in dict.fromkeys(owners))
+            raise ToolpathError(f"object {names}: no milling-reachable area from above "
+                                f"(tool radius {options.radius:g})") from None
         raise ToolpathError(str(error)) from None
     finally:
         if own:

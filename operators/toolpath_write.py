@@ -87,6 +87,11 @@ def properties(plan):
         "freeform_sources": [o.name for o in plan.objects],
         "freeform_toolpath_options": json.dumps(plan.options.to_dict()),
     }
+    if "unreachable_share" in info:  # the manufacturing offset Ô (core.toolpath.clearance)
+        props.update(freeform_clearance_bound=info["clearance_bound"],
+                     freeform_unreachable_share=info["unreachable_share"],
+                     freeform_unreachable_shares=list(info["unreachable_shares"]),
+                     freeform_removed_length=info["removed_length"])
     if "scallop" in info:
         props["freeform_scallop"] = info["scallop"]
         props["freeform_curvature_bound"] = info["curvature_bound"]

@@ -4,6 +4,9 @@
   the uniform complete isocurves with the same guarantee (``spacing``: the batched Δ²);
 - ``scallop``: pass spacing from a scallop height with the curvature bound (5.2.1);
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
+- ``clearance``: the manufacturing offset Ô of a many-surface model (eq. 5.2) and the
+  3-axis shaft check, certified on a mesh with a proven chord bound, and the unreachable
+  area share; ``dropcutter``: the vectorised ball drop-cutter on triangles it uses;
 - ``flatten``: curves to polylines within a chord tolerance (hull-proven);
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
 - ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc);
@@ -13,6 +16,8 @@
 Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysis``
 (the curvature bound of the scallop spacing); roughing uses ``core.planar``.
 """
+from .clearance import ModelClearance, trim_passes, unreachable_share
+from .dropcutter import MeshGrid, blocked, drop_heights
 from .finishing import Pass, finishing_passes, smooth_pieces, tip_curve, tool_side
 from .program import DIALECTS, gcode, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
@@ -26,4 +31,5 @@ __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_is
            "write_gcode",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
            "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate", "Roughing",
-           "rough_passes", "stock_box", "triangulate_model"]
+           "rough_passes", "stock_box", "triangulate_model", "ModelClearance", "trim_passes",
+           "unreachable_share", "MeshGrid", "blocked", "drop_heights"]

@@ -72,8 +72,9 @@ class ModelClearance:
         self.up = self.frame[2]
         self.grid = MeshGrid(tris @ self.frame.T, self.check_radius)
         self.base_bound = offset_bound + chord_tol + 2.0 * self.mesh_bound + self.rounding
-        # checked segments at most this long: τ ≤ ε / 2
-        self.step = np.sqrt(4.0 * self.mesh_bound * self.check_radius)
+        # checked segments at most this long: τ ≤ ε / 2 (an exact mesh, a plane, still
+        # gets a positive step: τ ≤ 1e-4 r)
+        self.step = np.sqrt(4.0 * max(self.mesh_bound, 1e-4 * r) * self.check_radius)
 
     def tau(self, length):
         """τ for checked points ``length`` apart (the capsule loss, module docstring)."""
@@ -118,10 +119,24 @@ def _run_bounds(keep, group):
     return starts, stops  # segment s..stop-1, i.e. points start..stop
 
 
-def trim_passes(passes, clearance, make_pass):
+def facing_up(surfaces, signs, surface_index, u, v, up):
+    """Per point: the tool side's normal sign·S_u × S_v at (u, v) of surface
+    ``surface_index`` has a non-negative component along ``up``. Where it faces down the
+    contact point lies above the centre within plan distance r: the shaft meets it."""
+    out = np.ones(len(u), bool)
+    for k in np.unique(surface_index):
+        at = surface_index == k
+        s = surfaces[k]
+        n = np.cross(s.derivative(0)(u[at], v[at]), s.derivative(1)(u[at], v[at]))
+        out[at] = signs[k] * (n @ up) >= 0
+    return out
+
+
+def trim_passes(passes, clearance, make_pass, surfaces, signs):
     """Cut every pass where its tool would come within ρ of the model mesh (Ô and the
-    shaft). ``make_pass(p, lo, hi, centres, params)`` builds the kept piece of pass ``p``
-    between point indices; returns (kept pieces, τ reached, removed cutting length)."""
+    shaft) or where the tool side of its own surface faces down (``facing_up``).
+    ``make_pass(p, centres, params)`` builds a kept piece of pass ``p``; returns (kept
+    pieces, τ reached, removed cutting length)."""
     if not passes:
         return [], 0.0, 0.0
     counts = np.array([len(p.centres) for p in passes])
@@ -132,16 +147,28 @@ def trim_passes(passes, clearance, make_pass):
     dgroup = group[seg]
     nxt = np.minimum(seg + 1, len(params) - 1)
     dparams = params[seg] + frac * (params[nxt] - params[seg])
-    keep = clearance.clear(dense)
+    fixed = np.array([p.fixed for p in passes])[dgroup]
+    running_u = np.array([p.direction == "u" for p in passes])[dgroup]
+    u, v = np.where(running_u, dparams, fixed), np.where(running_u, fixed, dparams)
+    keep = facing_up(surfaces, signs, np.array([p.surface for p in passes])[dgroup], u, v,
+                     clearance.up)
+    keep[keep] = clearance.clear(dense[keep])
     seglen = np.linalg.norm(np.diff(dense, axis=0), axis=1)
     same = dgroup[1:] == dgroup[:-1]
     tau = clearance.tau(seglen[same].max(initial=0.0))
     starts, stops = _run_bounds(keep, dgroup)
+    whole = np.bincount(dgroup[keep], minlength=len(passes)) == np.bincount(dgroup)
+    vertex = frac == 0.0  # the flattening's own vertices; the rest only subdivide
     kept, kept_length = [], 0.0
     for a, b in zip(starts, stops):
         p = passes[dgroup[a]]
-        kept.append(make_pass(p, dense[a:b + 1], dparams[a:b + 1]))
         kept_length += float(seglen[a:b].sum())
+        if whole[dgroup[a]]:
+            kept.append(p)
+            continue
+        take = np.flatnonzero(vertex[a:b + 1]) + a
+        take = np.unique(np.r_[a, take, b])  # the cut ends are checked points
+        kept.append(make_pass(p, dense[take], dparams[take]))
     removed = float(seglen[same].sum()) - kept_length
     return kept, float(tau), removed
 
@@ -161,7 +188,8 @@ def unreachable_share(surfaces, signs, clearance, samples=48):
         good = dA > 0
         unit = np.where(good[:, None], n, 0.0) / np.where(good, dA, 1.0)[:, None] * sign
         centre = P + clearance.radius * unit
-        blocked = (unit @ clearance.up < 0) | ~clearance.clear(centre)
+        blocked = unit @ clearance.up < 0
+        blocked[~blocked] = ~clearance.clear(centre[~blocked])
         area = float(dA.sum())
         areas.append(area * (u1 - u0) * (v1 - v0) / samples ** 2)
         shares.append(float(dA[blocked].sum()) / area if area > 0 else 1.0)

@@ -74,6 +74,20 @@ def _fit_planes(tris, start):
     return out
 
 
+def _triangle_planes(tris):
+    """Each triangle's own plane (a, g_x, g_y, w = 0); steep ones get an infinite bound."""
+    A = tris[:, 0]
+    n = np.cross(tris[:, 1] - A, tris[:, 2] - A)
+    nn = np.linalg.norm(n, axis=1)
+    steep = np.abs(n[:, 2]) <= 1e-3 * nn
+    nz = np.where(steep, 1.0, n[:, 2])
+    g = -n[:, :2] / nz[:, None]
+    a = A[:, 2] - (g * A[:, :2]).sum(1)
+    out = np.stack([a, g[:, 0], g[:, 1], np.zeros_like(a)], 1)
+    out[steep] = [np.inf, 0.0, 0.0, 0.0]
+    return out
+
+
 class MeshGrid:
     """Triangles (T, 3, 3) grouped into spatial tiles (3-D cells of size ``cell``, at
     most ``tile`` triangles each) and the tiles binned on a plan grid, for queries whose
@@ -109,7 +123,7 @@ class MeshGrid:
         self.tile_hi = np.maximum.reduceat(self.tri_hi, self.tile_start)
         self.tile_zmax = np.maximum.reduceat(self.tri_zmax, self.tile_start)
         self.tile_plane = _fit_planes(tris, self.tile_start)
-        self.tri_plane = _fit_planes(tris, np.arange(len(tris)))
+        self.tri_plane = _triangle_planes(tris)
         # plan buckets of the tiles' boxes grown by the reach
         lo, hi = self.tile_lo - reach, self.tile_hi + reach
         self.origin = lo.min(0)
@@ -123,8 +137,18 @@ class MeshGrid:
         k = np.arange(len(t)) - np.repeat(np.cumsum(counts) - counts, counts)
         w = span[t, 1]
         keys = (i0[t, 0] + k // w) * self.shape[1] + i0[t, 1] + k % w
-        order = np.argsort(keys, kind="stable")
-        self.keys, self.bucket_tiles = keys[order], t[order]
+        # within a cell, tiles by descending top: a query takes the prefix of the tiles
+        # that reach above its zmin (``_sorted_key``)
+        self.zlo, self.zspan = float(self.tile_zmax.min()), float(np.ptp(self.tile_zmax)) + 1.0
+        ckeys = keys + self._depth(self.tile_zmax[t])
+        order = np.argsort(ckeys, kind="stable")
+        self.keys, self.bucket_tiles = ckeys[order], t[order]
+
+    def _depth(self, z):
+        """A fraction in [0, 0.5] growing as z falls: cell key + depth sorts each cell's
+        tiles by descending top."""
+        top = self.zlo + self.zspan
+        return 0.5 * np.clip((top - z) / self.zspan, 0.0, 1.0)
 
     @staticmethod
     def _expand(index, start, count):
@@ -137,9 +161,11 @@ class MeshGrid:
         """(point, tile) pairs whose tile may hold a contact above ``zmin`` (per point)."""
         ij = np.floor((xy - self.origin) / self.cell).astype(np.int64)
         inside = ((ij >= 0) & (ij < self.shape)).all(1)
-        key = ij[:, 0] * self.shape[1] + ij[:, 1]
+        key = (ij[:, 0] * self.shape[1] + ij[:, 1]).astype(float)
         start = np.searchsorted(self.keys, key, "left")
-        n = np.where(inside, np.searchsorted(self.keys, key, "right") - start, 0)
+        # tiles whose top + radius reaches above zmin (a rounding margin keeps it a superset)
+        depth = self._depth(zmin - radius - 1e-9 * self.zspan) + 1e-9
+        n = np.where(inside, np.searchsorted(self.keys, key + depth, "right") - start, 0)
         budget.check(int(n.sum()) * 40, "drop-cutter candidate tiles")
         point, slot = self._expand(np.arange(len(xy)), start, n)
         tile = self.bucket_tiles[slot]

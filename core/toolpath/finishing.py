@@ -218,7 +218,7 @@ def _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples):
         return Pass(centres - r * up, centres, p.surface, p.fixed,
                     (float(params[0]), float(params[-1])), p.direction, params)
 
-    kept, tau, removed = trim_passes(passes, clear, piece)
+    kept, tau, removed = trim_passes(passes, clear, piece, surfaces, info["signs"])
     shares, areas, total = unreachable_share(surfaces, info["signs"], clear, area_samples)
     none = [i for i, share in enumerate(shares) if share >= 1.0]
     if len(none) == len(surfaces) or not kept:
