@@ -104,7 +104,7 @@ def smooth_pieces(surface):
     moved = float(np.abs(coefs - s.coefs).max(initial=0.0))
     if s.rational and moved > 0:
         w = s.coefs[..., -1]
-        moved *= (1.0 + float(np.abs(s.cartesian_coefs).max())) / float(w.min())
+        moved *= (1.0 + float(np.abs(s.cartesian_coefs()).max())) / float(w.min())
     pieces = [s.with_coefs(coefs)]
     for axis in range(2):
         if not cuts[axis]:

@@ -67,11 +67,18 @@ def _surface_link(offset, fixed_axis, t, s0, s1, r, up, chord_tol):
     return centres - r * up
 
 
-def _link_clear(tips, r, up, info):
-    """A surface link keeps the passes' guarantee: with the manufacturing offset
-    (``info['clearance']``) it is checked like a pass, else it rides the same offset."""
+def _links_clear(links, r, up, info):
+    """Per surface link: it keeps the passes' guarantee. With the manufacturing offset
+    (``info['clearance']``) all links are checked like passes in one batch; otherwise they
+    ride the same offset as the passes."""
     clearance = info.get("clearance")
-    return clearance is None or clearance.path_clear(tips + r * up)
+    if clearance is None or not links:
+        return [True] * len(links)
+    counts = np.array([len(link) for link in links])
+    group = np.repeat(np.arange(len(links)), counts)
+    dense, seg, _ = clearance.densify(np.concatenate(links) + r * up, group)
+    ok = clearance.clear(dense)
+    return (np.bincount(group[seg][~ok], minlength=len(links)) == 0).tolist()
 
 
 def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rapid=None):
@@ -95,21 +102,29 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
     def lift(point):
         return point + (safe - float(point @ up)) * up
 
-    moves = []
+    # the travel direction of each pass, and the surface links the zig-zag may use
+    travelled, links = [], {}
     prev = None
     for p in ordered:
         if prev is not None and np.linalg.norm(p.tips[-1] - prev.tips[-1]) < \
                 np.linalg.norm(p.tips[0] - prev.tips[-1]):
             p = p.reversed()
+        if prev is not None and prev.surface == p.surface and prev.span[1] == p.span[0]:
+            links[len(travelled)] = _surface_link(
+                info["offsets"][p.surface], 1 if p.direction == "u" else 0, p.span[0],
+                prev.fixed, p.fixed, r, up, info["chord_tol"])
+        travelled.append(p)
+        prev = p
+    usable = dict(zip(links, _links_clear(list(links.values()), r, up, info)))
+    moves = []
+    prev = None
+    for k, p in enumerate(travelled):
         if prev is None:
             start = lift(p.tips[0])
             moves.append(Move("rapid", [start, start]))
             moves.append(Move("plunge", [start, p.tips[0]]))
-        elif prev.surface == p.surface and prev.span[1] == p.span[0] and \
-                _link_clear(link := _surface_link(
-                    info["offsets"][p.surface], 1 if p.direction == "u" else 0, p.span[0],
-                    prev.fixed, p.fixed, r, up, info["chord_tol"]), r, up, info):
-            moves.append(Move("link", link))
+        elif usable.get(k, False):
+            moves.append(Move("link", links[k]))
         else:
             a, b = lift(prev.tips[-1]), lift(p.tips[0])
             moves += [Move("retract", [prev.tips[-1], a]), Move("rapid", [a, b]),

@@ -52,7 +52,7 @@ def _second_derivative_bounds(surface):
     su, sv = derivative(surface, 0), derivative(surface, 1)
     out = []
     for d in (derivative(su, 0), derivative(su, 1), derivative(sv, 1)):
-        pts = d.cartesian_coefs if d.rational else d.coefs
+        pts = d.cartesian_coefs() if d.rational else d.coefs
         out.append(float(np.linalg.norm(pts.reshape(-1, pts.shape[-1]), axis=1).max()))
     return out
 

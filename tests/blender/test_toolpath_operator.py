@@ -79,6 +79,9 @@ def test_operator_writes_passes_links_and_tool(freeform):
     assert passes["freeform_max_spacing"] <= 0.08
     assert 0 < passes["freeform_offset_bound"] <= 1e-3 * RADIUS
     assert passes["freeform_passes"] == len(passes.data.splines) >= 10
+    # the manufacturing offset Ô: a gentle single surface is reachable everywhere
+    assert passes["freeform_unreachable_share"] == 0.0
+    assert 0 < passes["freeform_clearance_bound"] < 0.1 * RADIUS
     assert passes["freeform_cutting_length"] > 10 * 0.9  # >= 10 passes across a unit square
     assert links.data.splines and all(sp.type == 'POLY' for sp in links.data.splines)
     assert all(sp.type == 'NURBS' for sp in passes.data.splines)
