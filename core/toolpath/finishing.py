@@ -218,14 +218,15 @@ def _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples):
         return Pass(centres - r * up, centres, p.surface, p.fixed,
                     (float(params[0]), float(params[-1])), p.direction, params)
 
-    kept, tau, removed = trim_passes(passes, clear, piece, surfaces, info["signs"])
+    kept, _, removed = trim_passes(passes, clear, piece, surfaces, info["signs"])
     shares, areas, total = unreachable_share(surfaces, info["signs"], clear, area_samples)
     none = [i for i, share in enumerate(shares) if share >= 1.0]
     if len(none) == len(surfaces) or not kept:
         which = f"surface {none[0]}" if len(surfaces) == 1 else "every surface of the model"
         raise ValueError(f"{which} has no milling-reachable area from up = "
                          f"{tuple(np.round(up, 6))} (tool radius {r:g})")
-    info.update(clearance=clear, clearance_bound=clear.base_bound + tau,
+    # τ of the longest checked segment any checked path (passes, links) may have
+    info.update(clearance=clear, clearance_bound=clear.base_bound + clear.tau(clear.step),
                 mesh_bound=clear.mesh_bound, removed_length=removed,
                 unreachable_share=total, unreachable_shares=shares, surface_areas=areas,
                 unreachable_surfaces=none)
