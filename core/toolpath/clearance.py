@@ -173,7 +173,7 @@ def trim_passes(passes, clearance, make_pass, surfaces, signs):
     return kept, float(tau), removed
 
 
-def unreachable_share(surfaces, signs, clearance, samples=48):
+def unreachable_share(surfaces, signs, clearance, samples=32):
     """(per-surface shares, areas, total share) of the area whose finishing point cannot
     be reached (module docstring), by an ``samples``² midpoint rule per surface."""
     shares, areas = [], []

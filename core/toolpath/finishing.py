@@ -132,7 +132,7 @@ def _shorter_direction(surface, delta):
 def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="auto",
                      up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
                      chord_tol=None, on_surface=None, manufacturing=True, mesh_tol=None,
-                     area_samples=48):
+                     area_samples=32):
     """Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
     ``scallop`` (h, turned into δ by the curvature bound, ``core.toolpath.scallop``).
     Surfaces are milled in their smooth pieces (``smooth_pieces``; ``Pass.surface``
