@@ -180,6 +180,8 @@ class MeshGrid:
         hold a contact above ``zmin``."""
         budget.check(int(self.tile_count[tile].sum()) * 40, "drop-cutter candidate pairs")
         point, tri = self._expand(point, self.tile_start[tile], self.tile_count[tile])
+        low = self.tri_zmax[tri] + radius > zmin[point]  # the cheapest bound first
+        point, tri = point[low], tri[low]
         p = xy[point]
         ok = np.minimum(_box_reach(p, self.tri_lo[tri], self.tri_hi[tri], self.tri_zmax[tri],
                                    radius),
