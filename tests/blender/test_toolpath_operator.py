@@ -185,6 +185,8 @@ def test_cli_units_files_and_programs(freeform, tmp_path):
     (dict(tool_radius=RADIUS, spacing=50.0), "spacing"),
     (dict(tool_radius=RADIUS, use_scallop=True, scallop=RADIUS), "scallop"),
     (dict(tool_radius=RADIUS, spacing=0.05, chord_tolerance=0.0), "chord tolerance"),
+    # the tool under the surface: nothing is reachable from above (Ô, the shaft check)
+    (dict(tool_radius=RADIUS, spacing=0.05, flip=True), "'Bad': no milling-reachable area"),
 ])
 def test_bad_input_writes_nothing(freeform, options, message):
     src = surface_object("Bad", [_wavy_spec()])
