@@ -20,9 +20,15 @@ every kept point of every kept pass has its ball and its shaft at least
 
     r − clearance_bound,   clearance_bound = e + chord + 2ε + σ + τ,
 
-from *every* surface of the model (the mesh is within ε of the surfaces). Passes are cut
-where points fail: a kept piece ends at its last checked point that passes, so the cut is
-conservative and located within one checked segment (≤ L) of the true boundary of Ô.
+from *every* surface of the model (the mesh is within ε of the surfaces). L is chosen so
+that τ ≈ ε / 2 (L = sqrt(4 ε ρ)). Points where the tool side of their own surface faces
+down are dropped too (the contact point would then lie above the centre, inside the
+shaft). Passes are cut where points fail: a kept piece ends at its last checked point that
+passes, so the cut is conservative and located within one checked segment (≤ L) of the
+true boundary of Ô. A kept piece keeps the flattening's own vertices between its ends; its
+exact curve (``finishing.tip_curve``) is the offset's isocurve on the piece's span, whose
+ends are interpolated linearly in the parameter along the end segments: that curve lies
+within the chord tolerance of the certified polyline (one chord more in its bound).
 
 Unreachable share: the area, per surface and in total, whose finishing point cannot be
 reached: the tool side faces down (n·up < 0) or the tool at the exact ball centre
@@ -63,7 +69,8 @@ class ModelClearance:
             raise ValueError(f"mesh tolerance must be positive, got {mesh_tol}")
         tris, eps = triangulate_model(list(surfaces), mesh_tol)
         self.radius, self.mesh_bound = r, float(eps)
-        self.rounding = _ROUNDING_SHARE * self.mesh_bound
+        # an exact mesh (planes) still gets a positive margin
+        self.rounding = _ROUNDING_SHARE * max(self.mesh_bound, 1e-4 * r)
         self.check_radius = r - (offset_bound + chord_tol + self.mesh_bound + self.rounding)
         if not self.check_radius > 0:
             raise ValueError(f"tool radius {r:g} is not larger than the offset, chord and "
