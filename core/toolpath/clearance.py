@@ -78,6 +78,8 @@ class ModelClearance:
         self.frame = _frame(up)
         self.up = self.frame[2]
         self.grid = MeshGrid(tris @ self.frame.T, self.check_radius)
+        # the model's highest point along up is at most this (the mesh is within ε)
+        self.top = float(self.grid.triangles[..., 2].max()) + self.mesh_bound
         self.base_bound = offset_bound + chord_tol + 2.0 * self.mesh_bound + self.rounding
         # checked segments at most this long: τ ≤ ε / 2 (an exact mesh, a plane, still
         # gets a positive step: τ ≤ 1e-4 r)

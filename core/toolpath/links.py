@@ -89,9 +89,13 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
         raise ValueError("no passes to order")
     r, up = info["radius"], info["up"]
     top = max(float((p.tips @ up).max()) for p in passes)
+    clearance = info.get("clearance")
+    if clearance is not None:  # rapids also pass over what the passes do not reach
+        top = max(top, clearance.top)
     safe = top + r if safe_height is None else float(safe_height)
     if safe < top:
-        raise ValueError(f"safe height {safe:g} is below the highest tool tip {top:g}")
+        raise ValueError(f"safe height {safe:g} is below the highest tool tip or model "
+                         f"point {top:g}")
     feed = float(feed)
     plunge_feed = feed if plunge_feed is None else float(plunge_feed)
     rapid = 10.0 * feed if rapid is None else float(rapid)
