@@ -5,7 +5,9 @@ Passes are taken per surface in order of their fixed parameter, each travelled i
 direction whose start is nearer the previous end (alternating on full-width passes).
 Two consecutive passes of one surface that end and start at the same running parameter
 are joined on the surface: along the offset's cross isocurve at that parameter (a feed
-move on the tool-centre surface, so as safe as the passes). Otherwise the tool retracts
+move on the tool-centre surface, so as safe as the passes; with the manufacturing offset
+Ô the link is checked against the whole model like a pass and replaced by a retract when
+it fails). Otherwise the tool retracts
 to the safe height, moves there at rapid, and plunges at the plunge feed.
 """
 import numpy as np
@@ -65,6 +67,20 @@ def _surface_link(offset, fixed_axis, t, s0, s1, r, up, chord_tol):
     return centres - r * up
 
 
+def _links_clear(links, r, up, info):
+    """Per surface link: it keeps the passes' guarantee. With the manufacturing offset
+    (``info['clearance']``) all links are checked like passes in one batch; otherwise they
+    ride the same offset as the passes."""
+    clearance = info.get("clearance")
+    if clearance is None or not links:
+        return [True] * len(links)
+    counts = np.array([len(link) for link in links])
+    group = np.repeat(np.arange(len(links)), counts)
+    dense, seg, _ = clearance.densify(np.concatenate(links) + r * up, group)
+    ok = clearance.clear(dense)
+    return (np.bincount(group[seg][~ok], minlength=len(links)) == 0).tolist()
+
+
 def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rapid=None):
     """Zig-zag order and links of ``finishing_passes`` output. Feeds in scene units per
     minute; ``safe_height`` (tip z for rapids) defaults to the highest tip plus the tool
@@ -73,9 +89,13 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
         raise ValueError("no passes to order")
     r, up = info["radius"], info["up"]
     top = max(float((p.tips @ up).max()) for p in passes)
+    clearance = info.get("clearance")
+    if clearance is not None:  # rapids also pass over what the passes do not reach
+        top = max(top, clearance.top)
     safe = top + r if safe_height is None else float(safe_height)
     if safe < top:
-        raise ValueError(f"safe height {safe:g} is below the highest tool tip {top:g}")
+        raise ValueError(f"safe height {safe:g} is below the highest tool tip or model "
+                         f"point {top:g}")
     feed = float(feed)
     plunge_feed = feed if plunge_feed is None else float(plunge_feed)
     rapid = 10.0 * feed if rapid is None else float(rapid)
@@ -86,21 +106,29 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
     def lift(point):
         return point + (safe - float(point @ up)) * up
 
-    moves = []
+    # the travel direction of each pass, and the surface links the zig-zag may use
+    travelled, links = [], {}
     prev = None
     for p in ordered:
         if prev is not None and np.linalg.norm(p.tips[-1] - prev.tips[-1]) < \
                 np.linalg.norm(p.tips[0] - prev.tips[-1]):
             p = p.reversed()
+        if prev is not None and prev.surface == p.surface and prev.span[1] == p.span[0]:
+            links[len(travelled)] = _surface_link(
+                info["offsets"][p.surface], 1 if p.direction == "u" else 0, p.span[0],
+                prev.fixed, p.fixed, r, up, info["chord_tol"])
+        travelled.append(p)
+        prev = p
+    usable = dict(zip(links, _links_clear(list(links.values()), r, up, info)))
+    moves = []
+    prev = None
+    for k, p in enumerate(travelled):
         if prev is None:
             start = lift(p.tips[0])
             moves.append(Move("rapid", [start, start]))
             moves.append(Move("plunge", [start, p.tips[0]]))
-        elif prev.surface == p.surface and prev.span[1] == p.span[0]:
-            fixed_axis = 1 if p.direction == "u" else 0
-            link = _surface_link(info["offsets"][p.surface], fixed_axis, p.span[0], prev.fixed,
-                                 p.fixed, r, up, info["chord_tol"])
-            moves.append(Move("link", link))
+        elif usable.get(k, False):
+            moves.append(Move("link", links[k]))
         else:
             a, b = lift(prev.tips[-1]), lift(p.tips[0])
             moves += [Move("retract", [prev.tips[-1], a]), Move("rapid", [a, b]),

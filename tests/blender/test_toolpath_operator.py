@@ -79,6 +79,9 @@ def test_operator_writes_passes_links_and_tool(freeform):
     assert passes["freeform_max_spacing"] <= 0.08
     assert 0 < passes["freeform_offset_bound"] <= 1e-3 * RADIUS
     assert passes["freeform_passes"] == len(passes.data.splines) >= 10
+    # the manufacturing offset Ô: a gentle single surface is reachable everywhere
+    assert passes["freeform_unreachable_share"] == 0.0
+    assert 0 < passes["freeform_clearance_bound"] < 0.1 * RADIUS
     assert passes["freeform_cutting_length"] > 10 * 0.9  # >= 10 passes across a unit square
     assert links.data.splines and all(sp.type == 'POLY' for sp in links.data.splines)
     assert all(sp.type == 'NURBS' for sp in passes.data.splines)
@@ -182,6 +185,8 @@ def test_cli_units_files_and_programs(freeform, tmp_path):
     (dict(tool_radius=RADIUS, spacing=50.0), "spacing"),
     (dict(tool_radius=RADIUS, use_scallop=True, scallop=RADIUS), "scallop"),
     (dict(tool_radius=RADIUS, spacing=0.05, chord_tolerance=0.0), "chord tolerance"),
+    # the tool under the surface: nothing is reachable from above (Ô, the shaft check)
+    (dict(tool_radius=RADIUS, spacing=0.05, flip=True), "'Bad': no milling-reachable area"),
 ])
 def test_bad_input_writes_nothing(freeform, options, message):
     src = surface_object("Bad", [_wavy_spec()])
