@@ -52,10 +52,12 @@ def limit():
 
 
 @contextlib.contextmanager
-def work_budget(nbytes=DEFAULT_BYTES, seconds=None):
+def work_budget(nbytes=DEFAULT_BYTES, seconds=None, until=None):
     """Run the body with a cap of ``nbytes`` per allocation and, when ``seconds`` is a
-    positive number, a deadline that many seconds from now (nested budgets keep the
-    earlier deadline)."""
+    positive number, a deadline that many seconds from now; ``until`` is an absolute
+    deadline (``time.monotonic()``) instead, for a run done in steps (a modal operator
+    enters its budget once per step, with the deadline fixed at its start). Nested
+    budgets keep the earlier deadline."""
     nbytes = float(nbytes)
     if not nbytes > 0 or nbytes != nbytes:
         raise ValueError(f"work budget must be a positive number of bytes, got {nbytes!r}")
@@ -63,6 +65,8 @@ def work_budget(nbytes=DEFAULT_BYTES, seconds=None):
     if seconds is not None and seconds > 0:
         mine = time.monotonic() + float(seconds)
         deadline = mine if deadline is None else min(deadline, mine)
+    if until is not None:
+        deadline = float(until) if deadline is None else min(deadline, float(until))
     tokens = (_BYTES.set(nbytes), _DEADLINE.set(deadline))
     try:
         yield
@@ -88,6 +92,14 @@ def tick(what):
     if deadline is not None and time.monotonic() > deadline:
         raise WorkBudgetExceeded(f"{what} ran past the time limit of the work budget; "
                                  "raise the tolerance or the time limit")
+
+
+def deadline_after(seconds):
+    """The absolute deadline (``time.monotonic()``) ``seconds`` from now, or None when
+    ``seconds`` is not a positive number (no time limit)."""
+    if seconds is None or not seconds > 0:
+        return None
+    return time.monotonic() + float(seconds)
 
 
 def forget(error=None):

@@ -33,6 +33,7 @@ from .analysis_extras import set_extras_properties, write_extras
 from .bezier_output import BezierOutput, write_results_as_bezier
 from .demo_scene import fresh_collection, hide_in_viewport
 from .progress import Progress
+from .stepped import Plan, SteppedOperator, drain
 from .rendering import legend_after, render_png
 from .selection import parse_numbers, read_surfaces, selected_or_active
 from .settings import (AXIS_ITEMS, PROPERTY_ITEMS, RANGE_ITEMS, RESOLUTION_ITEMS,
@@ -110,8 +111,9 @@ class AnalyzeRun:
         return f"{spec.label}: " + "; ".join(parts)
 
 
-def run_analysis(context, objects, options, progress=None):
-    """Analyse ``objects`` (non-surfaces skipped with a warning); returns an AnalyzeRun.
+def plan_analysis(context, objects, options):
+    """``(steps, work)``: the number of progress steps and ``work(progress)``, a generator
+    analysing one source per step (``stepped``) that returns ``write()`` -> AnalyzeRun.
     Raises ``AnalysisError`` when nothing can be analysed or the samples exceed the
     memory bound."""
     started = time.perf_counter()
@@ -124,30 +126,46 @@ def run_analysis(context, objects, options, progress=None):
                                + (f"; {warnings[0]}" if warnings else ""))
     am.check_budget([s for _, splines in pairs for s in splines], options.resolution_mode,
                     options.resolution)
-    scene = context.scene
-    own = progress is None
     steps = sum(len(s) for _, s in pairs) + len(pairs)
+
+    def work(progress):
+        # every analysis first, then the writing: a refusal, Esc or Ctrl-C while
+        # computing leaves the scene as it was
+        analyses = []
+        for obj, splines in pairs:
+            analyses.append((obj, am.analyze_splines(obj.name, splines, options, progress)))
+            yield
+
+        def write():
+            scene = context.scene
+            for obj, analysis in analyses:
+                ob = am.create_result(context, analysis)
+                run.warnings += analysis.warnings
+                extras, made = write_extras(scene, obj.name, analysis)
+                set_extras_properties(ob, extras)
+                live.remember(obj, analysis)
+                run.results.append(SourceResult(obj.name, analysis, ob, extras, made))
+                progress.step(f"{obj.name} written")
+            run.seconds = time.perf_counter() - started
+            return run
+        return write
+
+    return steps, work
+
+
+def run_analysis(context, objects, options, progress=None):
+    """Analyse ``objects`` (non-surfaces skipped with a warning) at once; returns an
+    AnalyzeRun (``plan_analysis``)."""
+    steps, work = plan_analysis(context, objects, options)
+    own = progress is None
     progress = progress or Progress(f"analyze {options.property}", steps, context)
     if own:
         progress.__enter__()
     try:
-        # every analysis first, then the writing: a refusal or Ctrl-C while computing
-        # leaves the scene as it was
-        analyses = [(obj, am.analyze_splines(obj.name, splines, options, progress))
-                    for obj, splines in pairs]
-        for obj, analysis in analyses:
-            ob = am.create_result(context, analysis)
-            run.warnings += analysis.warnings
-            extras, made = write_extras(scene, obj.name, analysis)
-            set_extras_properties(ob, extras)
-            live.remember(obj, analysis)
-            run.results.append(SourceResult(obj.name, analysis, ob, extras, made))
-            progress.step(f"{obj.name} written")
+        return drain(work(progress))()
     finally:
         if own:
             progress.__exit__(None, None, None)
-    run.seconds = time.perf_counter() - started
-    return run
 
 
 # ------------------------------------------------------------------ operator
@@ -164,7 +182,7 @@ _SHARED = ("property", "resolution_mode", "resolution", "range_mode", "range_min
            "range_max", "up_axis", "slope_angles", "regions")
 
 
-class FREEFORM_OT_analyze(BezierOutput, bpy.types.Operator):
+class FREEFORM_OT_analyze(SteppedOperator, BezierOutput, bpy.types.Operator):
     """Colour the selected NURBS surfaces by an exact surface property (curvature,
     steepness, speed, twist, developability) on analysis meshes"""
     bl_idname = "freeform.analyze"
@@ -187,23 +205,28 @@ class FREEFORM_OT_analyze(BezierOutput, bpy.types.Operator):
     def poll(cls, context):
         return selection.poll_surfaces(cls, context, "analyse")
 
-    def invoke(self, context, event):
+    def defaults(self, context):
         settings = scene_settings(context)
         if settings is not None:
             defaults_from_settings(self, settings, _SHARED)
-        return self.execute(context)
 
-    def execute(self, context):
-        objects = selected_or_active(context)
-        try:
-            with limits.run_budget(context):
-                run = run_analysis(context, objects, _options_from(self))
-        except (am.AnalysisError, convert.ConversionError) as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        except limits.WorkBudgetExceeded as error:
-            self.report({'ERROR'}, limits.refusal(error, "analysis"))
-            return {'CANCELLED'}
+    def plan(self, context):
+        options = _options_from(self)
+        steps, work = plan_analysis(context, selected_or_active(context), options)
+
+        def steps_then_report(progress):
+            write = yield from work(progress)
+            return lambda context: self._finish(context, write())
+        return Plan(f"analyze {options.property}", steps, steps_then_report)
+
+    def refusal(self, error):
+        if isinstance(error, (am.AnalysisError, convert.ConversionError)):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "analysis")
+        return None
+
+    def _finish(self, context, run):
         for warning in run.warnings:
             self.report({'WARNING'}, warning)
         if context.screen is not None:

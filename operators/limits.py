@@ -15,11 +15,20 @@ from ..ui import preferences
 WHERE = "Preferences > Add-ons > Freeform > Work Budget"
 
 
-def run_budget(context=None):
-    """``core.budget.work_budget`` with the preferences' cap and time limit."""
+def run_budget(context=None, until=None):
+    """``core.budget.work_budget`` with the preferences' cap and time limit; ``until``
+    (from :func:`deadline`) instead of the time limit for a run done in steps."""
     prefs = preferences.get(context)
+    nbytes = int(prefs.work_budget_mib) << 20
+    if until is not None:
+        return budget.work_budget(nbytes, until=until)
     seconds = float(prefs.time_limit or 0.0)
-    return budget.work_budget(int(prefs.work_budget_mib) << 20, seconds or None)
+    return budget.work_budget(nbytes, seconds or None)
+
+
+def deadline(context=None):
+    """The absolute deadline of a run starting now (None without a time limit)."""
+    return budget.deadline_after(float(preferences.get(context).time_limit or 0.0))
 
 
 def refusal(error, label="", more=""):

@@ -20,6 +20,7 @@ from . import cli, convert, limits, results, selection
 from .demo_scene import SAMPLES_COLLECTION
 from .bezier_output import BezierOutput, write_results_as_bezier
 from .progress import Progress
+from .stepped import Plan, SteppedOperator, drain
 
 RAMPS = (
     ('NONE', "Constant", "The same distance everywhere"),
@@ -118,11 +119,11 @@ def write_folds(source, surfaces_and_folds):
                                          source=source, kind="offset_folds")
 
 
-def offset_objects(context, objects, distance, tolerance, method='REFINE', distance_end=None,
-                   ramp='NONE', trim=False, kind="offset"):
-    """Offset every spline of ``objects``; returns (summaries, warnings). Raises
-    ``OffsetFailure`` before touching the scene when a spline cannot be offset. The
-    results are "<source> <kind>", one per (source, kind)."""
+def plan_offsets(context, objects, distance, tolerance, method='REFINE', distance_end=None,
+                 ramp='NONE', trim=False, kind="offset"):
+    """``(steps, warnings, work)``: ``work(progress)`` is a generator offsetting one
+    spline per step (``stepped``) that returns ``write()`` -> summaries. Raises
+    ``OffsetFailure`` (before touching the scene) when a spline cannot be offset."""
     check_numbers(distance, tolerance, distance_end if ramp != 'NONE' else None)
     found, warnings = convert.collect_splines(objects, world=True)
     for obj in objects:
@@ -141,9 +142,10 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
         if splines:
             kept.append((obj, splines))
     found = kept
-    planned = []
     total = sum(len(splines) for _, splines in found)
-    with Progress("offset", total, context=context) as progress:
+
+    def work(progress):
+        planned = []
         for obj, splines in found:
             outputs = []
             for index, spline in enumerate(splines):
@@ -152,14 +154,24 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
                     dist = distance_function(spline, distance, distance_end, ramp)
                 except ValueError as error:
                     raise OffsetFailure(str(error)) from None
-                pieces, bound, folds = offset_spline(spline, label, dist, tolerance, method, trim)
+                pieces, bound, folds = offset_spline(spline, label, dist, tolerance, method,
+                                                     trim)
                 if not pieces:
                     raise OffsetFailure(f"{label}: the trimmed offset is empty (all loops)")
                 outputs.append((pieces, bound, folds))
                 progress.step(label)
+                yield
             planned.append((obj, outputs))
+        return lambda: _write_offsets(planned, kind, tolerance, warnings)
+
+    return total, warnings, work
+
+
+def _write_offsets(planned, kind, tolerance, warnings):
+    """Write every computed offset (only once all are computed: a failure or Esc before
+    leaves the scene as it was); returns the summaries."""
     summaries = []
-    for obj, outputs in planned:  # only now write: a failure above leaves the scene as it was
+    for obj, outputs in planned:
         pieces = [p for out in outputs for p in out[0]]
         bound = max(out[1] for out in outputs)
         res = getattr(obj.data.splines[0], "resolution_u", 4) if obj.data.splines else 4
@@ -179,10 +191,22 @@ def offset_objects(context, objects, distance, tolerance, method='REFINE', dista
                           "control_points": count, "pieces": len(pieces),
                           "self_intersects": bool(flagged),
                           "folds": folds.name if folds else None})
-    return summaries, warnings
+    return summaries
 
 
-class FREEFORM_OT_offset(BezierOutput, bpy.types.Operator):
+def offset_objects(context, objects, distance, tolerance, method='REFINE', distance_end=None,
+                   ramp='NONE', trim=False, kind="offset"):
+    """Offset every spline of ``objects`` at once; returns (summaries, warnings). Raises
+    ``OffsetFailure`` before touching the scene when a spline cannot be offset. The
+    results are "<source> <kind>", one per (source, kind)."""
+    total, warnings, work = plan_offsets(context, objects, distance, tolerance, method,
+                                         distance_end, ramp, trim, kind)
+    with Progress("offset", total, context=context) as progress:
+        write = drain(work(progress))
+    return write(), warnings
+
+
+class FREEFORM_OT_offset(SteppedOperator, BezierOutput, bpy.types.Operator):
     """Offset the selected NURBS surfaces and planar curves with a guaranteed error bound"""
     bl_idname = "freeform.offset"
     bl_label = "Offset"
@@ -213,16 +237,24 @@ class FREEFORM_OT_offset(BezierOutput, bpy.types.Operator):
         cls.poll_message_set("Select a NURBS surface or a curve to offset")
         return False
 
-    def execute(self, context):
-        objects = [o for o in context.selected_objects]
-        try:
-            with limits.run_budget(context):
-                summaries, warnings = offset_objects(
-                    context, objects, self.distance, self.tolerance, self.method,
-                    self.distance_end, self.ramp, self.trim)
-        except OffsetFailure as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+    def plan(self, context):
+        total, warnings, work = plan_offsets(
+            context, list(context.selected_objects), self.distance, self.tolerance,
+            self.method, self.distance_end, self.ramp, self.trim)
+
+        def steps_then_report(progress):
+            write = yield from work(progress)
+            return lambda context: self._finish(write(), warnings)
+        return Plan("offset", total, steps_then_report)
+
+    def refusal(self, error):
+        if isinstance(error, OffsetFailure):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "offset")
+        return None
+
+    def _finish(self, summaries, warnings):
         for text in warnings:
             self.report({'WARNING'}, text)
         if not summaries:

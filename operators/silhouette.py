@@ -20,7 +20,7 @@ from ..core.spline import Spline
 from . import analysis_mesh as am
 from . import limits, selection, settings
 from .bezier_output import BezierOutput, write_results_as_bezier
-from .progress import Progress
+from .stepped import Plan, SteppedOperator, drain
 
 KIND = "silhouette"
 
@@ -70,9 +70,10 @@ def view_direction(context, choice):
     return np.array(d), None, None
 
 
-def silhouette(scene, source_name, splines, direction=None, eye=None, progress=None):
-    """Silhouette curves of a source's splines (world space); returns the curve object
-    (None when the surface has no silhouette from there)."""
+def silhouette_steps(source_name, splines, direction=None, eye=None, progress=None):
+    """Generator over a source's splines (one step each) computing its silhouette curves
+    (world space), writing nothing; returns ``write(scene)`` -> the curve object (None
+    when the surface has no silhouette from there)."""
     lines, closed = [], []
     for i, spline in enumerate(splines):
         sides = []
@@ -84,16 +85,27 @@ def silhouette(scene, source_name, splines, direction=None, eye=None, progress=N
         closed += flags
         if progress is not None:
             progress.step(f"{source_name} spline {i}")
-    ob = am.curve_result(scene, f"{source_name} silhouette", lines, closed, source_name, KIND)
-    if ob is not None:
-        if eye is None:
-            ob["freeform_direction"] = [float(x) for x in direction]
-        else:
-            ob["freeform_eye"] = [float(x) for x in eye]
-    return ob
+        yield
+
+    def write(scene):
+        ob = am.curve_result(scene, f"{source_name} silhouette", lines, closed, source_name,
+                             KIND)
+        if ob is not None:
+            if eye is None:
+                ob["freeform_direction"] = [float(x) for x in direction]
+            else:
+                ob["freeform_eye"] = [float(x) for x in eye]
+        return ob
+    return write
 
 
-class FREEFORM_OT_silhouette(BezierOutput, bpy.types.Operator):
+def silhouette(scene, source_name, splines, direction=None, eye=None, progress=None):
+    """Silhouette curves of a source's splines (world space), computed then written;
+    returns the curve object (None when the surface has no silhouette from there)."""
+    return drain(silhouette_steps(source_name, splines, direction, eye, progress))(scene)
+
+
+class FREEFORM_OT_silhouette(SteppedOperator, BezierOutput, bpy.types.Operator):
     """Silhouette curves of the selected NURBS surfaces for the view direction or an
     axis: the exact zero set of the normal's component along it (thesis 6.3)"""
     bl_idname = "freeform.silhouette"
@@ -110,27 +122,42 @@ class FREEFORM_OT_silhouette(BezierOutput, bpy.types.Operator):
     def poll(cls, context):
         return selection.poll_surfaces(cls, context, "draw its silhouette")
 
-    def invoke(self, context, event):
+    def defaults(self, context):
         scene_settings = settings.scene_settings(context)  # (the module name stays usable)
         if scene_settings is not None and not self.properties.is_property_set("direction"):
             self.direction = scene_settings.silhouette_axis
-        return self.execute(context)
 
-    def execute(self, context):
-        objects = selection.selected_or_active(context)
-        pairs, warnings = selection.read_surfaces(objects)
+    def plan(self, context):
+        pairs, warnings = selection.read_surfaces(selection.selected_or_active(context))
         if not pairs:
-            self.report({'ERROR'}, "no NURBS surface selected"
-                        + (f"; {warnings[0]}" if warnings else ""))
-            return {'CANCELLED'}
+            raise NothingSelected("no NURBS surface selected"
+                                  + (f"; {warnings[0]}" if warnings else ""))
         direction, eye, note = view_direction(context, self.direction)
         if note:
             warnings.append(note)
-        try:
-            made = _silhouettes(context, pairs, direction, eye, warnings)
-        except limits.WorkBudgetExceeded as error:
-            self.report({'ERROR'}, limits.refusal(error, "silhouette"))
-            return {'CANCELLED'}
+
+        def work(progress):
+            # every object computed before any is written: a refusal or Esc on the
+            # second object leaves no silhouette of the first
+            writes = []
+            for obj, splines in pairs:
+                splines = selection.skip_degenerate(obj.name, splines, warnings,
+                                                    "normal, no silhouette")
+                if splines:
+                    writes.append((yield from silhouette_steps(obj.name, splines, direction,
+                                                               eye, progress)))
+            return lambda context: self._finish(context, writes, warnings)
+        return Plan("silhouette", sum(len(s) for _, s in pairs), work)
+
+    def refusal(self, error):
+        if isinstance(error, NothingSelected):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "silhouette")
+        return None
+
+    def _finish(self, context, writes, warnings):
+        made = [ob for ob in (write(context.scene) for write in writes) if ob is not None]
         for warning in warnings:
             self.report({'WARNING'}, warning)
         count = sum(len(ob.data.splines) for ob in made)
@@ -141,21 +168,8 @@ class FREEFORM_OT_silhouette(BezierOutput, bpy.types.Operator):
         return {'FINISHED'}
 
 
-def _silhouettes(context, pairs, direction, eye, warnings):
-    """Silhouette objects of every (object, splines) pair, computed under the work
-    budget; degenerate splines are skipped with a warning."""
-    made = []
-    with limits.run_budget(context), \
-            Progress("silhouette", sum(len(s) for _, s in pairs), context) as progress:
-        for obj, splines in pairs:
-            splines = selection.skip_degenerate(obj.name, splines, warnings,
-                                                "normal, no silhouette")
-            if not splines:
-                continue
-            ob = silhouette(context.scene, obj.name, splines, direction, eye, progress)
-            if ob is not None:
-                made.append(ob)
-    return made
+class NothingSelected(ValueError):
+    """No NURBS surface among the selected objects."""
 
 
 classes = (FREEFORM_OT_silhouette,)

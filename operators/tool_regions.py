@@ -28,7 +28,7 @@ from ..core import colormap
 from ..core.analysis import build_property, fundamental_forms
 from . import analysis_mesh as am
 from . import limits, selection, settings
-from .progress import Progress
+from .stepped import Plan, SteppedOperator, drain
 
 KIND_PREFIX = "tool region"
 
@@ -69,10 +69,11 @@ def _domain_section(spline):
     return planar.rectangle(u0, v0, u1, v1)
 
 
-def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", resolution=12,
-                 progress=None):
-    """Bands of the curvature bound for the ball-end ``radii`` on a source's splines
-    (world space); writes the band meshes and contour curves. Returns ToolRegions."""
+def tool_region_steps(source_name, splines, radii, resolution_mode="SPAN", resolution=12,
+                      progress=None):
+    """Generator over a source's splines (one step each) computing the bands of the
+    curvature bound for the ball-end ``radii`` (world space), writing nothing; returns
+    ``write(scene)`` -> ToolRegions, which writes the band meshes and contour curves."""
     radii = sorted({float(r) for r in radii}, reverse=True)
     if not radii or min(radii) <= 0:
         raise am.AnalysisError("tool radii must be positive numbers")
@@ -102,6 +103,13 @@ def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", res
         sections[n].append((i, spline, forms, _domain_section(spline) - previous, us, vs))
         if progress is not None:
             progress.step(f"{source_name} spline {i}")
+        yield
+    return lambda scene: _write_tool_regions(scene, source_name, radii, sections, lines,
+                                             closed)
+
+
+def _write_tool_regions(scene, source_name, radii, sections, lines, closed):
+    n = len(radii)
     am.remove_results(scene, source_name, KIND_PREFIX)
     colours = colormap.ramp(np.linspace(0.15, 1.0, n + 1), "sequential")
     made, areas = [], []
@@ -134,7 +142,16 @@ def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", res
     return result
 
 
-class FREEFORM_OT_tool_regions(bpy.types.Operator):
+def tool_regions(scene, source_name, splines, radii, resolution_mode="SPAN", resolution=12,
+                 progress=None):
+    """Bands of the curvature bound for the ball-end ``radii`` on a source's splines
+    (world space), computed then written at once. Returns ToolRegions."""
+    write = drain(tool_region_steps(source_name, splines, radii, resolution_mode,
+                                    resolution, progress))
+    return write(scene)
+
+
+class FREEFORM_OT_tool_regions(SteppedOperator, bpy.types.Operator):
     """Split the selected NURBS surfaces into the regions each ball-end tool can mill
     (curvature bound ξ <= 1/r², thesis Fig. 4.14) and report each tool's share of the area"""
     bl_idname = "freeform.tool_regions"
@@ -152,44 +169,52 @@ class FREEFORM_OT_tool_regions(bpy.types.Operator):
     def poll(cls, context):
         return selection.poll_surfaces(cls, context, "split into tool regions")
 
-    def invoke(self, context, event):
-        settings = settings.scene_settings(context)
-        if settings is not None:
+    def defaults(self, context):
+        scene_settings = settings.scene_settings(context)
+        if scene_settings is not None:
             if not self.properties.is_property_set("radii"):
-                self.radii = settings.tool_radii
-            settings.defaults_from_settings(self, settings, ("resolution_mode", "resolution"))
-        return self.execute(context)
+                self.radii = scene_settings.tool_radii
+            settings.defaults_from_settings(self, scene_settings,
+                                            ("resolution_mode", "resolution"))
 
-    def execute(self, context):
+    def plan(self, context):
         objects = selection.selected_or_active(context)
-        try:
-            radii = selection.parse_numbers(self.radii, "tool radii")
-            if not radii:
-                raise am.AnalysisError("give at least one ball-end radius (e.g. '2 1 0.5')")
-            if self.resolution < 1:
-                raise am.AnalysisError("resolution must be at least 1")
-            pairs, warnings = selection.read_surfaces(objects)
-            if not pairs:
-                raise am.AnalysisError("no NURBS surface selected"
-                                       + (f"; {warnings[0]}" if warnings else ""))
-            am.check_budget([s for _, sp in pairs for s in sp], self.resolution_mode,
-                            self.resolution)
-            done = []
-            with limits.run_budget(context), \
-                    Progress("tool regions", sum(len(s) for _, s in pairs), context) as progress:
-                for obj, splines in pairs:
-                    splines = selection.skip_degenerate(obj.name, splines, warnings,
-                                                        "curvature, no tool regions")
-                    if not splines:
-                        continue
-                    done.append(tool_regions(context.scene, obj.name, splines, radii,
-                                             self.resolution_mode, self.resolution, progress))
-        except am.AnalysisError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        except limits.WorkBudgetExceeded as error:
-            self.report({'ERROR'}, limits.refusal(error, "tool regions"))
-            return {'CANCELLED'}
+        radii = selection.parse_numbers(self.radii, "tool radii")
+        if not radii:
+            raise am.AnalysisError("give at least one ball-end radius (e.g. '2 1 0.5')")
+        if self.resolution < 1:
+            raise am.AnalysisError("resolution must be at least 1")
+        pairs, warnings = selection.read_surfaces(objects)
+        if not pairs:
+            raise am.AnalysisError("no NURBS surface selected"
+                                   + (f"; {warnings[0]}" if warnings else ""))
+        am.check_budget([s for _, sp in pairs for s in sp], self.resolution_mode,
+                        self.resolution)
+        mode, resolution = self.resolution_mode, self.resolution
+
+        def work(progress):
+            # every object computed before any is written: a refusal or Esc on the
+            # second object leaves no result of the first
+            writes = []
+            for obj, splines in pairs:
+                splines = selection.skip_degenerate(obj.name, splines, warnings,
+                                                    "curvature, no tool regions")
+                if not splines:
+                    continue
+                writes.append((yield from tool_region_steps(obj.name, splines, radii, mode,
+                                                            resolution, progress)))
+            return lambda context: self._finish(context, writes, warnings)
+        return Plan("tool regions", sum(len(s) for _, s in pairs), work)
+
+    def refusal(self, error):
+        if isinstance(error, am.AnalysisError):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "tool regions")
+        return None
+
+    def _finish(self, context, writes, warnings):
+        done = [write(context.scene) for write in writes]
         for warning in warnings:
             self.report({'WARNING'}, warning)
         if not done:
