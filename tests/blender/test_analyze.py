@@ -725,6 +725,8 @@ def test_invoke_takes_the_scene_settings(freeform):
             self.properties = Props(explicit)
             self.ran = None
 
+        defaults = bpy.types.FREEFORM_OT_analyze.defaults  # invoke copies the settings here
+
         def execute(self, context):
             self.ran = {k: getattr(self, k) for k in ("property", "up_axis", "resolution")}
             return {'FINISHED'}
