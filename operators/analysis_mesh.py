@@ -34,5 +34,5 @@ from ..core.analysis.zero_sets import (  # noqa: F401
     model_size, slope_band_function, zero_contours, zero_regions, zero_set_function)
 from .region_meshes import (  # noqa: F401
     AREA_ORDER, LIFT_TOL, curve_result, lift, lifted_polylines, region_cross_section,
-    region_mesh, surface_area, triangle_mesh_object, triangulate)
+    region_mesh, region_mesh_data, surface_area, triangle_mesh_object, triangulate)
 from .results import remove_results  # noqa: F401  (analysis code calls am.remove_results)

@@ -233,6 +233,9 @@ def surface_area(forms, uv, triangles, order=AREA_ORDER):
     if len(triangles) == 0:
         return 0.0
     pts, wts = _triangle_rule(order)
+    budget.check(8.0 * 8 * len(triangles) * len(wts),
+                 f"an area quadrature over {len(triangles):,} triangles",
+                 "fewer samples or the work budget")
     a, b, c = uv[triangles[:, 0]], uv[triangles[:, 1]], uv[triangles[:, 2]]
     jac = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
     q = a[:, None, :] + pts[None, :, 0, None] * (b - a)[:, None, :] + pts[None, :, 1, None] * (c - a)[:, None, :]
@@ -248,15 +251,17 @@ def _with_breaks(t, spline, axis):
     return np.union1d(t, _basis.breakpoints(spline.knots[axis], spline.orders[axis]))
 
 
-def region_mesh(scene, name, parts, rgba, source_name, kind):
-    """One mesh of several splines' regions: ``parts`` is a list of (spline index,
-    spline, forms, CrossSection, us, vs); every region is triangulated along its boundary
-    (on the sample grid plus the knot lines), lifted onto its spline, and its surface
-    area integrated. Returns (object or None when empty (the old result removed), area)."""
+def region_mesh_data(parts):
+    """The mesh of several splines' regions, computed, nothing written: ``parts`` is a
+    list of (spline index, spline, forms, CrossSection, us, vs); every region is
+    triangulated along its boundary (on the sample grid plus the knot lines), lifted onto
+    its spline, and its surface area integrated. Returns (verts, tris, uvs, index, area)
+    with one array per non-empty part."""
     verts, tris, uvs, index = [], [], [], []
     count = 0
     area = 0.0
     for i, spline, forms, section, us, vs in parts:
+        budget.tick("triangulating the region meshes")
         uv, tri = triangulate(section, _with_breaks(us, spline, 0), _with_breaks(vs, spline, 1))
         if len(tri) == 0:
             continue
@@ -266,6 +271,14 @@ def region_mesh(scene, name, parts, rgba, source_name, kind):
         uvs.append(uv)
         index.append(np.full(len(uv), i, dtype=np.int32))
         count += len(uv)
+    return verts, tris, uvs, index, area
+
+
+def region_mesh(scene, name, parts, rgba, source_name, kind, data=None):
+    """One mesh of several splines' regions (``region_mesh_data``, or its ``data``
+    computed beforehand). Returns (object or None when empty (the old result removed),
+    area)."""
+    verts, tris, uvs, index, area = data if data is not None else region_mesh_data(parts)
     results.remove_results(scene, source_name, kind)
     if not tris:
         return None, 0.0

@@ -104,11 +104,14 @@ def tool_region_steps(source_name, splines, radii, resolution_mode="SPAN", resol
         if progress is not None:
             progress.step(f"{source_name} spline {i}")
         yield
-    return lambda scene: _write_tool_regions(scene, source_name, radii, sections, lines,
-                                             closed)
+    # the band meshes and their areas too, before anything is written
+    meshes = [am.region_mesh_data(band) for band in sections]
+    yield
+    return lambda scene: _write_tool_regions(scene, source_name, radii, sections, meshes,
+                                             lines, closed)
 
 
-def _write_tool_regions(scene, source_name, radii, sections, lines, closed):
+def _write_tool_regions(scene, source_name, radii, sections, meshes, lines, closed):
     n = len(radii)
     am.remove_results(scene, source_name, KIND_PREFIX)
     colours = colormap.ramp(np.linspace(0.15, 1.0, n + 1), "sequential")
@@ -119,7 +122,7 @@ def _write_tool_regions(scene, source_name, radii, sections, lines, closed):
         else:
             name, radius = f"{source_name} tool smaller", None
         ob, area = am.region_mesh(scene, name, sections[k], np.append(colours[k], 1.0),
-                                  source_name, f"{KIND_PREFIX} {k}")
+                                  source_name, f"{KIND_PREFIX} {k}", data=meshes[k])
         areas.append(area)
         if ob is not None:
             ob["freeform_tool_radius"] = radius if radius is not None else 0.0

@@ -28,6 +28,7 @@ Shapes: pieces are homogeneous ``(N, k, D)`` (D = 2, or 3 with the weight last).
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein, split_half
 from .enclosure import EPS
 from .sequence import SequenceResult
@@ -293,6 +294,7 @@ def _solve_pairs(A, B, ca, cb, ia, ib, sa, ta, sb, tb, tol, max_depth, touching=
     if touching is None:
         touching = np.zeros(len(ca), bool)
     for depth in range(max_depth + 1):
+        budget.tick("the curve intersection subdivision")
         if len(ca) == 0:
             break
         pa, pb = _cart(ca), _cart(cb)
@@ -442,6 +444,7 @@ def _monotone_pieces(C, max_depth=30):
     s0, s1 = np.zeros(len(c)), np.ones(len(c))
     done = []
     for depth in range(max_depth + 1):
+        budget.tick("cutting a curve into monotone pieces")
         ok = _cone(_hodograph(_cart(c), C.rational))[0] | (depth == max_depth)
         done.append((c[ok], piece[ok], s0[ok], s1[ok]))
         if ok.all():

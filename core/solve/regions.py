@@ -21,6 +21,7 @@ most ``tol * perimeter * max ||S_u x S_v||`` (max from a 33 x 33 sample).
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein
 from .enclosure import check_scalar
 from .sequence import SequenceResult
@@ -104,7 +105,8 @@ def sign_regions(surface, level=0.0, tol=1e-5, geometry=None, order=8):
     holes = [h for h in holes if not np.isclose(-_area(h), total, rtol=1e-12, atol=0)
              or not _touches_all_sides(h, (u0, u1, v0, v1))]
     faces = [[r, []] for r in outer]
-    for h in holes:
+    for h in holes:  # (each hole's containment test walks every outer ring)
+        budget.tick("sorting the sign regions' holes")
         # a point on the hole's boundary that is no shared vertex: its longest edge's middle
         e = int(np.argmax(np.hypot(*np.diff(h, axis=0).T)))
         owner = _smallest_container(outer, 0.5 * (h[e] + h[e + 1]), exclude_area=-_area(h))
@@ -115,11 +117,13 @@ def sign_regions(surface, level=0.0, tol=1e-5, geometry=None, order=8):
     flat_holes = [p for p in flat_polys if _area(p) < 0]
     regions = []
     for ring, hs in faces:
+        budget.tick("classifying the sign regions")
         point = _inside_point(ring, hs)
         value = float(surface(np.array([point[0]]), np.array([point[1]]))[0, 0])
         sign = 1 if value > level else -1
         regions.append(Region(sign, ring, hs, point, _area(ring) + sum(_area(h) for h in hs)))
     for p in flat_outer:
+        budget.tick("cutting flat patches out of the sign regions")
         inner = [h for h in flat_holes if _contains(p, h[0])]
         reg = Region(0, p, inner, _inside_point(p, inner), _area(p) + sum(_area(h) for h in inner))
         # cut it out of the (below) region around it
@@ -213,6 +217,7 @@ def _faces(polylines, box):
     for h0 in range(len(org)):
         if seen[h0]:
             continue
+        budget.tick("walking the faces of the contours")
         ring = []
         h = h0
         while not seen[h]:
@@ -392,6 +397,9 @@ def _green(ring, jac, order_o, order_i):
     u_ref = float(ring[:, 0].min())
     cuts = jac.bu[(jac.bu > u_ref) & (jac.bu < un.max())]
     edges = np.concatenate([[u_ref], cuts])
+    budget.check(3 * 8.0 * un.size * edges.size,
+                 f"an area quadrature over {un.size:,} nodes and {edges.size:,} knot intervals",
+                 "raise the contour tolerance or the work budget")
     a = np.minimum(edges[None, :], un[:, None])                       # (M, K)
     b = np.minimum(np.r_[edges[1:], np.inf][None, :], un[:, None])    # (M, K)
     m, k = np.nonzero(b > a)  # the knot intervals each inner integral really spans
@@ -412,6 +420,7 @@ def _surface_areas(regions, geometry, tol, order):
     gu, gv = np.meshgrid(np.linspace(u0, u1, 33), np.linspace(v0, v1, 33), indexing="ij")
     gmax = float(jac(gu.ravel(), gv.ravel()).max())
     for r in regions:
+        budget.tick("integrating the sign regions' surface areas")
         rings = [r.outer] + list(r.holes)
         hi_val = sum(_green(x, jac, outer, order) for x in rings)
         lo_val = sum(_green(x, jac, outer_lo, lo) for x in rings)
