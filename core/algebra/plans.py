@@ -142,6 +142,12 @@ class _Map:
         return cls(mat.shape[1], start, W)
 
     @classmethod
+    def from_band(cls, n, start, W):
+        """From a band (``basis.refinement_band``): row j is ``W[j] . X[start_j:]``; its
+        zeros add exactly nothing, so the map equals ``from_dense`` of its matrix."""
+        return cls(n, np.asarray(start), np.asarray(W, dtype=float))
+
+    @classmethod
     def gather(cls, index, n):
         index = np.asarray(index)
         return cls(n, index, np.ones((len(index), 1)))
@@ -230,7 +236,7 @@ def _extraction(kb, order, breaks_b):
         mu = np.searchsorted(knots, breaks[:-1], side="right") - 1
         index = ((mu - (order - 1))[:, None] + np.arange(order)[None, :]).ravel()
         return _Map.gather(index, n)
-    return _Map.from_dense(_basis.refinement_matrix(knots, order, np.repeat(breaks, order)))
+    return _Map.from_band(n, *_basis.refinement_band(knots, order, np.repeat(breaks, order)))
 
 
 @lru_cache(maxsize=256)
@@ -293,7 +299,8 @@ def _common_axis(kb_s, order_s, kb_t, order_t):
         if len(k) == len(knots) and np.array_equal(k, knots):
             out.append(m)
         else:
-            out.append(_Chain([m, _Map.from_dense(_basis.refinement_matrix(k, order, knots))]))
+            out.append(_Chain([m, _Map.from_band(len(k) - order,
+                                                 *_basis.refinement_band(k, order, knots))]))
     return knots, out[0], out[1]
 
 

@@ -417,6 +417,14 @@ def _points(C, t):
     return C.derivs(piece, C.local(piece, t), 0)[0]
 
 
+def _check_pairs(pairs, pieces, what):
+    """Refuse an all-pairs start too large for the work budget: each pair holds both
+    pieces' coefficients (order x dim) and about 16 numbers of bookkeeping."""
+    per_pair = 8.0 * (2 * int(np.prod(pieces.shape[1:])) + 16)
+    budget.check(per_pair * pairs, f"{what} of {pairs:,} piece pairs",
+                 "raise the tolerance (fewer pieces) or the work budget")
+
+
 def intersect(curve_a, curve_b, tol=1e-9, max_depth=MAX_DEPTH):
     """All parameter pairs (s, t) with curve_a(s) = curve_b(t), for planar curves
     (rational allowed, positive weights); see the module docstring and
@@ -427,6 +435,7 @@ def intersect(curve_a, curve_b, tol=1e-9, max_depth=MAX_DEPTH):
     _check_planar(curve_b, "curve_b")
     A, B = _Curve(curve_a), _Curve(curve_b)
     na, nb = len(A.pieces), len(B.pieces)
+    _check_pairs(na * nb, A.pieces, "an intersection test")
     i, j = np.meshgrid(np.arange(na), np.arange(nb), indexing="ij")
     i, j = i.ravel(), j.ravel()
     zeros, ones = np.zeros(i.size), np.ones(i.size)
@@ -468,6 +477,7 @@ def self_intersections(curve, tol=1e-9, max_depth=MAX_DEPTH):
     C = _Curve(curve)
     c, piece, s0, s1 = _monotone_pieces(C)
     n = len(c)
+    _check_pairs(n * (n - 1) // 2, c, "a self-intersection test")
     i, j = np.triu_indices(n, 1)
     # neighbours along the curve share an end; so do the ends of a closed curve
     (lo, hi), = curve.domain

@@ -87,17 +87,19 @@ def is_clamped(knots, order):
     return bool(np.all(knots[:order] == knots[order - 1]) and np.all(knots[n:] == knots[n]))
 
 
-def refinement_matrix(old_knots, order, new_knots):
-    """Oslo algorithm: matrix A (n_new, n_old) with new_coefs = A @ old_coefs when
-    ``new_knots`` refines ``old_knots`` (every old knot kept with at least its
-    multiplicity). Vectorised over the new coefficients; loops over the degree only.
-
-    Row j is the discrete B-spline alpha_j = R_1(t_{j+1}) ... R_p(t_{j+p}) (Lyche-Moerken)."""
+def refinement_band(old_knots, order, new_knots):
+    """Oslo algorithm, banded: ``(start, alpha)`` with new coefficient j equal to
+    ``sum_l alpha[j, l] * old[start[j] + l]`` (alpha (n_new, order), start (n_new,))
+    when ``new_knots`` refines ``old_knots`` (every old knot kept with at least its
+    multiplicity). Row j is the discrete B-spline alpha_j = R_1(t_{j+1}) ... R_p(t_{j+p})
+    (Lyche-Moerken): at most ``order`` non-zeros, in the columns ``mu_j - p .. mu_j`` of
+    the span mu_j of t_j, so memory is linear in the new coefficients. Vectorised over
+    the new coefficients; loops over the degree only."""
     tau, t = old_knots, new_knots
-    n_old = len(tau) - order
     n_new = len(t) - order
     p = order - 1
-    budget.check(8.0 * n_new * n_old, f"a knot refinement matrix of {n_new:,} x {n_old:,}",
+    budget.check(8.0 * 3 * n_new * order,
+                 f"a knot refinement of {n_new:,} coefficients (order {order})",
                  "raise the tolerance or the work budget")
     j = np.arange(n_new)
     mu = find_spans(tau, order, t[j])
@@ -115,8 +117,36 @@ def refinement_matrix(old_knots, order, new_knots):
         new[:, :r] += alpha * (1.0 - w)
         new[:, 1:] += alpha * w
         alpha = new
+    return mu - p, alpha
+
+
+def apply_band(start, alpha, coefs, axis=0):
+    """``coefs`` refined along ``axis`` by a band from :func:`refinement_band`: the
+    sum over the band (``order`` terms, in column order) of gathered coefficient rows;
+    no dense matrix."""
+    moved = np.moveaxis(np.asarray(coefs, dtype=float), axis, 0)
+    k = alpha.shape[1]
+    budget.check(8.0 * 2 * len(start) * (moved[0].size if moved.ndim > 1 else 1),
+                 f"a refined coefficient array of {len(start):,} rows",
+                 "raise the tolerance or the work budget")
+    weights = alpha.reshape(alpha.shape + (1,) * (moved.ndim - 1))
+    out = weights[:, 0] * moved[start]
+    for l in range(1, k):
+        out += weights[:, l] * moved[start + l]
+    return np.moveaxis(out, 0, axis)
+
+
+def refinement_matrix(old_knots, order, new_knots):
+    """Oslo algorithm: the dense matrix A (n_new, n_old) with new_coefs = A @ old_coefs
+    (:func:`refinement_band` scattered into it; prefer the band, whose size does not
+    grow with n_old)."""
+    n_old = len(old_knots) - order
+    n_new = len(new_knots) - order
+    budget.check(8.0 * n_new * n_old, f"a knot refinement matrix of {n_new:,} x {n_old:,}",
+                 "raise the tolerance or the work budget")
+    start, alpha = refinement_band(old_knots, order, new_knots)
     mat = np.zeros((n_new, n_old))
-    cols = mu[:, None] - p + np.arange(p + 1)
+    cols = start[:, None] + np.arange(order)
     np.put_along_axis(mat, cols, alpha, axis=1)
     return mat
 

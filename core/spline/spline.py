@@ -193,8 +193,10 @@ class Spline:
         new_knots = np.asarray(new_knots, dtype=float)
         if len(new_knots) == len(self.knots[axis]) and np.array_equal(new_knots, self.knots[axis]):
             return self
-        mat = _basis.refinement_matrix(self.knots[axis], self.orders[axis], new_knots)
-        return self._apply_along(axis, mat, new_knots)
+        start, alpha = _basis.refinement_band(self.knots[axis], self.orders[axis], new_knots)
+        knots = list(self.knots)
+        knots[axis] = new_knots
+        return Spline(knots, _basis.apply_band(start, alpha, self.coefs, axis), self.rational)
 
     def insert_knots(self, axis, values):
         """Insert knot values (repeat a value to insert it several times)."""
@@ -229,11 +231,11 @@ class Spline:
             # refine by inserting lo/hi to multiplicity o, then drop the outside part
             full = _basis.merge_knots(k, [lo] * max(0, o - _basis.multiplicity(k, lo))
                                       + [hi] * max(0, o - _basis.multiplicity(k, hi)))
-            mat = _basis.refinement_matrix(k, o, full)
+            start, alpha = _basis.refinement_band(k, o, full)
             first = int(np.searchsorted(full, lo, side="left"))
             count = len(new_knots) - o
-            sub = mat[first:first + count]
-            coefs = np.moveaxis(np.tensordot(sub, out.coefs, axes=([1], [axis])), 0, axis)
+            keep = slice(first, first + count)
+            coefs = _basis.apply_band(start[keep], alpha[keep], out.coefs, axis)
             knots = list(out.knots)
             knots[axis] = new_knots
             out = Spline(knots, coefs, out.rational)
