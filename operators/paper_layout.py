@@ -25,7 +25,7 @@ from mathutils import Matrix, Vector
 
 from ..core import colormap
 from ..core.layout import paper_layout, sphere, write_pdf, write_svg
-from . import cli, convert, results
+from . import cli, convert, limits, results
 from .demo_scene import SAMPLES_COLLECTION
 from .progress import Progress
 
@@ -321,10 +321,14 @@ class FREEFORM_OT_paper_layout(_LayoutProperties, bpy.types.Operator):
 
     def execute(self, context):
         try:
-            layout, _, warnings = run_layout(context, list(context.selected_objects),
-                                             self.layout_options())
+            with limits.run_budget(context):
+                layout, _, warnings = run_layout(context, list(context.selected_objects),
+                                                 self.layout_options())
         except LayoutFailure as error:
             self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        except limits.WorkBudgetExceeded as error:
+            self.report({'ERROR'}, limits.refusal(error, "paper layout"))
             return {'CANCELLED'}
         for text in warnings:
             self.report({'WARNING'}, text)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import bpy
 
-from . import cli, convert, results
+from . import cli, convert, limits, results
 from .bezier_output import KIND, BezierFailure, approximate_spline, bezier_curve_object
 from .progress import Progress
 
@@ -74,10 +74,14 @@ class FREEFORM_OT_to_bezier(bpy.types.Operator):
 
     def execute(self, context):
         try:
-            summaries, warnings = convert_objects(context, list(context.selected_objects),
-                                                  self.tolerance)
+            with limits.run_budget(context):
+                summaries, warnings = convert_objects(context, list(context.selected_objects),
+                                                      self.tolerance)
         except BezierFailure as error:
             self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        except limits.WorkBudgetExceeded as error:
+            self.report({'ERROR'}, limits.refusal(error, "to Bézier"))
             return {'CANCELLED'}
         for text in warnings:
             self.report({'WARNING'}, text)

@@ -12,7 +12,7 @@ import bpy
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.toolpath import DIALECTS, write_gcode
-from . import cli, results
+from . import cli, limits, results
 from . import toolpath_write as tw
 from .demo_toolpath import teapot_toolpath, wavy_toolpath
 from .toolpath_plan import (Options, ToolpathError, export_gcode, plan_toolpath, replan,
@@ -135,10 +135,14 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
 
     def execute(self, context):
         try:
-            plan = plan_toolpath(context, _selected_surfaces(context),
-                                 self.toolpath_options())
+            with limits.run_budget(context):
+                plan = plan_toolpath(context, _selected_surfaces(context),
+                                     self.toolpath_options())
         except ToolpathError as error:
             self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        except limits.WorkBudgetExceeded as error:
+            self.report({'ERROR'}, limits.refusal(error, "toolpath"))
             return {'CANCELLED'}
         tw.write_toolpath(plan, self.curves)
         message = plan.message()
