@@ -326,6 +326,12 @@ class _Jacobian:
             pieces = np.concatenate([pieces, np.ones(pieces.shape[:-1] + (1,))], axis=-1)
         self.pieces = pieces  # (S0, S1, k0, k1, 4)
         self.bu, self.bv = np.asarray(bu, float), np.asarray(bv, float)
+        # the hodograph pieces once, not per quadrature node (the same numbers)
+        k0, k1 = pieces.shape[2:4]
+        self.du = (k0 - 1) * np.diff(pieces, axis=2) if k0 > 1 else \
+            np.zeros_like(pieces[:, :, :1])
+        self.dv = (k1 - 1) * np.diff(pieces, axis=3) if k1 > 1 else \
+            np.zeros_like(pieces[:, :, :, :1])
 
     def __call__(self, u, v):
         bu, bv = self.bu, self.bv
@@ -336,8 +342,7 @@ class _Jacobian:
         c = self.pieces[i, j]  # (n, k0, k1, 4)
         k0, k1 = c.shape[1:3]
         Bs, Bt = bernstein(k0, s), bernstein(k1, t)
-        cu = (k0 - 1) * np.diff(c, axis=1) if k0 > 1 else np.zeros_like(c[:, :1])
-        cv = (k1 - 1) * np.diff(c, axis=2) if k1 > 1 else np.zeros_like(c[:, :, :1])
+        cu, cv = self.du[i, j], self.dv[i, j]
         Ds, Dt = bernstein(max(k0 - 1, 1), s), bernstein(max(k1 - 1, 1), t)
         h = np.einsum("ni,nijd,nj->nd", Bs, c, Bt)
         hu = np.einsum("ni,nijd,nj->nd", Ds, cu, Bt) / wu[:, None]
@@ -369,6 +374,9 @@ def _split_at_knots(p, q, bu, bv):
     inner = np.flatnonzero(edge[1:] == edge[:-1])  # consecutive cuts of one edge
     e, t0, t1 = edge[inner], tau[inner], tau[inner + 1]
     return p[e] + t0[:, None] * d[e], p[e] + t1[:, None] * d[e]
+
+
+_NODES_PER_STEP = 1 << 15  # quadrature nodes per Jacobian call (~16 MiB of gathered pieces)
 
 
 def _green(ring, jac, order_o, order_i):
@@ -406,7 +414,13 @@ def _green(ring, jac, order_o, order_i):
     width = (b - a)[m, k]
     xi, wi = _gauss(order_i)
     s = a[m, k, None] + xi * width[:, None]                           # (V, ni)
-    g = jac(s.ravel(), np.repeat(vn[m], order_i)).reshape(s.shape)
+    su, sv = s.ravel(), np.repeat(vn[m], order_i)
+    g = np.empty(su.size)
+    for first in range(0, su.size, _NODES_PER_STEP):  # bounded memory, a tick per step
+        budget.tick("integrating the sign regions' surface areas")
+        part = slice(first, first + _NODES_PER_STEP)
+        g[part] = jac(su[part], sv[part])
+    g = g.reshape(s.shape)
     F = np.bincount(m, weights=(g @ wi) * width, minlength=len(un))
     return float(np.einsum("en,n,e->", F.reshape(nodes.shape[:2]), wo, dv))
 
