@@ -186,6 +186,25 @@ def _separated(pa, pb):
     return sep
 
 
+PAIRS_PER_STEP = 1 << 15  # pairs per vectorised step between budget ticks
+
+
+def _in_steps(fn, *arrays):
+    """``fn(*arrays)`` on slices of PAIRS_PER_STEP rows with a budget tick before each
+    (every test here is row by row, so the result is the same), concatenated; ``fn``
+    returns an array or a tuple of arrays."""
+    n = len(arrays[0])
+    if n <= PAIRS_PER_STEP:
+        return fn(*arrays)
+    parts = []
+    for first in range(0, n, PAIRS_PER_STEP):
+        budget.tick("the curve intersection subdivision")
+        parts.append(fn(*(a[first:first + PAIRS_PER_STEP] for a in arrays)))
+    if isinstance(parts[0], tuple):
+        return tuple(np.concatenate(x) for x in zip(*parts))
+    return np.concatenate(parts)
+
+
 def _chord(p):
     d = p[:, -1] - p[:, 0]
     return np.hypot(d[:, 0], d[:, 1])
@@ -297,8 +316,8 @@ def _solve_pairs(A, B, ca, cb, ia, ib, sa, ta, sb, tb, tol, max_depth, touching=
         budget.tick("the curve intersection subdivision")
         if len(ca) == 0:
             break
-        pa, pb = _cart(ca), _cart(cb)
-        keep = ~_separated(pa, pb)
+        pa, pb = _in_steps(lambda a, b: (_cart(a), _cart(b)), ca, cb)
+        keep = ~_in_steps(_separated, pa, pb)
         if touching.any():
             # neighbours meeting only at their shared end: union monotone, nothing else
             h = np.concatenate([_hodograph(pa, rational), _hodograph(pb, rational)], axis=1)
@@ -309,8 +328,8 @@ def _solve_pairs(A, B, ca, cb, ia, ib, sa, ta, sb, tb, tol, max_depth, touching=
         unique, touching, pa, pb = unique[sel], touching[sel], pa[sel], pb[sel]
         if len(ca) == 0:
             break
-        cone_a = _cone(_hodograph(pa, rational))
-        cone_b = _cone(_hodograph(pb, rational))
+        cone_a = _in_steps(lambda p: _cone(_hodograph(p, rational)), pa)
+        cone_b = _in_steps(lambda p: _cone(_hodograph(p, rational)), pb)
         unique |= _cones_disjoint(cone_a, cone_b) & ~touching
         flat = _flat(pa) & _flat(pb)
         tiny = depth >= max_depth - 1
