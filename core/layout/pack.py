@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .. import planar
+from .. import budget, planar
 
 PAGE_SIZES = {"A4": (210.0, 297.0), "LETTER": (215.9, 279.4), "A3": (297.0, 420.0)}
 
@@ -101,6 +101,14 @@ def raster(section, cell):
     row 0 at the lowest y."""
     grown = planar.offset(section, cell * math.sqrt(0.5) * 1.01, "round", 16)
     x0, y0, x1, y1 = grown.bounds()
+    # the scanline fill holds a few numbers per cell and per (row, edge): refuse a piece
+    # too large (or unbounded) for the work budget before allocating
+    rows_f, cols_f = (y1 - y0) / cell, (x1 - x0) / cell
+    edges = sum(len(loop) for loop in planar.polygons(grown))
+    needed = 8.0 * (rows_f + 1) * (3 * (cols_f + 1) + 2 * edges)
+    budget.check(needed if math.isfinite(needed) else math.inf,
+                 f"a packing raster of {rows_f:,.0f} x {cols_f:,.0f} cells of {cell:g} mm",
+                 "a smaller Size or Scale (mm), or a larger Tolerance (fewer, shorter strips)")
     cols = max(1, int(math.ceil((x1 - x0) / cell)))
     rows = max(1, int(math.ceil((y1 - y0) / cell)))
     xs = x0 + (np.arange(cols) + 0.5) * cell
@@ -127,6 +135,10 @@ class Packer:
         for k in range(4):
             angle = base + k * math.pi / 2
             turned = section.rotate(math.degrees(angle))
+            x0, y0, x1, y1 = turned.bounds()
+            if y1 - y0 + self.gap > self.rows * self.cell or \
+                    x1 - x0 + self.gap > self.cols * self.cell:
+                continue  # its raster could not fit the page: skip growing and filling it
             mask, origin = raster(planar.offset(turned, 0.5 * self.gap, "round", 16), self.cell)
             if mask.shape[0] <= self.rows and mask.shape[1] <= self.cols:
                 out.append((angle, mask, origin))
