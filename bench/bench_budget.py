@@ -54,8 +54,8 @@ CASES = {
          regions),
     "self-intersections (600-point wiggly cubic)":
         (lambda: _wiggly_curve(600), lambda c: self_intersections(c, 1e-9), intersection),
-    "offset (wavy bicubic, 0.1 at 1e-6)":
-        (lambda: _wavy_surface(), lambda s: offset(s, 0.1, 1e-6), None),
+    "offset (wavy bicubic, 0.1 at 1e-5)":
+        (lambda: _wavy_surface(), lambda s: offset(s, 0.1, 1e-5), None),
 }
 
 

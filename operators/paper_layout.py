@@ -317,7 +317,10 @@ class FREEFORM_OT_paper_layout(_LayoutProperties, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return _surfaces_selected(context)
+        if _surfaces_selected(context):
+            return True
+        cls.poll_message_set("Select a NURBS surface to lay out on paper")
+        return False
 
     def execute(self, context):
         try:

@@ -70,7 +70,10 @@ class FREEFORM_OT_to_bezier(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return any(o.type == 'CURVE' for o in context.selected_objects)
+        if any(o.type == 'CURVE' for o in context.selected_objects):
+            return True
+        cls.poll_message_set("Select a curve to convert to Bézier")
+        return False
 
     def execute(self, context):
         try:

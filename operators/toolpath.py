@@ -118,7 +118,10 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return any(o.type == 'SURFACE' for o in context.selected_objects)
+        if any(o.type == 'SURFACE' for o in context.selected_objects):
+            return True
+        cls.poll_message_set("Select a NURBS surface to mill")
+        return False
 
     def toolpath_options(self):
         return Options(radius=self.tool_radius,
