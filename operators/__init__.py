@@ -23,7 +23,9 @@ Action modules import helpers, never each other. The helpers, one role each:
   tolerance: ``to_bezier`` and the "As Bézier" option of the curve results);
 - rendering: ``rendering`` (Workbench set-up, camera, renders, legends), ``demo_scene``
   (the demo run's state and collections);
-- running: ``cli`` (subcommands), ``progress`` (progress reports).
+- running: ``cli`` (subcommands), ``progress`` (progress reports), ``stepped`` (long
+  operators run in steps: modal with Esc to cancel in the UI, at once otherwise),
+  ``limits`` (the preferences' work budget).
 
 Operators among ``classes`` appear in the Freeform sidebar panel and in Object > Freeform,
 in the order listed, unless ``'INTERNAL'`` is in their ``bl_options``; an optional class
