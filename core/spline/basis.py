@@ -98,6 +98,7 @@ def refinement_band(old_knots, order, new_knots):
     tau, t = old_knots, new_knots
     n_new = len(t) - order
     p = order - 1
+    budget.tick("a knot refinement")  # loops that refine again and again stop in time
     budget.check(8.0 * 3 * n_new * order,
                  f"a knot refinement of {n_new:,} coefficients (order {order})",
                  "raise the tolerance or the work budget")

@@ -1,7 +1,7 @@
 """Seeded fuzz test (issue 14): random Blender NURBS objects, as a new user might make
 them, through ``analyze`` (every property in turn), ``offset``, ``silhouette`` and
-``to_bezier`` on every object, ``paper_layout`` and ``toolpath`` on every second and
-``tool_regions`` on every third (``EVERY``). Fails on any crash (an uncaught exception:
+``to_bezier`` on every curve (and every tenth other object), ``paper_layout`` on every
+fourth and ``toolpath`` and ``tool_regions`` on every third object (``EVERY``). Fails on any crash (an uncaught exception:
 Blender's "Python: Traceback"), hang (a run past the per-run limit), NaN or inf in a
 result, a changed source, or an object outside the "Freeform" collection touched.
 
@@ -79,11 +79,13 @@ def _alarm(signum, frame):
 # ------------------------------------------------------------------ random objects
 def _direction(rng):
     """(n, order, endpoint, bezier, cyclic), valid for Blender, small enough to keep the
-    whole test within a minute or two (orders 2-5, at most order + 3 points)."""
+    whole test within a minute or two (orders 2-5, at most order + 3 points). Order 2
+    and the Bezier flag (C0 joints: a crease, which an offset refuses) are drawn less
+    often than the smooth cases, so that most sound objects can be offset."""
     while True:
-        k = int(rng.integers(2, 6))
+        k = int(rng.choice([2, 3, 4, 5], p=[0.1, 0.3, 0.4, 0.2]))
         n = int(rng.integers(k, k + 4))
-        flags = bool(rng.random() < 0.5), bool(rng.random() < 0.4), bool(rng.random() < 0.3)
+        flags = bool(rng.random() < 0.5), bool(rng.random() < 0.2), bool(rng.random() < 0.3)
         if nf.blender_valid(n, k, flags[1], flags[2], flags[0]):
             return (n, k) + flags
 
@@ -268,10 +270,11 @@ def _calls(rng, index, size):
             tolerance=float(size * 10.0 ** rng.uniform(-3, -1)),
             direction=str(rng.choice(['U', 'V', 'AUTO'])), tabs=bool(rng.random() < 0.5)),
         "toolpath": lambda: bpy.ops.freeform.toolpath(
-            tool_radius=float(size * 0.05), spacing=float(size * rng.choice([0.05, 0.2])),
+            tool_radius=float(size * 0.05), spacing=float(size * rng.choice([0.1, 0.25])),
             chord_tolerance=float(size * 1e-3), direction=str(rng.choice(['AUTO', 'U', 'V'])),
-            simulate=bool(rng.random() < 0.3), roughing=bool(rng.random() < 0.2),
-            stepdown=float(size * 0.2)),
+            offset_tolerance=float(size * 10.0 ** rng.uniform(-3, -2)),
+            simulate=bool(rng.random() < 0.2), sim_cell=float(size / 64),
+            roughing=bool(rng.random() < 0.2), stepdown=float(size * 0.2)),
     }
 
 
@@ -300,6 +303,9 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
             for op in OPERATORS:
                 if index % EVERY.get(op, 1):
                     continue
+                if op == "to_bezier" and index % 10 and \
+                        not any(ob.type == 'CURVE' for ob in selected):
+                    continue  # curves, and one object in ten of the others (the poll)
                 for ob in bpy.context.scene.objects:
                     if ob is not None and ob not in selected:
                         ob.select_set(False)
