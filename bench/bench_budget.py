@@ -6,7 +6,7 @@ had before. Prints medians; not a test.
 
 Target (issue 14): "a 1 s limit stops within a small overrun".
 
-    .venv/bin/python bench/bench_budget.py [--repeat N] [--limit S]
+    .venv/bin/python bench/bench_budget.py [--repeat N] [--limit S] [--only NAME]
 """
 import argparse
 import time
@@ -78,11 +78,14 @@ def _time_to_stop(run, arg, limit):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--only", default="", help="cases whose name contains this")
     parser.add_argument("--limit", type=float, default=None,
                         help="deadline in s (default: a quarter of the unlimited run)")
     args = parser.parse_args()
     print(f"{'case':<46}{'full s':>8}{'limit s':>9}{'overrun ms':>12}{'unticked':>10}")
     for name, (make, run, module) in CASES.items():
+        if args.only not in name:
+            continue
         arg = make()
         start = time.perf_counter()
         run(arg)
