@@ -28,6 +28,7 @@ Shapes: pieces are homogeneous ``(N, k, D)`` (D = 2, or 3 with the weight last).
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein, split_half
 from .enclosure import EPS
 from .sequence import SequenceResult
@@ -185,6 +186,25 @@ def _separated(pa, pb):
     return sep
 
 
+PAIRS_PER_STEP = 1 << 15  # pairs per vectorised step between budget ticks
+
+
+def _in_steps(fn, *arrays):
+    """``fn(*arrays)`` on slices of PAIRS_PER_STEP rows with a budget tick before each
+    (every test here is row by row, so the result is the same), concatenated; ``fn``
+    returns an array or a tuple of arrays."""
+    n = len(arrays[0])
+    if n <= PAIRS_PER_STEP:
+        return fn(*arrays)
+    parts = []
+    for first in range(0, n, PAIRS_PER_STEP):
+        budget.tick("the curve intersection subdivision")
+        parts.append(fn(*(a[first:first + PAIRS_PER_STEP] for a in arrays)))
+    if isinstance(parts[0], tuple):
+        return tuple(np.concatenate(x) for x in zip(*parts))
+    return np.concatenate(parts)
+
+
 def _chord(p):
     d = p[:, -1] - p[:, 0]
     return np.hypot(d[:, 0], d[:, 1])
@@ -293,10 +313,11 @@ def _solve_pairs(A, B, ca, cb, ia, ib, sa, ta, sb, tb, tol, max_depth, touching=
     if touching is None:
         touching = np.zeros(len(ca), bool)
     for depth in range(max_depth + 1):
+        budget.tick("the curve intersection subdivision")
         if len(ca) == 0:
             break
-        pa, pb = _cart(ca), _cart(cb)
-        keep = ~_separated(pa, pb)
+        pa, pb = _in_steps(lambda a, b: (_cart(a), _cart(b)), ca, cb)
+        keep = ~_in_steps(_separated, pa, pb)
         if touching.any():
             # neighbours meeting only at their shared end: union monotone, nothing else
             h = np.concatenate([_hodograph(pa, rational), _hodograph(pb, rational)], axis=1)
@@ -307,8 +328,8 @@ def _solve_pairs(A, B, ca, cb, ia, ib, sa, ta, sb, tb, tol, max_depth, touching=
         unique, touching, pa, pb = unique[sel], touching[sel], pa[sel], pb[sel]
         if len(ca) == 0:
             break
-        cone_a = _cone(_hodograph(pa, rational))
-        cone_b = _cone(_hodograph(pb, rational))
+        cone_a = _in_steps(lambda p: _cone(_hodograph(p, rational)), pa)
+        cone_b = _in_steps(lambda p: _cone(_hodograph(p, rational)), pb)
         unique |= _cones_disjoint(cone_a, cone_b) & ~touching
         flat = _flat(pa) & _flat(pb)
         tiny = depth >= max_depth - 1
@@ -415,6 +436,14 @@ def _points(C, t):
     return C.derivs(piece, C.local(piece, t), 0)[0]
 
 
+def _check_pairs(pairs, pieces, what):
+    """Refuse an all-pairs start too large for the work budget: each pair holds both
+    pieces' coefficients (order x dim) and about 16 numbers of bookkeeping."""
+    per_pair = 8.0 * (2 * int(np.prod(pieces.shape[1:])) + 16)
+    budget.check(per_pair * pairs, f"{what} of {pairs:,} piece pairs",
+                 "raise the tolerance (fewer pieces) or the work budget")
+
+
 def intersect(curve_a, curve_b, tol=1e-9, max_depth=MAX_DEPTH):
     """All parameter pairs (s, t) with curve_a(s) = curve_b(t), for planar curves
     (rational allowed, positive weights); see the module docstring and
@@ -425,6 +454,7 @@ def intersect(curve_a, curve_b, tol=1e-9, max_depth=MAX_DEPTH):
     _check_planar(curve_b, "curve_b")
     A, B = _Curve(curve_a), _Curve(curve_b)
     na, nb = len(A.pieces), len(B.pieces)
+    _check_pairs(na * nb, A.pieces, "an intersection test")
     i, j = np.meshgrid(np.arange(na), np.arange(nb), indexing="ij")
     i, j = i.ravel(), j.ravel()
     zeros, ones = np.zeros(i.size), np.ones(i.size)
@@ -442,6 +472,7 @@ def _monotone_pieces(C, max_depth=30):
     s0, s1 = np.zeros(len(c)), np.ones(len(c))
     done = []
     for depth in range(max_depth + 1):
+        budget.tick("cutting a curve into monotone pieces")
         ok = _cone(_hodograph(_cart(c), C.rational))[0] | (depth == max_depth)
         done.append((c[ok], piece[ok], s0[ok], s1[ok]))
         if ok.all():
@@ -465,6 +496,7 @@ def self_intersections(curve, tol=1e-9, max_depth=MAX_DEPTH):
     C = _Curve(curve)
     c, piece, s0, s1 = _monotone_pieces(C)
     n = len(c)
+    _check_pairs(n * (n - 1) // 2, c, "a self-intersection test")
     i, j = np.triu_indices(n, 1)
     # neighbours along the curve share an end; so do the ends of a closed curve
     (lo, hi), = curve.domain

@@ -21,6 +21,7 @@ most ``tol * perimeter * max ||S_u x S_v||`` (max from a 33 x 33 sample).
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein
 from .enclosure import check_scalar
 from .sequence import SequenceResult
@@ -104,7 +105,8 @@ def sign_regions(surface, level=0.0, tol=1e-5, geometry=None, order=8):
     holes = [h for h in holes if not np.isclose(-_area(h), total, rtol=1e-12, atol=0)
              or not _touches_all_sides(h, (u0, u1, v0, v1))]
     faces = [[r, []] for r in outer]
-    for h in holes:
+    for h in holes:  # (each hole's containment test walks every outer ring)
+        budget.tick("sorting the sign regions' holes")
         # a point on the hole's boundary that is no shared vertex: its longest edge's middle
         e = int(np.argmax(np.hypot(*np.diff(h, axis=0).T)))
         owner = _smallest_container(outer, 0.5 * (h[e] + h[e + 1]), exclude_area=-_area(h))
@@ -115,11 +117,13 @@ def sign_regions(surface, level=0.0, tol=1e-5, geometry=None, order=8):
     flat_holes = [p for p in flat_polys if _area(p) < 0]
     regions = []
     for ring, hs in faces:
+        budget.tick("classifying the sign regions")
         point = _inside_point(ring, hs)
         value = float(surface(np.array([point[0]]), np.array([point[1]]))[0, 0])
         sign = 1 if value > level else -1
         regions.append(Region(sign, ring, hs, point, _area(ring) + sum(_area(h) for h in hs)))
     for p in flat_outer:
+        budget.tick("cutting flat patches out of the sign regions")
         inner = [h for h in flat_holes if _contains(p, h[0])]
         reg = Region(0, p, inner, _inside_point(p, inner), _area(p) + sum(_area(h) for h in inner))
         # cut it out of the (below) region around it
@@ -213,6 +217,7 @@ def _faces(polylines, box):
     for h0 in range(len(org)):
         if seen[h0]:
             continue
+        budget.tick("walking the faces of the contours")
         ring = []
         h = h0
         while not seen[h]:
@@ -321,6 +326,12 @@ class _Jacobian:
             pieces = np.concatenate([pieces, np.ones(pieces.shape[:-1] + (1,))], axis=-1)
         self.pieces = pieces  # (S0, S1, k0, k1, 4)
         self.bu, self.bv = np.asarray(bu, float), np.asarray(bv, float)
+        # the hodograph pieces once, not per quadrature node (the same numbers)
+        k0, k1 = pieces.shape[2:4]
+        self.du = (k0 - 1) * np.diff(pieces, axis=2) if k0 > 1 else \
+            np.zeros_like(pieces[:, :, :1])
+        self.dv = (k1 - 1) * np.diff(pieces, axis=3) if k1 > 1 else \
+            np.zeros_like(pieces[:, :, :, :1])
 
     def __call__(self, u, v):
         bu, bv = self.bu, self.bv
@@ -331,8 +342,7 @@ class _Jacobian:
         c = self.pieces[i, j]  # (n, k0, k1, 4)
         k0, k1 = c.shape[1:3]
         Bs, Bt = bernstein(k0, s), bernstein(k1, t)
-        cu = (k0 - 1) * np.diff(c, axis=1) if k0 > 1 else np.zeros_like(c[:, :1])
-        cv = (k1 - 1) * np.diff(c, axis=2) if k1 > 1 else np.zeros_like(c[:, :, :1])
+        cu, cv = self.du[i, j], self.dv[i, j]
         Ds, Dt = bernstein(max(k0 - 1, 1), s), bernstein(max(k1 - 1, 1), t)
         h = np.einsum("ni,nijd,nj->nd", Bs, c, Bt)
         hu = np.einsum("ni,nijd,nj->nd", Ds, cu, Bt) / wu[:, None]
@@ -366,6 +376,9 @@ def _split_at_knots(p, q, bu, bv):
     return p[e] + t0[:, None] * d[e], p[e] + t1[:, None] * d[e]
 
 
+_NODES_PER_STEP = 1 << 15  # quadrature nodes per Jacobian call (~16 MiB of gathered pieces)
+
+
 def _green(ring, jac, order_o, order_i):
     """Integral of jac over the polygon ring (signed by orientation), Green's theorem:
     the sum over edges of the integral of F dv, F(u, v) = integral of jac from u_ref to
@@ -392,13 +405,22 @@ def _green(ring, jac, order_o, order_i):
     u_ref = float(ring[:, 0].min())
     cuts = jac.bu[(jac.bu > u_ref) & (jac.bu < un.max())]
     edges = np.concatenate([[u_ref], cuts])
+    budget.check(3 * 8.0 * un.size * edges.size,
+                 f"an area quadrature over {un.size:,} nodes and {edges.size:,} knot intervals",
+                 "raise the contour tolerance or the work budget")
     a = np.minimum(edges[None, :], un[:, None])                       # (M, K)
     b = np.minimum(np.r_[edges[1:], np.inf][None, :], un[:, None])    # (M, K)
     m, k = np.nonzero(b > a)  # the knot intervals each inner integral really spans
     width = (b - a)[m, k]
     xi, wi = _gauss(order_i)
     s = a[m, k, None] + xi * width[:, None]                           # (V, ni)
-    g = jac(s.ravel(), np.repeat(vn[m], order_i)).reshape(s.shape)
+    su, sv = s.ravel(), np.repeat(vn[m], order_i)
+    g = np.empty(su.size)
+    for first in range(0, su.size, _NODES_PER_STEP):  # bounded memory, a tick per step
+        budget.tick("integrating the sign regions' surface areas")
+        part = slice(first, first + _NODES_PER_STEP)
+        g[part] = jac(su[part], sv[part])
+    g = g.reshape(s.shape)
     F = np.bincount(m, weights=(g @ wi) * width, minlength=len(un))
     return float(np.einsum("en,n,e->", F.reshape(nodes.shape[:2]), wo, dv))
 
@@ -412,6 +434,7 @@ def _surface_areas(regions, geometry, tol, order):
     gu, gv = np.meshgrid(np.linspace(u0, u1, 33), np.linspace(v0, v1, 33), indexing="ij")
     gmax = float(jac(gu.ravel(), gv.ravel()).max())
     for r in regions:
+        budget.tick("integrating the sign regions' surface areas")
         rings = [r.outer] + list(r.holes)
         hi_val = sum(_green(x, jac, outer, order) for x in rings)
         lo_val = sum(_green(x, jac, outer_lo, lo) for x in rings)

@@ -233,5 +233,6 @@ def test_tool_regions_invoke_reads_the_scene_settings(freeform):
                                properties=SimpleNamespace(is_property_set=lambda name: False),
                                execute=lambda context: {'FINISHED'})
     cls = tool_regions.FREEFORM_OT_tool_regions
-    assert cls.invoke(stand_in, bpy.context, None) == {'FINISHED'}
+    stand_in.defaults = lambda context: cls.defaults(stand_in, context)
+    assert cls.invoke(stand_in, bpy.context, None) == {'FINISHED'}  # background: at once
     assert stand_in.radii == "1 0.5" and stand_in.resolution == 7
