@@ -11,12 +11,12 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper
 
-from ..core.toolpath import DIALECTS, write_gcode
+from ..core.toolpath import DIALECTS, ORIGINS, write_gcode
 from . import cli, results
 from . import toolpath_write as tw
 from .demo_toolpath import teapot_toolpath, wavy_toolpath
-from .toolpath_plan import (Options, ToolpathError, export_gcode, plan_toolpath, replan,
-                            rough_path, unit_scale)
+from .toolpath_plan import (Options, ToolpathError, export_gcode, plan_stock, plan_toolpath,
+                            program_message, replan, rough_path, unit_scale)
 
 DIRECTIONS = (('AUTO', "Auto", "The direction with the shorter path"),
               ('U', "U", "Passes run along u (each at a fixed v)"),
@@ -29,6 +29,10 @@ CURVES = (('NURBS', "NURBS", "Exact tool-tip curves (the offset's isocurves)"),
 DIALECT_ITEMS = tuple((d.upper(), d.capitalize() if d != "linuxcnc" else "LinuxCNC",
                        f"{d} dialect") for d in DIALECTS)
 UNIT_ITEMS = (('MM', "mm", "Millimetres (G21)"), ('INCH', "inch", "Inches (G20)"))
+ORIGIN_ITEMS = (('WORLD', "World Origin", "X Y Z map straight back onto the scene"),
+                ('STOCK_CORNER', "Stock Top Corner", "Min x, min y, max z of the stock"),
+                ('STOCK_CENTER', "Stock Top Centre", "The centre of the stock's top"))
+assert [i[0].lower().replace("_", "-") for i in ORIGIN_ITEMS] == list(ORIGINS)
 
 
 # ------------------------------------------------------------------ operators
@@ -164,6 +168,10 @@ class FREEFORM_OT_export_gcode(bpy.types.Operator, ExportHelper):
     chord_tolerance: bpy.props.FloatProperty(
         name="Chord Tolerance", default=1e-4, min=0.0, precision=6, subtype='DISTANCE',
         unit='LENGTH', description="Largest distance of the cut lines from the curves")
+    arcs: bpy.props.BoolProperty(
+        name="Arcs (G2/G3)", default=False,
+        description="Fit G2/G3 arcs within the chord tolerance of the lines (fewer blocks)")
+    origin: bpy.props.EnumProperty(name="Work Origin", items=ORIGIN_ITEMS, default='WORLD')
 
     @classmethod
     def poll(cls, context):
@@ -173,11 +181,13 @@ class FREEFORM_OT_export_gcode(bpy.types.Operator, ExportHelper):
         result = toolpath_result(context)
         try:
             plan = replan(context, result, self.chord_tolerance)
-            path = export_gcode(self.filepath, plan, context.scene, self.dialect, self.units)
+            path, programs = export_gcode(self.filepath, plan, context.scene, self.dialect,
+                                          self.units, arcs=self.arcs,
+                                          origin=self.origin.lower().replace("_", "-"))
         except ToolpathError as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
-        self.report({'INFO'}, f"wrote {path}: {plan.message()}")
+        self.report({'INFO'}, f"wrote {path}: {plan.message()}; {program_message(programs)}")
         return {'FINISHED'}
 
 
@@ -205,6 +215,11 @@ def _arguments(parser):
     parser.add_argument("--dialect", type=str.lower, choices=list(DIALECTS),
                         default="linuxcnc")
     parser.add_argument("--units", type=str.lower, choices=["mm", "inch"], default="mm")
+    parser.add_argument("--arcs", action="store_true",
+                        help="fit G2/G3 arcs within the chord tolerance (fewer blocks)")
+    parser.add_argument("--origin", type=str.lower, choices=list(ORIGINS), default="world",
+                        help="work origin: the world origin, or the stock's top corner "
+                             "(min x, min y, max z) or top centre")
     parser.add_argument("--objects", nargs="+", metavar="NAME",
                         help="surface objects (default: every NURBS surface not a result)")
     parser.add_argument("--files", nargs="+", metavar="PATH",
@@ -277,21 +292,23 @@ def _command(args):
             print(f"freeform: {plan.rough_message()}", flush=True)
         stem = Path(path).stem if path is not None else (
             Path(bpy.data.filepath).stem if bpy.data.filepath else "toolpath")
-        planned.append((stem, plan, unit_scale(scene)))
+        stock = plan_stock(plan) if args.origin != "world" else None
+        planned.append((stem, plan, unit_scale(scene), stock))
         if args.blend and len(files) == 1:
             tw.write_toolpath(plan)
             bpy.ops.wm.save_as_mainfile(filepath=args.blend)
             print(f"freeform: wrote {args.blend}")
     if args.out:
-        targets = [_program_path(args.out, stem, len(files) > 1) for stem, _, _ in planned]
-        for target, (_, plan, scale) in zip(targets, planned):
+        targets = [_program_path(args.out, stem, len(files) > 1) for stem, *_ in planned]
+        for target, (_, plan, scale, stock) in zip(targets, planned):
             programs = [(target, plan.toolpath)]
             if plan.roughing is not None:
                 programs.append((rough_path(target), plan.roughing))
             for path, toolpath in programs:
                 try:
                     write_gcode(str(path), toolpath, dialect=args.dialect,
-                                units=args.units, unit_scale=scale)
+                                units=args.units, unit_scale=scale, arcs=args.arcs,
+                                origin=args.origin, stock=stock)
                 except OSError as error:
                     raise cli.CommandError(f"cannot write {str(path)!r}: "
                                            f"{error.strerror or error}") from None

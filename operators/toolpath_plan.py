@@ -11,7 +11,7 @@ the disk as they were; the sources are only read.
 
 G-code coordinates are the tool tip, turned from scene units into mm or inch through the
 scene's unit scale (``unit_settings.scale_length``: 1 unit = 1 m by default), with the
-world origin as work zero.
+world origin as work zero unless a stock preset is asked for (``plan_stock``).
 """
 import json
 from dataclasses import asdict, dataclass
@@ -21,8 +21,8 @@ import bpy
 import numpy as np
 
 from ..core.offset import OffsetError
-from ..core.toolpath import (finishing_passes, order_passes, rough_passes, simulate,
-                             smooth_pieces, write_gcode)
+from ..core.toolpath import (finishing_passes, gcode, order_passes, rough_passes,
+                             save_program, simulate, smooth_pieces, stock_box)
 from . import convert
 from . import toolpath_write as tw
 from .progress import Progress
@@ -180,23 +180,46 @@ def rough_path(target):
     return target.with_name(f"{target.stem}_rough{target.suffix or '.ngc'}")
 
 
-def export_gcode(path, plan, scene, dialect="linuxcnc", units="mm"):
+def plan_stock(plan):
+    """The stock box (lo, hi) of a plan: the roughing's, else the model's bounding box
+    grown by the tool radius (the work-origin presets of the G-code refer to it)."""
+    if plan.roughing is not None:
+        return plan.roughing.stock
+    surfaces = [p for _, splines in read_model(plan.objects) for s in splines
+                for p in smooth_pieces(s)[0]]
+    return stock_box(surfaces, plan.info["radius"])
+
+
+def export_gcode(path, plan, scene, dialect="linuxcnc", units="mm", arcs=False,
+                 origin="world"):
     """Write the plan's program to ``path``, and its roughing (when planned) to
-    ``rough_path(path)``; atomic: no partial file on error. Returns the paths."""
+    ``rough_path(path)``, both with the same work ``origin`` (a preset of
+    ``core.toolpath.ORIGINS``) and G2/G3 ``arcs`` on or off; atomic: no partial file on
+    error. Returns (the paths as text, the programs)."""
     programs = [(path, plan.toolpath)]
     if plan.roughing is not None:
         programs.append((rough_path(path), plan.roughing))
-    written = []
+    written, texts = [], []
+    stock = plan_stock(plan) if origin != "world" else None
     for target, toolpath in programs:
         try:
-            written.append(write_gcode(str(target), toolpath, dialect=dialect.lower(),
-                                       units=units.lower(), unit_scale=unit_scale(scene)))
+            text = gcode(toolpath, dialect=dialect.lower(), units=units.lower(),
+                         unit_scale=unit_scale(scene), arcs=arcs, origin=origin,
+                         stock=stock)
+            written.append(save_program(str(target), text))
+            texts.append(text)
         except ValueError as error:
             raise ToolpathError(str(error)) from None
         except OSError as error:
             raise ToolpathError(f"cannot write {str(target)!r}: "
                                 f"{error.strerror or error}") from None
-    return written[0] if len(written) == 1 else ", ".join(map(str, written))
+    return (written[0] if len(written) == 1 else ", ".join(map(str, written))), texts
+
+
+def program_message(texts):
+    """Block counts of written programs for the info line."""
+    return "; ".join(f"{t.blocks} blocks ({t.arcs} arcs, {t.lines} lines), origin "
+                     f"{t.origin_name}" for t in texts)
 
 
 def replan(context, result, chord_tol=None):

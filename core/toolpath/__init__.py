@@ -6,15 +6,17 @@
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
 - ``flatten``: curves to polylines within a chord tolerance (hull-proven);
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
-- ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc);
+- ``arcs``: polylines as G1 lines and G2/G3 arcs within a proven tolerance;
+- ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc), work-origin presets;
 - ``roughing``: layered pocketing with a flat end mill above an allowance (5.2.3);
 - ``simulation``: height-map cut of the stock, remaining scallop and gouges.
 
 Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysis``
 (the curvature bound of the scallop spacing); roughing uses ``core.planar``.
 """
+from .arcs import Blocks, fit_blocks
 from .finishing import Pass, finishing_passes, smooth_pieces, tip_curve, tool_side
-from .program import DIALECTS, gcode, write_gcode
+from .program import DIALECTS, ORIGINS, Program, gcode, save_program, work_origin, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
 from .roughing import Roughing, rough_passes, stock_box, triangulate_model
@@ -23,7 +25,8 @@ from .simulation import Simulation, simulate
 
 __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
            "Pass", "finishing_passes", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
-           "write_gcode",
+           "write_gcode", "ORIGINS", "Program", "save_program", "work_origin", "fit_blocks",
+           "Blocks",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
            "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate", "Roughing",
            "rough_passes", "stock_box", "triangulate_model"]

@@ -28,13 +28,15 @@ block is within ``tol`` of the run *both ways* (Hausdorff), proven in closed for
     ζ = max(|e_a|, |e_b|) + |dz/dθ| Θ with e the vertices' z offsets from the helix.
 
 An arc sweeps at most a half turn (its centre well conditioned by its ends; a nearly
-full turn would start almost where it ends). The G-code dialects all take G2/G3 in the
+full turn would start almost where it ends) and at least ``MIN_SWEEP``. The G-code dialects all take G2/G3 in the
 G17 plane with the centre as I J relative to the start (see ``program``).
 """
 import numpy as np
 
 MAX_SWEEP = np.pi          # radians per arc (a half turn)
 MAX_STEP = 0.5 * np.pi     # radians per polyline segment about the centre
+MIN_SWEEP = 0.01           # radians: flatter arcs stay lines (a nearly straight arc's
+                           # printed centre would leave its sense to the rounding)
 MIN_RUN = 2                # segments an arc must replace (one segment stays a line)
 
 
@@ -145,7 +147,7 @@ def arc_fit(points):
         return None
     phi = np.r_[0.0, np.cumsum(step)]
     sweep = phi[-1]
-    if not 0.0 < sweep <= MAX_SWEEP * (1.0 + 1e-9):  # a half turn, up to rounding
+    if not MIN_SWEEP <= sweep <= MAX_SWEEP * (1.0 + 1e-9):  # a half turn, up to rounding
         return None
     pa, pb = xy[:-1], xy[1:]
     radius = np.linalg.norm(rel, axis=1)

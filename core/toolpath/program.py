@@ -116,6 +116,11 @@ class _Writer:
         self.mode = self.feed = None
         self.counts = {"G0": 0, "G1": 0, "G2": 0, "G3": 0}
 
+    def text(self, value):
+        """A coordinate word's number at the printed precision (no '-0.0000')."""
+        text = self.fmt.format(value)
+        return self.fmt.format(0.0) if float(text) == 0.0 else text
+
     def program(self, points):
         return (np.asarray(points, float).reshape(-1, 3) - self.shift) * self.scale
 
@@ -133,7 +138,7 @@ class _Writer:
 
     def straight(self, mode, points, feed=None):
         for p in self.program(points):
-            text = [self.fmt.format(v) for v in p]
+            text = [self.text(v) for v in p]
             words = [f"{axis}{t}" for axis, t, old in zip("XYZ", text, self.last) if t != old]
             if words:
                 self._line(mode, words, feed)
@@ -145,7 +150,7 @@ class _Writer:
         *printed* ends, so the radii from start and end differ only by the rounding of
         I J; an arc whose printed ends coincide in XY is written as a line."""
         p = self.program(end)[0]
-        text = [self.fmt.format(v) for v in p]
+        text = [self.text(v) for v in p]
         start = np.array([float(v) for v in self.last[:2]])
         stop = np.array([float(v) for v in text[:2]])
         chord = stop - start
@@ -156,7 +161,7 @@ class _Writer:
         mid = 0.5 * (start + stop)
         normal = np.array([-chord[1], chord[0]]) / np.hypot(*chord)
         c = mid + float((c - mid) @ normal) * normal
-        offset = [self.fmt.format(v) for v in c - start]
+        offset = [self.text(v) for v in c - start]
         words = [f"X{text[0]}", f"Y{text[1]}"]
         if text[2] != self.last[2]:
             words.append(f"Z{text[2]}")

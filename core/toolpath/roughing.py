@@ -19,8 +19,34 @@ holds for the closed teapot (its underside is in the shadow of its top).
 Each layer's tool-centre region is the stock's plan rectangle minus that dilated shadow
 (``core.planar``, manifold3d cross sections); it is pocketed by inward offsets at the
 stepover s ≤ R: every point of the region is within s of a loop (the loops are the level
-sets of the distance to its boundary), so the disc of the tool sweeps all of it. Loops
-are cut at the feed, joined by retract / rapid / plunge.
+sets of the distance to its boundary), so the disc of the tool sweeps all of it.
+
+Links (5.2.3: the tool stays down where it may). From the end of one loop to the start
+of the next (rotated to start at its vertex nearest that end), in order of preference:
+
+1. *at depth*: a straight feed move whose tool centre stays inside the band of the
+   region already swept on this layer: before a loop of level j ≥ 1 every loop of the
+   levels below j was cut, and they swept {x in the region: d(x, boundary) ≤ (j − 1) s
+   + R} (consecutive levels are s ≤ R apart); the band is computed as the region minus
+   its inward offset by that depth (manifold3d inscribes the offset's round joins, so
+   the subtracted set is larger than the exact one and the band smaller). The centre
+   stays in the region, so the allowance proof above holds, and the tool only passes
+   through stock it has already cleared at this depth, but for at most its radius;
+2. *over the layer above* (or the stock top for the first layer): up at feed to the
+   previous layer's depth z', straight across with the centre inside that layer's region,
+   down again by a ramp. The region above contains this one (the shadow grows
+   downwards) and the layer above cleared every point within R of its region (each
+   point of it is within s ≤ R of a loop, and points outside it are within R of its
+   boundary loop), so the tool moves in air over a cleared floor and keeps the
+   allowance;
+3. otherwise retract to the safe height, rapid, and plunge at the plunge feed down to z'
+   (in air, by 2.'s argument).
+
+Entries: from z' the tool ramps down along the loop itself at ``RAMP_ANGLE`` (several
+turns of a small loop make a helical entry), its plan path the loop's, inside this
+layer's region and so inside every region above; the loop is then cut whole at depth
+from where the ramp ends (re-cutting the ramp's floor). A loop shorter than π R (nearly
+a point) takes a straight plunge at the plunge feed instead.
 """
 import numpy as np
 
@@ -29,6 +55,7 @@ from ..algebra import derivative
 from .links import Move, Toolpath
 
 SEGMENTS = 64  # round-join segments per circle in the planar offsets
+RAMP_ANGLE = np.radians(3.0)  # entry ramps: a gentle 3 degrees (end mills' usual 2-5)
 
 
 class Roughing(Toolpath):
@@ -44,6 +71,23 @@ class Roughing(Toolpath):
         self.allowance = info["allowance"]
         self.tessellation_bound = info["tessellation_bound"]
         self.radius = info["radius"]
+
+    @property
+    def cutting_length(self):
+        return self.length("cut", "link", "ramp")
+
+    @property
+    def time(self):
+        """Estimated seconds: cuts and links at the feed, ramps and plunges at the plunge
+        feed, retracts and rapids at the rapid rate."""
+        return 60.0 * (self.length("cut", "link") / self.feed
+                       + self.length("plunge", "ramp") / self.plunge_feed
+                       + self.length("retract", "rapid") / self.rapid)
+
+    @property
+    def links(self):
+        """Counts of the loop-to-loop links: {'depth', 'above', 'retract'}."""
+        return dict(self.info["links"])
 
 
 def _second_derivative_bounds(surface):
@@ -136,8 +180,8 @@ def rough_passes(surfaces, radius, stepdown, allowance, stepover=None, stock=Non
     order = np.argsort(-top_of_tris)
     rect = planar.rectangle(lo[0], lo[1], hi[0], hi[1])
     shadow, taken = planar.empty(), 0
-    all_loops = []
-    for z in layers:
+    all_loops, levels, regions = [], [], []
+    for z in np.r_[hi[2], layers]:  # the stock top's region first (the links over it)
         # the shadow only grows downwards: add the triangles newly above z - a - ε
         count = int(np.searchsorted(-top_of_tris[order], -(z - allowance - eps), side="right"))
         if count > taken:
@@ -146,14 +190,20 @@ def rough_passes(surfaces, radius, stepdown, allowance, stepover=None, stock=Non
         keep, _ = planar.covering_offset(shadow, r + allowance + eps + chord, SEGMENTS) \
             if not shadow.is_empty() else (shadow, 0.0)
         region = planar.difference(rect, keep)
+        regions.append(region)
+        if z == hi[2] and len(regions) == 1:
+            continue
         # each level straight from the region (offsetting the previous level instead
         # multiplies the round joins' vertices level after level)
-        loops, level, j = [], region, 0
+        loops, level_of, level, j = [], [], region, 0
         while not level.is_empty():
-            loops += planar.polygons(level)
+            found = planar.polygons(level)
+            loops += found
+            level_of += [j] * len(found)
             j += 1
             level = planar.offset(region, -j * s, "round", SEGMENTS)
         all_loops.append(loops)
+        levels.append(level_of)
     safe = hi[2] + r if safe_height is None else float(safe_height)
     if safe < hi[2]:
         raise ValueError(f"safe height {safe:g} is below the stock top {hi[2]:g}")
@@ -162,25 +212,138 @@ def rough_passes(surfaces, radius, stepdown, allowance, stepover=None, stock=Non
     rapid = 10.0 * feed if rapid is None else float(rapid)
     if min(feed, plunge_feed, rapid) <= 0:
         raise ValueError("feeds must be positive")
-    moves, here = [], None
-    for z, loops in zip(layers, all_loops):
-        for loop in loops:
+    moves, here, counts = [], None, {"depth": 0, "above": 0, "retract": 0}
+    tops = np.r_[hi[2], layers[:-1]]  # the floor above each layer (the stock top first)
+    for k, (z, loops) in enumerate(zip(layers, all_loops)):
+        above = _Boundary(regions[k])  # the region of the layer above (or of the top)
+        bands = {}
+        for loop, level in zip(loops, levels[k]):
             # manifold3d keeps sections on Clipper2's fixed-point grid (~1e-9 off the
             # rectangle); clamp so the program stays inside the stock exactly
             loop = np.clip(loop, lo[:2], hi[:2])
-            path = np.column_stack([np.vstack([loop, loop[:1]]), np.full(len(loop) + 1, z)])
-            top = np.array([path[0, 0], path[0, 1], safe])
+            if here is not None:
+                loop = np.roll(loop, -int(np.argmin(((loop - here[:2]) ** 2).sum(1))), axis=0)
+            start = np.array([loop[0, 0], loop[0, 1], z])
+            top = np.array([loop[0, 0], loop[0, 1], tops[k]])
+            if here is not None and here[2] == z and level >= 1:
+                if level not in bands:
+                    depth = (level - 1) * s + r
+                    bands[level] = _Boundary(planar.difference(
+                        regions[k + 1], planar.offset(regions[k + 1], -depth, "round",
+                                                      SEGMENTS)))
+                if bands[level].contains_segment(here[:2], start[:2]):
+                    moves.append(Move("link", [here, start]))
+                    counts["depth"] += 1
+                    moves.append(Move("cut", _closed(loop, z)))
+                    here = moves[-1].points[-1]
+                    continue
             if here is None:
-                moves.append(Move("rapid", [top, top]))
+                lifted = np.array([top[0], top[1], safe])
+                moves += [Move("rapid", [lifted, lifted]), Move("plunge", [lifted, top])]
+            elif above.contains_segment(here[:2], top[:2]):
+                up = np.array([here[0], here[1], tops[k]])
+                moves.append(Move("link", [here, up, top]))
+                counts["above"] += 1
             else:
                 lifted = np.array([here[0], here[1], safe])
-                moves += [Move("retract", [here, lifted]), Move("rapid", [lifted, top])]
-            moves += [Move("plunge", [top, path[0]]), Move("cut", path)]
-            here = path[-1]
+                over = np.array([top[0], top[1], safe])
+                moves += [Move("retract", [here, lifted]), Move("rapid", [lifted, over]),
+                          Move("plunge", [over, top])]
+                counts["retract"] += 1
+            entry = _ramp(loop, tops[k], z, r)
+            if entry is None:  # nearly a point: straight down at the plunge feed
+                moves += [Move("plunge", [top, start]), Move("cut", _closed(loop, z))]
+            else:
+                ramp, cut = entry
+                moves += [Move("ramp", ramp), Move("cut", cut)]
+            here = moves[-1].points[-1]
     if here is not None:
         moves.append(Move("retract", [here, np.array([here[0], here[1], safe])]))
     info = {"radius": r, "up": np.array([0.0, 0.0, 1.0]), "chord_tol": chord,
             "allowance": allowance, "tessellation_bound": eps, "stepover": s,
-            "stepdown": stepdown}
+            "stepdown": stepdown, "links": counts, "ramp_angle": RAMP_ANGLE}
     return Roughing(moves, safe, feed, plunge_feed, rapid, info, layers, all_loops,
                     (lo, hi))
+
+
+def _closed(loop, z):
+    """The loop (k, 2) as a closed path (k + 1, 3) at height z."""
+    return np.column_stack([np.vstack([loop, loop[:1]]), np.full(len(loop) + 1, z)])
+
+
+def _ramp(loop, z_top, z, radius, angle=RAMP_ANGLE):
+    """Entry down the loop from ``z_top`` to ``z`` at ``angle`` (as many turns as it
+    takes: a helical entry on a small loop), then the whole loop at ``z`` from where the
+    ramp ended: (ramp (m, 3), cut (k, 3)); None when the loop is shorter than π R."""
+    closed = np.vstack([loop, loop[:1]])
+    seg = np.linalg.norm(np.diff(closed, axis=0), axis=1)
+    perimeter = float(seg.sum())
+    if perimeter < np.pi * radius:
+        return None
+    need = (z_top - z) / np.tan(angle)
+    turns = int(np.ceil(need / perimeter - 1e-12)) if need > 0 else 0
+    if turns == 0:
+        return None
+    path = np.vstack([loop] * turns + [loop[:1]])
+    cum = np.r_[0.0, np.cumsum(np.tile(seg, turns))]
+    stop = int(np.searchsorted(cum, need, side="left"))  # cum[stop - 1] < need <= cum[stop]
+    t = (need - cum[stop - 1]) / (cum[stop] - cum[stop - 1])
+    end = path[stop - 1] + t * (path[stop] - path[stop - 1])
+    xy = np.vstack([path[:stop], end])
+    length = np.r_[cum[:stop], need]
+    ramp = np.column_stack([xy, z_top - (z_top - z) * length / need])
+    # the loop at depth from the ramp's end round to it again
+    i = (stop - 1) % len(loop)  # the ramp ended on the segment loop[i] -> loop[i + 1]
+    ring = np.roll(loop, -(i + 1), axis=0)
+    cut_xy = np.vstack([end, ring, end])
+    if np.array_equal(cut_xy[1], end):  # the ramp ended on a vertex
+        cut_xy = cut_xy[1:]
+    return ramp, np.column_stack([cut_xy, np.full(len(cut_xy), z)])
+
+
+class _Boundary:
+    """The boundary edges of a planar section, for an exact segment-inside test."""
+
+    def __init__(self, section):
+        loops = planar.polygons(section)
+        if loops:
+            self.a = np.concatenate(loops)
+            self.b = np.concatenate([np.roll(l, -1, axis=0) for l in loops])
+        else:
+            self.a = self.b = np.zeros((0, 2))
+
+    def contains_segment(self, p, q, eps=1e-9):
+        """True when the segment p→q lies in the section: its interior (from eps to
+        1 − eps of its length) meets no boundary edge (a collinear touch counts as a
+        meeting), and its midpoint is inside (even-odd crossings of a ray)."""
+        if not len(self.a):
+            return False
+        p, q = np.asarray(p, float), np.asarray(q, float)
+        d = q - p
+        if not d.any():
+            return False  # no move in plan: the caller lifts or links otherwise
+        e = self.b - self.a
+        w = self.a - p
+        den = d[0] * e[:, 1] - d[1] * e[:, 0]
+        t_num = w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]
+        u_num = w[:, 0] * d[1] - w[:, 1] * d[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t, u = t_num / den, u_num / den
+        parallel = np.abs(den) <= 1e-15 * (np.abs(d).sum() * np.abs(e).sum(1) + 1e-300)
+        crossing = ~parallel & (t > eps) & (t < 1 - eps) & (u >= 0) & (u <= 1)
+        if crossing.any():
+            return False
+        # collinear edges overlapping the segment's interior
+        collinear = parallel & (np.abs(t_num) <= 1e-12 * (np.abs(e).sum(1) * (np.abs(w).sum(1) + 1)))
+        if collinear.any():
+            L2 = float(d @ d) or 1e-300
+            s0 = (w[collinear] @ d) / L2
+            s1 = ((self.b[collinear] - p) @ d) / L2
+            if np.any((np.maximum(s0, s1) > eps) & (np.minimum(s0, s1) < 1 - eps)):
+                return False
+        m = p + 0.5 * d
+        a, b = self.a, self.b
+        straddle = (a[:, 1] > m[1]) != (b[:, 1] > m[1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = a[:, 0] + (m[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+        return bool(np.count_nonzero(straddle & (x > m[0])) % 2)

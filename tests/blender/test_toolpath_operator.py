@@ -241,3 +241,43 @@ def test_roughing_through_the_operator_and_the_cli(freeform, tmp_path):
                      "--objects", "Rough", "--roughing", "--stepdown", "-1",
                      "--out", str(tmp_path / "bad.ngc")]) == cli.EXIT_FAILED
     assert not (tmp_path / "bad.ngc").exists() and not (tmp_path / "bad_rough.ngc").exists()
+
+
+def test_export_gcode_with_arcs_and_a_stock_origin(freeform, tmp_path):
+    """Arcs on and the stock's top corner as work zero: fewer blocks, the header names
+    the origin, every block ends on a vertex of the line-only world-origin program once
+    shifted back by the corner (the model's box grown by the tool radius), and the CLI
+    takes the same options."""
+    from freeform.operators import cli
+    from tests.helpers.gcode_reader import read_motions
+
+    src = surface_object("Arcs", [_wavy_spec()])
+    select_only(src)
+    assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.08, simulate=False) \
+        == {'FINISHED'}
+    (passes,) = _results("Arcs", "toolpath")
+    select_only(passes)
+    lines, arcs = tmp_path / "lines.ngc", tmp_path / "arcs.ngc"
+    assert bpy.ops.freeform.export_gcode(filepath=str(lines), chord_tolerance=2e-4) \
+        == {'FINISHED'}
+    assert bpy.ops.freeform.export_gcode(filepath=str(arcs), chord_tolerance=2e-4, arcs=True,
+                                         origin='STOCK_CORNER') == {'FINISHED'}
+    text = arcs.read_text()
+    assert "(work origin: stock top corner" in text and "(arcs: G2/G3 within" in text
+    _, m_lines = read_motions(lines.read_text())
+    _, m_arcs = read_motions(text)
+    assert len(m_arcs) < len(m_lines) and any(m.mode in (2, 3) for m in m_arcs)
+    lo, hi = _source_spline(src).coef_bounds()
+    corner_mm = 1000.0 * np.array([lo[0] - RADIUS, lo[1] - RADIUS, hi[2] + RADIUS])
+    vertices = np.array([m.end for m in m_lines])
+    ends = np.array([m.end for m in m_arcs]) + corner_mm
+    nearest = np.abs(ends[:, None] - vertices[None]).max(-1).min(1)
+    assert nearest.max() <= 1.5e-4  # printing at 4 decimals, twice
+    # the same through the CLI
+    out = tmp_path / "cli.ngc"
+    assert cli.main(["toolpath", "--tool-radius", str(RADIUS), "--spacing", "0.08",
+                     "--objects", "Arcs", "--arcs", "--origin", "stock-center",
+                     "--out", str(out)]) == cli.EXIT_OK
+    cli_text = out.read_text()
+    assert "(work origin: stock top centre" in cli_text
+    assert any(m.mode in (2, 3) for m in read_motions(cli_text)[1])
