@@ -277,6 +277,7 @@ def test_export_gcode_with_arcs_and_a_stock_origin(freeform, tmp_path):
     out = tmp_path / "cli.ngc"
     assert cli.main(["toolpath", "--tool-radius", str(RADIUS), "--spacing", "0.08",
                      "--objects", "Arcs", "--arcs", "--origin", "stock-center",
+                     "--chord-tolerance", "2e-4",
                      "--out", str(out)]) == cli.EXIT_OK
     cli_text = out.read_text()
     assert "(work origin: stock top centre" in cli_text

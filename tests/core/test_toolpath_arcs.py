@@ -144,6 +144,25 @@ def test_golden_with_arcs(dialect):
     assert "G2" in text or "G3" in text
 
 
+def arc_gap(m, q):
+    """Distance of the points q to the re-read arc ``m``'s point at their angle (Z linear
+    in the angle), or to its nearer end when the angle is outside the sweep."""
+    c = m.centre
+    a0 = np.arctan2(*(m.start[:2] - c)[::-1])
+    a1 = np.arctan2(*(m.end[:2] - c)[::-1])
+    sense = 1.0 if m.mode == 3 else -1.0
+    sweep = (sense * (a1 - a0)) % (2 * np.pi)
+    r = np.linalg.norm(m.start[:2] - c)
+    phi = (sense * (np.arctan2(q[:, 1] - c[1], q[:, 0] - c[0]) - a0)) % (2 * np.pi)
+    inside = phi <= sweep
+    ang = a0 + sense * np.minimum(phi, sweep)
+    z = m.start[2] + np.minimum(phi, sweep) / sweep * (m.end[2] - m.start[2])
+    on_arc = np.column_stack([c[0] + r * np.cos(ang), c[1] + r * np.sin(ang), z])
+    to_arc = np.linalg.norm(q - on_arc, axis=1)
+    to_ends = np.minimum(np.linalg.norm(q - m.start, axis=1), np.linalg.norm(q - m.end, axis=1))
+    return np.where(inside, to_arc, to_ends)
+
+
 @pytest.fixture(scope="module")
 def wavy_path():
     passes, info = finishing_passes([wavy_issue()], 0.03, spacing=0.04, chord_tol=2e-4)
@@ -182,15 +201,20 @@ def test_arc_program_matches_the_line_program(case, request):
         run = line_path[k:j + 1]
         assert np.array_equal(run[0], m.start)
         if m.mode in (2, 3) or j > k + 1:
-            pts = m.points(step)
-            there = distance_to_polyline(pts, run).max()
-            back = distance_to_polyline(dense(run, step), pts).max()
+            there = distance_to_polyline(m.points(step), run).max()
+            # back: each of the run's samples to the block: the exact distance to a line,
+            # or to the arc's point at the same angle about the centre (its end beyond
+            # the sweep), an upper estimate
+            q = dense(run, step)
+            back = np.max(arc_gap(m, q)) if m.mode in (2, 3) else \
+                distance_to_polyline(q, np.array([m.start, m.end])).max()
             worst = max(worst, there, back)
         k = j
     assert k == len(line_path) - 1
-    assert worst <= chord_mm + step, (worst, chord_mm)
-    print(f"largest distance between the programs: {worst:.3g} mm (chord {chord_mm:g} mm)")
-    arc_path = np.vstack([m.points(step * 100) for m in m_arcs])
+    assert worst <= chord_mm + step / 2, (worst, chord_mm)  # + the samples' gap
+    print(f"largest distance between the programs: {worst:.5g} mm (chord {chord_mm:g} mm)")
+    # (the first block starts where the machine happens to be: not the program's)
+    arc_path = np.vstack([m.points(step * 100) for m in m_arcs[1:]])
     # every arc's printed ends are on one circle up to the printing (5e-5 mm per word)
     for m in m_arcs:
         if m.mode in (2, 3):
@@ -208,7 +232,7 @@ def test_arc_program_matches_the_line_program(case, request):
     assert np.all(arc_path_m[:, :2] >= lo[:2] - 1e-7) and np.all(arc_path_m[:, :2] <= hi[:2] + 1e-7)
     assert np.all(arc_path_m[:, 2] <= tp.safe_height + 1e-7)
     assert np.all(arc_path_m[:, 2] >= lo[2] - tp.info["radius"])
-    for m in m_arcs:
+    for m in m_arcs[1:]:
         if m.mode == 0:
             assert m.end[2] >= tp.safe_height * 1000 - 1e-4
             if np.any(m.end[:2] != m.start[:2]):
@@ -231,7 +255,8 @@ def test_origin_presets_shift_coordinates_exactly():
             assert np.allclose(b.end + origin_mm, a.end, rtol=0, atol=1e-9)
             if a.mode in (2, 3):
                 assert np.allclose(b.centre + origin_mm[:2], a.centre, rtol=0, atol=1e-9)
-    assert np.array_equal(work_origin("stock-center", stock)[0], [0.01, 0.01, 0.004])
+    assert np.allclose(work_origin("stock-center", stock)[0], [0.01, 0.01, 0.004], rtol=0,
+                       atol=1e-15)
 
 
 @pytest.mark.parametrize("kwargs, word", [

@@ -12,11 +12,11 @@ from tests.helpers.toolpath_surfaces import wavy_issue
 
 
 def cut_positions(toolpath, step):
-    """Tool-tip positions along every feed move (cuts and plunges), at most ``step``
-    apart."""
+    """Tool-tip positions along every feed move (cuts, links at depth or over the layer
+    above, ramps and plunges), at most ``step`` apart."""
     out = []
     for m in toolpath.moves:
-        if m.kind not in ("cut", "plunge"):
+        if m.kind not in ("cut", "plunge", "link", "ramp"):
             continue
         a, b = m.points[:-1], m.points[1:]
         n = np.maximum(np.ceil(np.linalg.norm(b - a, axis=1) / step).astype(int), 1)
@@ -140,3 +140,39 @@ def test_bad_roughing_input_names_the_parameter(kwargs, word):
     args = dict(radius=0.05, stepdown=0.1, allowance=0.02) | kwargs
     with pytest.raises(ValueError, match=word):
         rough_passes([wavy_issue()], **args)
+
+
+def test_loops_are_linked_at_depth_and_entered_by_ramps():
+    """Links: most loop changes stay down (at depth or over the layer above), fewer
+    retracts than loops; entries ramp at the gentle angle along the loop's own plan path;
+    the program re-reads the ramps and links as feed moves."""
+    rough = rough_passes([wavy_issue()], 0.05, stepdown=0.1, allowance=0.02)
+    links = rough.links
+    loops = sum(map(len, rough.loops))
+    print(f"roughing: {loops} loops, links {links}")
+    assert links["depth"] > 0 and links["above"] > 0
+    assert links["retract"] < loops / 4
+    ramps = [m for m in rough.moves if m.kind == "ramp"]
+    assert ramps
+    slope = np.tan(rough.info["ramp_angle"]) * (1 + 1e-9)
+    for k, m in enumerate(rough.moves):
+        if m.kind != "ramp":
+            continue
+        d = np.diff(m.points, axis=0)
+        run = np.linalg.norm(d[:, :2], axis=1)
+        assert np.all(-d[:, 2] <= slope * run + 1e-12) and np.all(d[:, 2] <= 0)
+        cut = rough.moves[k + 1]
+        assert cut.kind == "cut" and np.allclose(cut.points[0], m.points[-1])
+        # the ramp's plan path lies on the loop it enters (vertices on its segments)
+        a, b = cut.points[:-1, :2], cut.points[1:, :2]
+        ab = b - a
+        t = np.clip(((m.points[:, None, :2] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0, 1)
+        gap = np.linalg.norm(m.points[:, None, :2] - a - t[..., None] * ab, axis=-1).min(1)
+        assert gap.max() <= 1e-9
+    # links at depth are horizontal, links over the layer above go up, across, and on
+    for m in rough.moves:
+        if m.kind == "link" and len(m.points) == 2:
+            assert m.points[0, 2] == m.points[1, 2]
+    assert rough.time > 0 and rough.cutting_length > rough.length("cut")
+    scale, moves = read_gcode(gcode(rough, units="mm", arcs=True))
+    assert all(abs(p[2] - 1000.0 * rough.safe_height) < 1e-3 for mode, p in moves if mode == 0)
