@@ -75,7 +75,9 @@ class Plan:
         rp = self.roughing
         return (f"roughing: {len(rp.layers)} layers, {sum(map(len, rp.loops))} loops, "
                 f"cutting {rp.length('cut'):.4g}, air {rp.air_length:.4g}, "
-                f"{rp.time / 60:.3g} min; allowance ≥ {rp.allowance:.3g} "
+                f"{rp.time / 60:.3g} min; links at depth {rp.links['depth']}, over the "
+                f"layer above {rp.links['above']}, retracts {rp.links['retract']}; "
+                f"allowance ≥ {rp.allowance:.3g} "
                 f"(model bound {rp.tessellation_bound:.2g})")
 
     def message(self):

@@ -178,7 +178,8 @@ def write_toolpath(plan, curves='NURBS'):
                            "freeform_rough_cutting_length": plan.roughing.length("cut"),
                            "freeform_rough_air_length": plan.roughing.air_length,
                            "freeform_rough_allowance": plan.roughing.allowance,
-                           "freeform_rough_model_bound": plan.roughing.tessellation_bound
+                           "freeform_rough_model_bound": plan.roughing.tessellation_bound,
+                           "freeform_rough_links": json.dumps(plan.roughing.links),
                            }.items():
             rough[key] = value
     else:

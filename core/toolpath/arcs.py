@@ -123,10 +123,23 @@ def _angle_deviation(pa, pb, c):
     return worst
 
 
-def arc_fit(points):
+def _arc_box(c, R, theta0, sigma, sweep):
+    """XY bounding box (lo (2,), hi (2,)) of the arc from angle ``theta0`` sweeping
+    ``sweep`` in the sense ``sigma``: its ends and the axis extremes it passes."""
+    angles = [theta0, theta0 + sigma * sweep]
+    for k in range(4):
+        a = 0.5 * np.pi * k
+        if (sigma * (a - theta0)) % (2.0 * np.pi) <= sweep:
+            angles.append(a)
+    pts = c + R * np.column_stack([np.cos(angles), np.sin(angles)])
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def arc_fit(points, box=None):
     """The arc (G17 helix) through the first and last of ``points`` (n ≥ 3, 3) and its
     middle vertex by length: (centre (2,), ccw, proven bound) or None when no arc of
-    at most ``MAX_SWEEP`` with monotone angles fits (see the module docstring)."""
+    at most ``MAX_SWEEP`` with monotone angles fits (see the module docstring), or when
+    it leaves the XY ``box`` ((lo, hi), the stock's plan) that the polyline keeps."""
     xy, z = points[:, :2], points[:, 2]
     seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
     cum = np.r_[0.0, np.cumsum(seg)]
@@ -149,6 +162,10 @@ def arc_fit(points):
     sweep = phi[-1]
     if not MIN_SWEEP <= sweep <= MAX_SWEEP * (1.0 + 1e-9):  # a half turn, up to rounding
         return None
+    if box is not None:
+        lo, hi = _arc_box(c, R, theta[0], sigma, sweep)
+        if np.any(lo < box[0]) or np.any(hi > box[1]):
+            return None
     pa, pb = xy[:-1], xy[1:]
     radius = np.linalg.norm(rel, axis=1)
     d = pb - pa
@@ -167,9 +184,10 @@ def arc_fit(points):
     return c, sigma > 0, bound
 
 
-def fit_blocks(points, tol, arcs=True):
+def fit_blocks(points, tol, arcs=True, box=None):
     """The polyline ``points`` (n, 3) as lines and (with ``arcs``) G17 arcs, each within
-    ``tol`` of the run it replaces both ways (proven, module docstring): a
+    ``tol`` of the run it replaces both ways (proven, module docstring), and arcs inside
+    the XY ``box`` (lo (2,), hi (2,)) when given (a line keeps the polyline's box): a
     :class:`Blocks`. Greedy: from each vertex the longest run that fits, an arc
     preferred over a line of the same run."""
     points = np.asarray(points, float)
@@ -185,7 +203,7 @@ def fit_blocks(points, tol, arcs=True):
             return b if b <= tol else None
 
         def arc_ok(j):
-            fit = arc_fit(points[i:j + 1]) if arcs else None
+            fit = arc_fit(points[i:j + 1], box) if arcs else None
             return fit if fit is not None and fit[2] <= tol else None
 
         j_line, line_b = _longest(i + 1, n - 1, line_ok, 0.0)

@@ -177,12 +177,16 @@ def gcode(toolpath, dialect="linuxcnc", units="mm", unit_scale=1.0, origin="worl
     minute. ``origin``: a preset of ``ORIGINS`` or a scene point (see ``work_origin``;
     the stock presets use ``stock`` or else the toolpath's own ``stock``). ``arcs``: fit
     G2/G3 arcs within ``arc_tolerance`` (scene units; default the toolpath's chord
-    tolerance) of the feed moves' polylines."""
+    tolerance) of the feed moves' polylines, and inside the stock's plan when a stock is
+    known."""
     _check(dialect, units)
     factor, unit_code, digits = UNITS[units]
     scale = factor * float(unit_scale)
-    shift, origin_name = work_origin(origin, stock if stock is not None
-                                     else getattr(toolpath, "stock", None))
+    stock = stock if stock is not None else getattr(toolpath, "stock", None)
+    shift, origin_name = work_origin(origin, stock)
+    # arcs stay inside the stock's plan when it is known (a chord never leaves it)
+    box = None if stock is None else (np.asarray(stock[0], float)[:2],
+                                      np.asarray(stock[1], float)[:2])
     chord_tol = float(toolpath.info.get("chord_tol", 0.0))
     chord = f"{chord_tol * scale:.{digits}f}"
     unit_name = "mm" if units == "mm" else "inch"
@@ -212,7 +216,7 @@ def gcode(toolpath, dialect="linuxcnc", units="mm", unit_scale=1.0, origin="worl
         if not arcs or len(m.points) < 3:
             writer.straight("G1", m.points, rate)
             continue
-        blocks = fit_blocks(m.points, fit_tol)
+        blocks = fit_blocks(m.points, fit_tol, box=box)
         for kind, end, centre, ccw in zip(blocks.kind, blocks.end, blocks.centre, blocks.ccw):
             if kind == "arc":
                 writer.arc(end, centre, ccw, rate)
