@@ -267,3 +267,21 @@ def test_bad_program_options_name_the_parameter(kwargs, word):
     tp = ring_path()
     with pytest.raises(ValueError, match=word):
         gcode(tp, **kwargs)
+
+
+def test_arc_program_keeps_the_ball_off_the_wavy_surface(wavy_path):
+    """Gouge check of the arc program: every re-read feed block (arcs sampled) keeps the
+    ball centre at ≥ r − (offset bound + chord + arc tolerance) from the surface: the
+    arcs are within the arc tolerance of the lines, which are within the chord
+    tolerance of the exact tool path."""
+    from tests.helpers.surface_distance import surface_distance
+
+    tp = wavy_path
+    info = tp.info
+    text = gcode(tp, units="mm", arcs=True)
+    _, motions = read_motions(text)
+    feed = [m for m in motions[1:] if m.mode in (1, 2, 3)]
+    pts = np.vstack([m.points(2.0) for m in feed]) / 1000.0  # 2 mm apart, in metres
+    dist = surface_distance(wavy_issue(), pts + [0.0, 0.0, info["radius"]])
+    allowed = info["radius"] - (info["offset_bound"] + 2 * info["chord_tol"]) - 2e-7
+    assert dist.min() >= allowed, (dist.min(), allowed)
