@@ -48,12 +48,8 @@ def chord_deviation(pieces):
     return gap.max(axis=-1), start, end
 
 
-def refine_rails(rails, chord_tol, pairs=None):
-    """Common parameters for ``rails`` (curves over one domain with the same knots) so
-    that every strip ``(r, r + 1)`` in ``pairs`` (default: consecutive rails) is within
-    ``chord_tol`` of its triangulation. Returns ``(params (m + 1,), points (R, m + 1, 3),
-    bound (m,))``: the parameters, the exact rail points there, and the proven bound per
-    interval (the worst over the strips)."""
+def _checked_rails(rails, chord_tol):
+    """The rails' homogeneous Bézier pieces, their common breaks and highest order."""
     if not (np.isfinite(chord_tol) and chord_tol > 0):
         raise ValueError(f"chord_tol must be a positive length, got {chord_tol!r}")
     data = [_homogeneous_pieces(rail) for rail in rails]
@@ -61,6 +57,16 @@ def refine_rails(rails, chord_tol, pairs=None):
     if any(len(b) != len(breaks) or not np.allclose(b, breaks) for _, b in data):
         raise ValueError("rails: the curves must share their knots (isocurves of one surface)")
     order = max(p.shape[-2] for p, _ in data)
+    return data, breaks, order
+
+
+def refine_rails(rails, chord_tol, pairs=None):
+    """Common parameters for ``rails`` (curves over one domain with the same knots) so
+    that every strip ``(r, r + 1)`` in ``pairs`` (default: consecutive rails) is within
+    ``chord_tol`` of its triangulation. Returns ``(params (m + 1,), points (R, m + 1, 3),
+    bound (m,))``: the parameters, the exact rail points there, and the proven bound per
+    interval (the worst over the strips)."""
+    data, breaks, order = _checked_rails(rails, chord_tol)
     pieces = np.stack([bezier.elevate(p, 0, order - p.shape[-2]) for p, _ in data])  # (R, I, k, 4)
     if pairs is None:
         pairs = [(r, r + 1) for r in range(len(rails) - 1)]
@@ -138,15 +144,9 @@ def refine_corresponded(rails, maps, chord_tol):
     λ, plus ‖d‖ / 4) holds unchanged. Intervals are halved on rail 0 (the maps are
     strictly increasing, so every rail's interval shrinks) until the bound is <=
     ``chord_tol``. Returns ``(params (R, m + 1), points (R, m + 1, 3), bound (m,))``."""
-    if not (np.isfinite(chord_tol) and chord_tol > 0):
-        raise ValueError(f"chord_tol must be a positive length, got {chord_tol!r}")
     if len(maps) != len(rails) - 1:
         raise ValueError(f"maps: {len(maps)} for {len(rails)} rails (one per strip)")
-    data = [_homogeneous_pieces(rail) for rail in rails]
-    breaks = data[0][1]
-    if any(len(b) != len(breaks) or not np.allclose(b, breaks) for _, b in data):
-        raise ValueError("rails: the curves must share their knots (isocurves of one surface)")
-    order = max(p.shape[-2] for p, _ in data)
+    data, breaks, order = _checked_rails(rails, chord_tol)
     lo, hi = breaks[0], breaks[-1]
     seeds = [breaks]
     for k in range(len(rails)):

@@ -71,16 +71,11 @@ def test_golden_svg_and_pdf(name, tmp_path):
         _same_up_to_rounding(s, g)
 
 
-def _marked(page, tag):
-    """Paths (lists of points in PDF points, the page's own coordinates) inside
-    ``/tag BMC ... EMC`` of a page, through the full ``cm`` matrix in force."""
-    ops = ContentStream(page.get_contents(), page.pdf).operations
-    ctm, saved, inside, paths, current = np.eye(3), [], False, [], []
-
-    def to_page(x, y):
-        return tuple((np.array([float(x), float(y), 1.0]) @ ctm)[:2])
-
-    for operands, op in ops:
+def _marked_operations(page, tag):
+    """(op, points) for the path operators inside ``/tag BMC ... EMC`` of a page, their
+    operands as (n, 2) points in PDF points through the full ``cm`` matrix in force."""
+    ctm, saved, inside = np.eye(3), [], False
+    for operands, op in ContentStream(page.get_contents(), page.pdf).operations:
         if op == b"q":
             saved.append(ctm)
         elif op == b"Q":
@@ -92,11 +87,23 @@ def _marked(page, tag):
             inside = operands[0] == "/" + tag
         elif op == b"EMC":
             inside = False
-        elif inside and op == b"m":
-            current = [to_page(*operands)]
-        elif inside and op == b"l":
-            current.append(to_page(*operands))
-        elif inside and op in (b"S", b"f"):
+        elif inside and op in (b"m", b"l", b"c"):
+            pts = np.array([float(v) for v in operands]).reshape(-1, 2)
+            yield op, (np.column_stack([pts, np.ones(len(pts))]) @ ctm)[:, :2]
+        elif inside and op in (b"h", b"S", b"f"):
+            yield op, None
+
+
+def _marked(page, tag):
+    """Paths (lists of points in PDF points, the page's own coordinates) inside
+    ``/tag BMC ... EMC`` of a page."""
+    paths, current = [], []
+    for op, points in _marked_operations(page, tag):
+        if op == b"m":
+            current = [tuple(points[0])]
+        elif op == b"l":
+            current.append(tuple(points[0]))
+        elif op in (b"S", b"f"):
             paths.append(np.array(current))
     return paths
 
@@ -222,39 +229,21 @@ def test_svg_cubics_read_back_within_the_drawing_tolerance(fine_sphere):
 
 def _marked_cubics(page, tag):
     """Paths inside ``/tag BMC ... EMC`` as cubic pieces (n, 4, 2) in page mm (lines as
-    cubics), through the full ``cm`` matrix, and whether each was closed (``h``)."""
-    ops = ContentStream(page.get_contents(), page.pdf).operations
-    ctm, saved, inside, paths, current, closed = np.eye(3), [], False, [], [], False
-
-    def to_mm(*xy):
-        pts = np.array([float(v) for v in xy]).reshape(-1, 2)
-        return (np.column_stack([pts, np.ones(len(pts))]) @ ctm)[:, :2] / PT_PER_MM
-
-    for operands, op in ops:
-        if op == b"q":
-            saved.append(ctm)
-        elif op == b"Q":
-            ctm = saved.pop()
-        elif op == b"cm":
-            a, b, c, d, e, f = (float(x) for x in operands)
-            ctm = np.array([[a, b, 0], [c, d, 0], [e, f, 1]]) @ ctm
-        elif op == b"BMC":
-            inside = operands[0] == "/" + tag
-        elif op == b"EMC":
-            inside = False
-        elif inside and op == b"m":
-            current, closed, at = [], False, to_mm(*operands)[0]
-        elif inside and op == b"c":
-            p = to_mm(*operands)
+    cubics), and whether each was closed (``h``)."""
+    paths, current, closed = [], [], False
+    for op, points in _marked_operations(page, tag):
+        p = None if points is None else points / PT_PER_MM
+        if op == b"m":
+            current, closed, at = [], False, p[0]
+        elif op == b"c":
             current.append(np.vstack([at, p]))
             at = p[-1]
-        elif inside and op == b"l":
-            p = to_mm(*operands)[0]
-            current.append(np.array([at, (2 * at + p) / 3, (at + 2 * p) / 3, p]))
-            at = p
-        elif inside and op == b"h":
+        elif op == b"l":
+            current.append(np.array([at, (2 * at + p[0]) / 3, (at + 2 * p[0]) / 3, p[0]]))
+            at = p[0]
+        elif op == b"h":
             closed = True
-        elif inside and op in (b"S", b"f"):
+        elif op in (b"S", b"f"):
             paths.append((np.array(current), closed))
     return paths
 
