@@ -225,6 +225,7 @@ def blocked(grid, xy, z, radius=None, batch=1 << 13):
     z = np.broadcast_to(np.asarray(z, float), (len(xy),))
     out = np.zeros(len(xy), bool)
     for lo in range(0, len(xy), batch):
+        budget.tick("drop-cutter")
         p, h = xy[lo:lo + batch], z[lo:lo + batch]
         point, tile = grid.tiles_near(p, h, radius)
         witness = grid.triangles[grid.tile_start[tile], 0]
@@ -304,6 +305,7 @@ def drop_heights(grid, xy, radius, zmin=None, batch=1 << 13):
     out = np.full(len(xy), -np.inf)
     zmin = None if zmin is None else np.broadcast_to(np.asarray(zmin, float), len(xy))
     for lo in range(0, len(xy), batch):
+        budget.tick("drop-cutter")
         sl = slice(lo, lo + batch)
         point, tri = grid.pairs(xy[sl], None if zmin is None else zmin[sl], radius)
         if not len(point):

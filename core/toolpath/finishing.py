@@ -14,6 +14,7 @@ oriented outwards, as ``core.samples.teapot``).
 """
 import numpy as np
 
+from .. import budget
 from ..spline import basis
 from ..algebra import cross, derivative
 from ..offset import offset
@@ -180,6 +181,7 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
     up = np.asarray(up, float) / np.linalg.norm(up)
     passes, bounds, spacings, directions, offsets, signs = [], [], [], [], [], []
     for index, s in enumerate(surfaces):
+        budget.tick("finishing passes")  # the time limit holds between surfaces
         iso = _shorter_direction(s, delta) if direction == "auto" else \
             adaptive_isocurves(s, delta, direction)
         sign = tool_side(s, up, flip, side)

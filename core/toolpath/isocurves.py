@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .. import budget
 from ..solve import row_zeros
 from .spacing import RunningNet, evaluate_rows, hull, lengths, squared_spacing
 
@@ -208,6 +209,7 @@ def adaptive_isocurves(surface, delta, direction="u", tol=None):
     leaves, leaf_bounds = [], []
     levels = 0
     while len(pending):
+        budget.tick("adaptive isocurves")
         levels += 1
         if levels > _MAX_LEVELS or np.any(pending.s2 - pending.s1 < min_gap):
             raise ValueError(f"delta {delta:g} cannot be reached above the parameter gap "

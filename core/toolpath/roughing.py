@@ -50,7 +50,7 @@ a point) takes a straight plunge at the plunge feed instead.
 """
 import numpy as np
 
-from .. import planar
+from .. import budget, planar
 from ..algebra import derivative
 from .links import Move, Toolpath
 
@@ -182,6 +182,7 @@ def rough_passes(surfaces, radius, stepdown, allowance, stepover=None, stock=Non
     shadow, taken = planar.empty(), 0
     all_loops, levels, regions = [], [], []
     for z in np.r_[hi[2], layers]:  # the stock top's region first (the links over it)
+        budget.tick("roughing layers")
         # the shadow only grows downwards: add the triangles newly above z - a - ε
         count = int(np.searchsorted(-top_of_tris[order], -(z - allowance - eps), side="right"))
         if count > taken:
@@ -197,6 +198,7 @@ def rough_passes(surfaces, radius, stepdown, allowance, stepover=None, stock=Non
         # multiplies the round joins' vertices level after level)
         loops, level_of, level, j = [], [], region, 0
         while not level.is_empty():
+            budget.tick("roughing offsets")
             found = planar.polygons(level)
             loops += found
             level_of += [j] * len(found)

@@ -23,6 +23,7 @@ so a simulated scallop is within it of the true one on the samples it sees.
 """
 import numpy as np
 
+from .. import budget
 from ..algebra import derivative
 
 _CHUNK = 2_000_000  # cell-triangle (rasteriser) or cell-segment (mill) pairs per numpy pass
@@ -123,6 +124,7 @@ def mill(height, xs, ys, cell, points, radius):
     flat = height.reshape(-1)
     start = 0
     while start < len(order):
+        budget.tick("milling simulation")
         # the batch grows while its padded size (count x largest rows x largest columns) fits
         rest = order[start:]
         padded = (np.arange(1, len(rest) + 1) * np.maximum.accumulate(h[rest])

@@ -103,3 +103,22 @@ def test_forget_drops_tracebacks():
         assert error.__traceback__ is None and error.__cause__ is None
         assert error.__context__ is None
     assert sys.last_traceback is None
+
+
+def test_time_limit_stops_the_toolpath_loops():
+    """The finishing passes (per surface, per isocurve level, the drop-cutter batches of
+    Ô), the roughing layers and the simulation's batches all tick the time limit."""
+    from core.toolpath import finishing_passes, order_passes, rough_passes, simulate
+    from tests.helpers.toolpath_surfaces import wavy_issue
+
+    surface = wavy_issue()
+    passes, info = finishing_passes([surface], 0.1, spacing=0.2)
+    toolpath = order_passes(passes, info)
+    runs = {"finishing passes": lambda: finishing_passes([surface], 0.1, spacing=0.2),
+            "roughing": lambda: rough_passes([surface], 0.1, 0.1, 0.02),
+            "milling simulation": lambda: simulate(toolpath, [surface], 0.02)}
+    for what, run in runs.items():
+        with work_budget(seconds=1e-9):
+            time.sleep(0.001)
+            with pytest.raises(WorkBudgetExceeded, match="time limit"):
+                run()
