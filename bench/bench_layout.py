@@ -101,8 +101,9 @@ def main():
     tol = 0.01 * float(np.linalg.norm(pts.max(0) - pts.min(0)))
     print(f"whole teapot at 1 % of the diagonal ({tol:.4f}): target < {TEAPOT_TARGET_MS:g} ms "
           f"(strips only; load average {os.getloadavg()[0]:.1f})")
-    for split in ("curvature", "middle", "greedy"):
-        strips_row("whole teapot", pot, tol, "u", split, max(1, args.repeat // 2))
+    for direction in ("u", "v"):  # v: the default of paper_layout and the operator
+        for split in ("curvature", "middle", "greedy"):
+            strips_row("whole teapot", pot, tol, direction, split, max(1, args.repeat // 2))
     for split in ("curvature", "middle"):  # auto (the demo's choice): both ways, per patch
         for rulings in ("iso", "auto"):
             ms, out = warm_median_ms(lambda: directed_strips(pot, tol, "auto", split, rulings),
@@ -133,7 +134,7 @@ def main():
               f"{max(p.edge_error for p in pieces):.1e}, {ms:8.2f} ms")
     print("end to end (strips, unrolling, seams, tabs, packing on A4, PDF): target < 2 s")
     for name, surfaces, t, size, ways in (("sphere", [sphere()], 0.01, 100.0, ("v",)),
-                                          ("whole teapot", pot, tol, 150.0, ("u", "auto"))):
+                                          ("whole teapot", pot, tol, 150.0, ("v", "u", "auto"))):
         for split, way, rulings in [(split, way, rulings) for way in ways
                                     for split in ("curvature", "middle")
                                     for rulings in ("auto", "iso")]:

@@ -14,9 +14,11 @@ from bpy_extras.io_utils import ExportHelper
 from ..core.toolpath import DIALECTS, ORIGINS, write_gcode
 from . import cli, limits, results
 from . import toolpath_write as tw
+from .stepped import Plan as StepPlan, SteppedOperator
 from .demo_toolpath import teapot_toolpath, wavy_toolpath
 from .toolpath_plan import (Options, ToolpathError, export_gcode, plan_stock, plan_toolpath,
-                            program_message, replan, rough_path, unit_scale)
+                            prepare_model, program_message, replan, rough_path, step_count,
+                            toolpath_steps, unit_scale)
 
 DIRECTIONS = (('AUTO', "Auto", "The direction with the shorter path"),
               ('U', "U", "Passes run along u (each at a fixed v)"),
@@ -60,7 +62,7 @@ def toolpath_result(context):
     return None
 
 
-class FREEFORM_OT_toolpath(bpy.types.Operator):
+class FREEFORM_OT_toolpath(SteppedOperator, bpy.types.Operator):
     """Ball-end finishing toolpath of the selected NURBS surfaces with a guaranteed pass
     spacing (adaptive isocurves, thesis 5.2)"""
     bl_idname = "freeform.toolpath"
@@ -140,17 +142,25 @@ class FREEFORM_OT_toolpath(bpy.types.Operator):
                        stepdown=self.stepdown, allowance=self.allowance,
                        rough_radius=self.rough_radius or None)
 
-    def execute(self, context):
-        try:
-            with limits.run_budget(context):
-                plan = plan_toolpath(context, _selected_surfaces(context),
-                                     self.toolpath_options())
-        except ToolpathError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        except limits.WorkBudgetExceeded as error:
-            self.report({'ERROR'}, limits.refusal(error, "toolpath"))
-            return {'CANCELLED'}
+    def plan(self, context):
+        """Steps: each surface, the stages of Ô, ordering, simulation, roughing (Esc
+        cancels between them in the UI, ``operators.stepped``)."""
+        model = prepare_model(context, _selected_surfaces(context))
+        options = self.toolpath_options()
+
+        def work(progress):
+            plan = yield from toolpath_steps(model, options, progress)
+            return lambda context: self._finish(plan)
+        return StepPlan("toolpath", step_count(model, options), work)
+
+    def refusal(self, error):
+        if isinstance(error, ToolpathError):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "toolpath")
+        return None
+
+    def _finish(self, plan):
         tw.write_toolpath(plan, self.curves)
         message = plan.message()
         if plan.roughing is not None:

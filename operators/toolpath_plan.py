@@ -21,11 +21,12 @@ import bpy
 import numpy as np
 
 from ..core.offset import OffsetError
-from ..core.toolpath import (finishing_passes, gcode, order_passes, rough_passes,
+from ..core.toolpath import (finishing_steps, gcode, order_passes, rough_passes,
                              save_program, simulate, smooth_pieces, stock_box)
 from . import convert
 from . import toolpath_write as tw
 from .progress import Progress
+from .stepped import drain
 
 
 class ToolpathError(ValueError):
@@ -125,19 +126,49 @@ def read_model(objects):
 
 def plan_toolpath(context, objects, options, progress=None):
     """Compute the toolpath of ``objects`` (nothing is written). Raises ToolpathError."""
-    context.view_layer.update()  # world matrices of objects moved since the last update
-    model = read_model(objects)
-    # smooth pieces: the offset needs a continuous normal (Blender's float32 Bézier form)
-    owners = [obj.name for obj, splines in model for s in splines
-              for _ in smooth_pieces(s)[0]]
-    surfaces = [p for _, splines in model for s in splines for p in smooth_pieces(s)[0]]
+    model = prepare_model(context, objects)
     own = progress is None
-    steps = len(surfaces) + 1 + bool(options.simulate) + bool(options.roughing)
-    progress = progress or Progress("toolpath", steps, context)
+    progress = progress or Progress("toolpath", step_count(model, options), context)
     if own:
         progress.__enter__()
     try:
-        passes, info = finishing_passes(
+        return drain(toolpath_steps(model, options, progress))
+    finally:
+        if own:
+            progress.__exit__(None, None, None)
+
+
+class Model:
+    """The objects to mill, read: ``objects``, ``surfaces`` (world-space smooth pieces,
+    the offset needs a continuous normal: Blender's float32 Bézier form) and their
+    ``owners`` (object names)."""
+
+    def __init__(self, model):
+        self.objects = [obj for obj, _ in model]
+        pieces = [(obj.name, p) for obj, splines in model for s in splines
+                  for p in smooth_pieces(s)[0]]
+        self.owners = [name for name, _ in pieces]
+        self.surfaces = [p for _, p in pieces]
+
+
+def prepare_model(context, objects):
+    """``objects`` read into a :class:`Model` (a ToolpathError names a bad one)."""
+    context.view_layer.update()  # world matrices of objects moved since the last update
+    return Model(read_model(objects))
+
+
+def step_count(model, options):
+    """Progress steps of :func:`toolpath_steps`."""
+    return len(model.surfaces) + 1 + bool(options.simulate) + bool(options.roughing)
+
+
+def toolpath_steps(model, options, progress):
+    """The toolpath plan computed step by step: a generator yielding after each surface,
+    each stage of Ô, the ordering, the simulation and the roughing (so the modal operator
+    can stop between them); returns the :class:`Plan`. Raises ToolpathError."""
+    surfaces, owners = model.surfaces, model.owners
+    try:
+        passes, info = yield from finishing_steps(
             surfaces, options.radius, spacing=options.spacing, scallop=options.scallop,
             direction=options.direction, side=options.side, flip=options.flip,
             chord_tol=options.chord_tol, offset_tol=options.offset_tol,
@@ -147,10 +178,12 @@ def plan_toolpath(context, objects, options, progress=None):
         toolpath = order_passes(passes, info, safe_height=options.safe_height,
                                 feed=options.feed, plunge_feed=options.plunge_feed)
         progress.step("ordered")
+        yield "ordered", None
         simulation = None
         if options.simulate:
             simulation = simulate(toolpath, surfaces, options.sim_cell or auto_cell(toolpath))
             progress.step("simulated")
+            yield "simulated", None
         roughing = None
         if options.roughing:
             flat = options.rough_radius or options.radius
@@ -168,10 +201,7 @@ def plan_toolpath(context, objects, options, progress=None):
             raise ToolpathError(f"object {names}: no milling-reachable area from above "
                                 f"(tool radius {options.radius:g})") from None
         raise ToolpathError(str(error)) from None
-    finally:
-        if own:
-            progress.__exit__(None, None, None)
-    return Plan([obj for obj, _ in model], options, toolpath, info, simulation, roughing)
+    return Plan(model.objects, options, toolpath, info, simulation, roughing)
 
 
 def auto_cell(toolpath, cells=256):

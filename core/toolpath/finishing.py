@@ -130,11 +130,24 @@ def _shorter_direction(surface, delta):
     return best
 
 
-def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="auto",
-                     up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
-                     chord_tol=None, on_surface=None, manufacturing=True, mesh_tol=None,
-                     area_samples=32):
-    """Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
+def finishing_passes(*args, **options):
+    """Cutting passes on every surface: :func:`finishing_steps` run to its end. Returns
+    (passes, info)."""
+    steps = finishing_steps(*args, **options)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return stop.value
+
+
+def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="auto",
+                    up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
+                    chord_tol=None, on_surface=None, manufacturing=True, mesh_tol=None,
+                    area_samples=32):
+    """A generator: yields after each surface and each stage of Ô (so that a caller, the
+    Blender operator's modal run, can stop between them) and returns (passes, info).
+    Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
     ``scallop`` (h, turned into δ by the curvature bound, ``core.toolpath.scallop``).
     Surfaces are milled in their smooth pieces (``smooth_pieces``; ``Pass.surface``
     indexes those, and the rounding they remove is added to the offset bound). ``on_surface(index)``, when given, is called after each (progress).
@@ -202,25 +215,30 @@ def finishing_passes(surfaces, radius, spacing=None, scallop=None, direction="au
                                iso.direction, params))
         if on_surface is not None:
             on_surface(index)
+        yield "surface", index
     info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds) + moved,
                 chord_tol=chord_tol, directions=directions, radius=r, offsets=offsets,
                 up=up, signs=signs)
     if manufacturing:
-        passes = _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples)
+        passes = yield from _manufacturing_offset(surfaces, passes, info, mesh_tol,
+                                                  area_samples)
     return passes, info
 
 
 def _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples):
-    """Ô and the shaft check (``clearance``): the kept pieces of the passes; fills info."""
+    """Ô and the shaft check (``clearance``), a generator yielding between its stages:
+    returns the kept pieces of the passes; fills info."""
     r, up = info["radius"], info["up"]
     clear = ModelClearance(surfaces, r, info["offset_bound"], info["chord_tol"], mesh_tol,
                            up)
+    yield "clearance mesh", None
 
     def piece(p, centres, params):
         return Pass(centres - r * up, centres, p.surface, p.fixed,
                     (float(params[0]), float(params[-1])), p.direction, params)
 
     kept, _, removed = trim_passes(passes, clear, piece, surfaces, info["signs"])
+    yield "trimmed", None
     shares, areas, total = unreachable_share(surfaces, info["signs"], clear, area_samples)
     none = [i for i, share in enumerate(shares) if share >= 1.0]
     if len(none) == len(surfaces) or not kept:
