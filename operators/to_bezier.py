@@ -19,31 +19,43 @@ from . import analysis_mesh as am
 from . import cli, convert, limits, results
 from .bezier_output import KIND, BezierFailure, approximate_spline, bezier_curve_object
 from .progress import Progress
+from .stepped import Plan, SteppedOperator, drain
 
 
-def approximate_objects(context, objects, tolerance):
-    """``(planned, warnings)``: per object ``(obj, [CubicApproximation, ...])``. Raises
-    ``BezierFailure`` before touching the scene when a spline cannot be approximated."""
+def read_curves(objects):
+    """``(found, warnings)``: the curve objects' world-space splines, and what was skipped."""
     curves = [o for o in objects if o.type == 'CURVE']
     warnings = [f"{o.name}: not a curve object, skipped" for o in objects if o.type != 'CURVE']
     found, more = convert.collect_splines(curves, world=True)
-    warnings += more
+    return found, warnings + more
+
+
+def approximation_steps(found, tolerance, progress):
+    """A generator yielding after each spline's approximation; returns per object
+    ``(obj, [CubicApproximation, ...])``. Raises ``BezierFailure`` when a spline cannot
+    be approximated (before anything is written)."""
     planned = []
-    total = sum(len(s) for _, s in found)
-    with Progress("to bezier", total, context=context) as progress:
-        for obj, splines in found:
-            fits = []
-            for index, spline in enumerate(splines):
-                label = f"{obj.name}, spline {index}"
-                fits.append(approximate_spline(spline, tolerance, label))
-                progress.step(label)
-            planned.append((obj, fits))
-    return planned, warnings
+    for obj, splines in found:
+        fits = []
+        for index, spline in enumerate(splines):
+            label = f"{obj.name}, spline {index}"
+            fits.append(approximate_spline(spline, tolerance, label))
+            progress.step(label)
+            yield label
+        planned.append((obj, fits))
+    return planned
 
 
 def convert_objects(context, objects, tolerance):
     """Approximate and write every curve of ``objects``: (summaries, warnings)."""
-    planned, warnings = approximate_objects(context, objects, tolerance)
+    found, warnings = read_curves(objects)
+    with Progress("to bezier", sum(len(s) for _, s in found), context=context) as progress:
+        planned = drain(approximation_steps(found, tolerance, progress))
+    return write_planned(planned, tolerance), warnings
+
+
+def write_planned(planned, tolerance):
+    """Write the approximated curves into "Freeform"; returns one summary per object."""
     summaries = []
     for obj, fits in planned:  # only now write: a failure above leaves the scene as it was
         result = bezier_curve_object(f"{obj.name} bezier", fits, source=obj, kind=KIND)
@@ -54,10 +66,10 @@ def convert_objects(context, objects, tolerance):
         result["freeform_pieces"] = int(pieces)
         summaries.append({"source": obj.name, "result": result.name, "bound": float(bound),
                           "pieces": int(pieces)})
-    return summaries, warnings
+    return summaries
 
 
-class FREEFORM_OT_to_bezier(bpy.types.Operator):
+class FREEFORM_OT_to_bezier(SteppedOperator, bpy.types.Operator):
     """Convert the selected curves into Bézier curves within a proven tolerance (Alg. 6.1)"""
     bl_idname = "freeform.to_bezier"
     bl_label = "To Bézier"
@@ -77,17 +89,24 @@ class FREEFORM_OT_to_bezier(bpy.types.Operator):
         cls.poll_message_set("Select a curve to convert to Bézier")
         return False
 
-    def execute(self, context):
-        try:
-            with limits.run_budget(context):
-                summaries, warnings = convert_objects(context, list(context.selected_objects),
-                                                      self.tolerance)
-        except BezierFailure as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        except limits.WorkBudgetExceeded as error:
-            self.report({'ERROR'}, limits.refusal(error, "to Bézier"))
-            return {'CANCELLED'}
+    def plan(self, context):
+        """One step per spline (Esc cancels between them in the UI, ``operators.stepped``)."""
+        found, warnings = read_curves(list(context.selected_objects))
+        tolerance = self.tolerance
+
+        def work(progress):
+            planned = yield from approximation_steps(found, tolerance, progress)
+            return lambda context: self._finish(write_planned(planned, tolerance), warnings)
+        return Plan("to bezier", sum(len(s) for _, s in found), work)
+
+    def refusal(self, error):
+        if isinstance(error, BezierFailure):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "to Bézier")
+        return None
+
+    def _finish(self, summaries, warnings):
         for text in warnings:
             self.report({'WARNING'}, text)
         if not summaries:

@@ -21,6 +21,7 @@ OPERATORS = {  # bl_idname suffix: properties of the stand-in
                    method='REFINE', trim=True, as_bezier=False, bezier_tolerance=1e-3),
     "tool_regions": dict(radii="2 0.5", resolution_mode='SPAN', resolution=2),
     "silhouette": dict(direction='Z', as_bezier=False, bezier_tolerance=1e-3),
+    "to_bezier": dict(tolerance=1e-3),
     "toolpath": dict(tool_radius=0.3, use_scallop=False, spacing=0.6, scallop=0.01,
                      direction='U', side='UP', flip=False, feed=1.0, plunge_feed=0.5,
                      auto_safe_height=True, safe_height=1.0, chord_tolerance=1e-2,
@@ -105,7 +106,10 @@ def modal_ui(freeform, monkeypatch):
     return freeform
 
 
-@pytest.mark.parametrize("name", list(OPERATORS))
+SURFACE_OPERATORS = [name for name in OPERATORS if name != "to_bezier"]
+
+
+@pytest.mark.parametrize("name", SURFACE_OPERATORS)
 def test_esc_cancels_and_writes_nothing(modal_ui, name):
     _two_sources()
     before = _scene_state()
@@ -122,7 +126,7 @@ def test_esc_cancels_and_writes_nothing(modal_ui, name):
     assert any(kind == 'WARNING' and "cancelled" in text for kind, text in op.reports)
 
 
-@pytest.mark.parametrize("name", list(OPERATORS))
+@pytest.mark.parametrize("name", SURFACE_OPERATORS)
 def test_modal_run_to_the_end_equals_execute(modal_ui, name):
     """Timer events until the run ends: the same results as the operator run at once."""
     _two_sources()
@@ -208,3 +212,38 @@ def test_time_limit_counts_the_whole_stepped_run(modal_ui, monkeypatch):
     assert outcome == {'CANCELLED'}
     assert any("time limit" in text for kind, text in op.reports if kind == 'ERROR')
     assert _scene_state() == before
+
+
+def test_to_bezier_in_steps_esc_writes_nothing_and_the_end_equals_execute(modal_ui):
+    """To Bézier runs one step per spline: Esc after the first writes nothing; timer
+    events to the end give the same Bézier objects as the operator run at once."""
+    import numpy as np
+    from nurbs_factory import curve_object
+
+    t = np.linspace(0, 1, 10)
+    for name, freq in (("WaveA", 6), ("WaveB", 4)):
+        ctrl = np.stack([t, 0.2 * np.sin(freq * t), 0.1 * t * t, np.ones_like(t)], axis=-1)
+        curve_object(name, [{"type": "NURBS", "ctrl": ctrl, "order": 6, "endpoint": True,
+                             "bezier": False, "cyclic": False, "resolution": 16}])
+    for ob in bpy.data.objects:
+        ob.select_set(ob.name in ("WaveA", "WaveB"))
+    before = _scene_state()
+    op, context = _stand_in("to_bezier"), _Context()
+    assert op.invoke(context, _event('NOTHING')) == {'RUNNING_MODAL'}
+    assert op.modal(context, _event('TIMER')) == {'RUNNING_MODAL'}
+    assert op.modal(context, _event('ESC', 'PRESS')) == {'CANCELLED'}
+    assert _scene_state() == before
+    op, context = _stand_in("to_bezier"), _Context()
+    assert op.invoke(context, _event('NOTHING')) == {'RUNNING_MODAL'}
+    outcome, events = {'RUNNING_MODAL'}, 0
+    while outcome == {'RUNNING_MODAL'}:
+        outcome = op.modal(context, _event('TIMER'))
+        events += 1
+        assert events < 20
+    assert outcome == {'FINISHED'} and events == 3   # two splines, then the write
+    modal = sorted(ob.name for ob in bpy.data.collections["Freeform"].all_objects)
+    assert modal == ["WaveA bezier", "WaveB bezier"]
+    for ob in list(bpy.data.collections["Freeform"].all_objects):
+        bpy.data.objects.remove(ob)
+    assert bpy.ops.freeform.to_bezier(tolerance=1e-3) == {'FINISHED'}
+    assert sorted(ob.name for ob in bpy.data.collections["Freeform"].all_objects) == modal
