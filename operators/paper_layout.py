@@ -24,10 +24,11 @@ import bpy
 from mathutils import Matrix, Vector
 
 from ..core import colormap
-from ..core.layout import paper_layout, sphere, write_pdf, write_svg
+from ..core.layout import paper_layout_steps, sphere, write_pdf, write_svg
 from . import cli, convert, limits, results
 from .demo_scene import SAMPLES_COLLECTION
 from .progress import Progress
+from .stepped import Plan, SteppedOperator, drain
 
 KIND_PAGE = "paper_page"
 KIND_STRIP = "paper_strip"
@@ -101,18 +102,42 @@ def surfaces_of(objects):
     return surfaces, names, warnings
 
 
-def compute_layout(objects, options):
+def layout_input(objects, options):
+    """``(surfaces, names, warnings)`` of ``objects``, checked (``LayoutFailure``)."""
     surfaces, names, warnings = surfaces_of(objects)
     if not surfaces:
         raise LayoutFailure("no NURBS surface to lay out" + (
             f" ({warnings[0]})" if warnings else ""))
     if not options.tolerance > 0:
         raise LayoutFailure(f"tolerance must be positive, got {options.tolerance}")
+    return surfaces, names, warnings
+
+
+def layout_step_count(surfaces):
+    """The steps :func:`layout_steps` yields (``core.layout.paper_layout_steps``)."""
+    return len(surfaces) + 4
+
+
+def layout_steps(surfaces, options, progress=None):
+    """The core layout step by step (a generator; returns the PaperLayout): strips, each
+    surface's unrolling, page fitting, seams, packing. A ValueError is a LayoutFailure."""
     try:
-        layout = paper_layout(surfaces, **options.core_arguments())
+        steps = paper_layout_steps(surfaces, **options.core_arguments())
+        while True:
+            try:
+                what = next(steps)
+            except StopIteration as stop:
+                return stop.value
+            if progress is not None:
+                progress.step(what)
+            yield what
     except ValueError as error:
         raise LayoutFailure(str(error)) from None
-    return layout, names, warnings
+
+
+def compute_layout(objects, options, progress=None):
+    surfaces, names, warnings = layout_input(objects, options)
+    return drain(layout_steps(surfaces, options, progress)), names, warnings
 
 
 def _material(name, srgb):
@@ -275,9 +300,9 @@ def drawing_line(layout):
 def run_layout(context, objects, options, label="Paper Layout"):
     """Compute and write; returns ``(layout, page objects, warnings)``. Nothing is
     written when the layout fails (``LayoutFailure``)."""
-    with Progress("paper layout", 2, context=context) as progress:
-        layout, names, warnings = compute_layout(objects, options)
-        progress.step("strips, pieces, pages")
+    surfaces, names, warnings = layout_input(objects, options)
+    with Progress("paper layout", layout_step_count(surfaces) + 1, context=context) as progress:
+        layout = drain(layout_steps(surfaces, options, progress))
         pages = write_layout(context, layout, names, label)
         progress.step("sheets")
     return layout, pages, warnings
@@ -330,7 +355,7 @@ def _surfaces_selected(context):
     return any(o.type == 'SURFACE' for o in context.selected_objects)
 
 
-class FREEFORM_OT_paper_layout(_LayoutProperties, bpy.types.Operator):
+class FREEFORM_OT_paper_layout(_LayoutProperties, SteppedOperator, bpy.types.Operator):
     """Lay the selected NURBS surfaces out as paper strips within a proven tolerance"""
     bl_idname = "freeform.paper_layout"
     bl_label = "Paper Layout"
@@ -344,17 +369,26 @@ class FREEFORM_OT_paper_layout(_LayoutProperties, bpy.types.Operator):
         cls.poll_message_set("Select a NURBS surface to lay out on paper")
         return False
 
-    def execute(self, context):
-        try:
-            with limits.run_budget(context):
-                layout, _, warnings = run_layout(context, list(context.selected_objects),
-                                                 self.layout_options())
-        except LayoutFailure as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        except limits.WorkBudgetExceeded as error:
-            self.report({'ERROR'}, limits.refusal(error, "paper layout"))
-            return {'CANCELLED'}
+    def plan(self, context):
+        """Steps: the strips, each surface's unrolling, page fitting, seams, packing (Esc
+        cancels between them in the UI, ``operators.stepped``), then the sheets."""
+        options = self.layout_options()
+        surfaces, names, warnings = layout_input(list(context.selected_objects), options)
+
+        def work(progress):
+            layout = yield from layout_steps(surfaces, options, progress)
+            return lambda context: self._finish(context, layout, names, warnings)
+        return Plan("paper layout", layout_step_count(surfaces), work)
+
+    def refusal(self, error):
+        if isinstance(error, LayoutFailure):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, "paper layout")
+        return None
+
+    def _finish(self, context, layout, names, warnings):
+        write_layout(context, layout, names, "Paper Layout")
         for text in warnings:
             self.report({'WARNING'}, text)
         self.report({'INFO'}, summary_line(layout, self.tolerance))

@@ -9,7 +9,7 @@ patches) and ``tabs`` (Fig. 5.14), ``folds`` (mountain and valley fold lines), `
 (pages, shapes not boxes), ``paper`` (the pipeline), ``drawing`` / ``svg`` / ``pdf``
 (true-scale writers, cubic Bézier paths), ``shapes`` (the sphere of Fig. 5.11).
 """
-from .paper import Page, PaperLayout, paper_layout
+from .paper import Page, PaperLayout, paper_layout, paper_layout_steps
 from .pdf import pdf_bytes, write_pdf
 from .ruled import (RuledStrip, c1_breaks, fit_strip, ruled_approximation,
                     ruled_approximations)
@@ -19,7 +19,7 @@ from .svg import svg_text, write_svg
 from .twist import ruled_twist
 from .unrolling import FlatPiece, unroll
 
-__all__ = ["Page", "PaperLayout", "paper_layout", "pdf_bytes", "write_pdf", "RuledStrip",
+__all__ = ["Page", "PaperLayout", "paper_layout", "paper_layout_steps", "pdf_bytes", "write_pdf", "RuledStrip",
            "c1_breaks", "fit_strip", "ruled_approximation", "ruled_approximations", "sphere",
            "svg_text", "write_svg", "ruled_twist", "FlatPiece", "unroll", "Rulings",
            "developable_rulings"]

@@ -167,10 +167,24 @@ def _label_point(piece2d, triangles):
     return piece2d[t].mean(axis=0)
 
 
-def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
+def paper_layout(*args, **options):
+    """Lay ``surfaces`` out as paper pieces on pages: :func:`paper_layout_steps` run to
+    its end. Returns a :class:`PaperLayout`."""
+    steps = paper_layout_steps(*args, **options)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return stop.value
+
+
+def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                  margin=10.0, tabs=True, tab_width=5.0, chord_tol=None, split="curvature",
                  gap=2.0, rulings="auto", fold_angle=3.0, marks=False, drawing_tol=0.05):
-    """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages.
+    """Lay ``surfaces`` (core.Spline list) out as paper pieces on pages; a generator
+    yielding after the strips, each surface's unrolling, the page fitting, the seams and
+    the packing (so that the Blender operator can stop between them), returning the
+    :class:`PaperLayout`.
 
     ``tol``: the proven ruled-approximation tolerance (scene units); ``chord_tol``: the
     triangulation tolerance (default ``tol``); ``direction``: 'u', 'v' or 'auto' (per
@@ -213,7 +227,11 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
     chord_tol = tol if chord_tol is None else chord_tol
 
     directions, strips = directed_strips(surfaces, tol, direction, split, rulings)
-    pieces = [p for index, st in enumerate(strips) for p in unroll(st, chord_tol, index)]
+    yield "strips"
+    pieces = []
+    for index, st in enumerate(strips):
+        pieces += unroll(st, chord_tol, index)
+        yield "unrolled"
 
     # pieces larger than the printable area are split along a ruling
     area_w, area_h = width - 2 * margin, height - 2 * margin - FOOTER
@@ -236,6 +254,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
                              f"{0.95 * largest:.4g} mm per unit")
         queue[:0] = halves
     pieces = fitted
+    yield "fitted"
     derivatives = {}
     for piece in pieces:
         index = piece.surface_index
@@ -244,6 +263,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         print_along_normal(piece, surfaces[index], derivatives[index])
 
     seams = assign_tabs(find_seams(pieces, float(np.linalg.norm(hi - lo))), pieces)
+    yield "seams"
     by_piece = {}
     for side in seams:
         by_piece.setdefault(side.piece, []).append(side)
@@ -271,6 +291,7 @@ def paper_layout(surfaces, tol, direction="v", scale=None, size=None, page="A4",
         if where is None:  # cannot happen: every piece was checked against an empty page
             raise ValueError("packing: a piece does not fit an empty page")
         placement[i] = where
+    yield "packed"
     for n in range(len(packer.pages)):
         pages.append(Page(n + 1, width, height, margin, scale, marks, drawing_tol))
 

@@ -22,6 +22,10 @@ OPERATORS = {  # bl_idname suffix: properties of the stand-in
     "tool_regions": dict(radii="2 0.5", resolution_mode='SPAN', resolution=2),
     "silhouette": dict(direction='Z', as_bezier=False, bezier_tolerance=1e-3),
     "to_bezier": dict(tolerance=1e-3),
+    "paper_layout": dict(tolerance=0.1, direction='V', sizing='SIZE', size=150.0,
+                         scale=10.0, page='A4', page_width=210.0, page_height=297.0,
+                         margin=10.0, tabs=True, tab_width=5.0, chord_tolerance=0.0,
+                         rulings='ISO', marks=False, fold_angle=3.0, drawing_tolerance=0.05),
     "toolpath": dict(tool_radius=0.3, use_scallop=False, spacing=0.6, scallop=0.01,
                      direction='U', side='UP', flip=False, feed=1.0, plunge_feed=0.5,
                      auto_safe_height=True, safe_height=1.0, chord_tolerance=1e-2,
@@ -99,6 +103,15 @@ def _two_sources():
     return a, b
 
 
+def _result_shapes():
+    """Name and size of every result; the ".001" Blender adds when a removed object's
+    data (a label's font curve) still holds the name is dropped."""
+    import re
+    return sorted((re.sub(r"\.\d{3}$", "", ob.name),
+                   len(getattr(ob.data, "vertices", getattr(ob.data, "splines", ()))))
+                  for ob in bpy.data.collections["Freeform"].all_objects)
+
+
 @pytest.fixture
 def modal_ui(freeform, monkeypatch):
     """invoke takes the interactive path (as in a window)."""
@@ -139,15 +152,13 @@ def test_modal_run_to_the_end_equals_execute(modal_ui, name):
         assert events < 100
     assert outcome == {'FINISHED'}, op.reports
     assert events >= 2                                            # it did run in steps
-    modal = {ob.name: len(getattr(ob.data, "vertices", getattr(ob.data, "splines", ())))
-             for ob in bpy.data.collections["Freeform"].all_objects}
+    modal = _result_shapes()
     assert modal
     for ob in list(bpy.data.collections["Freeform"].all_objects):
         bpy.data.objects.remove(ob)
     assert getattr(bpy.ops.freeform, name)(**{k: v for k, v in OPERATORS[name].items()}) \
         == {'FINISHED'}
-    direct = {ob.name: len(getattr(ob.data, "vertices", getattr(ob.data, "splines", ())))
-              for ob in bpy.data.collections["Freeform"].all_objects}
+    direct = _result_shapes()
     assert direct == modal
 
 
