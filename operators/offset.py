@@ -50,8 +50,10 @@ def offset_spline(spline, label, distance, tolerance, method='REFINE', trim=Fals
     except (ValueError, OffsetError) as error:
         raise OffsetFailure(f"{label}: {error}") from None
     except limits.WorkBudgetExceeded as error:
-        raise OffsetFailure(limits.refusal(error, f"{label}: offset at tolerance {tolerance:g}",
-                                           _coarser(spline, tolerance, error.needed))) from None
+        raise OffsetFailure(limits.refusal(
+            error, f"{label}: offset at tolerance {tolerance:g}",
+            _coarser(spline, tolerance, error.needed,
+                     pairs="piece pairs" in str(error)))) from None
     try:
         folds = offset_self_intersection(spline, off) if spline.nvar == 2 else None
     except limits.WorkBudgetExceeded as error:
@@ -59,13 +61,14 @@ def offset_spline(spline, label, distance, tolerance, method='REFINE', trim=Fals
     return [off], bound, folds
 
 
-def _coarser(spline, tolerance, needed):
+def _coarser(spline, tolerance, needed, pairs=False):
     """What a coarser tolerance would need: the offset error falls as h² (Alg. 3.1), so
-    the pieces per direction scale as tol^(-1/2) and a step's size as tol^(-nvar/2)."""
+    the pieces per direction scale as tol^(-1/2) and a step's size as tol^(-nvar/2);
+    the trimming's all-pairs start (``pairs``) grows with the square of the pieces."""
     if not needed:
         return "; raise the tolerance"
     factor = 100.0
-    smaller = needed / factor ** (spline.nvar / 2.0)
+    smaller = needed / factor ** (spline.nvar / 2.0 * (2 if pairs else 1))
     return (f"; a tolerance of {tolerance * factor:g} needs about "
             f"{limits.budget.format_bytes(smaller)}")
 
