@@ -99,6 +99,11 @@ def scanline_fill(loops, xs, ys):
 def raster(section, cell):
     """Conservative raster of a CrossSection: (mask (rows, cols) bool, origin (x0, y0)),
     row 0 at the lowest y."""
+    # manifold3d's round offset cannot be interrupted: bound its output first (at most one
+    # arc of the 16 segments per outline vertex, a few dozen bytes a point in its work)
+    vertices = sum(len(loop) for loop in planar.polygons(section))
+    budget.check(vertices * 17 * 64, f"a packing raster's round offset of {vertices:,} "
+                 "outline vertices", "a larger Tolerance or Chord Tolerance (fewer vertices)")
     grown = planar.offset(section, cell * math.sqrt(0.5) * 1.01, "round", 16)
     x0, y0, x1, y1 = grown.bounds()
     # the scanline fill holds a few numbers per cell and per (row, edge): refuse a piece

@@ -39,14 +39,6 @@ OBJECTS = int(os.environ.get("FREEFORM_FUZZ_OBJECTS", 130))  # fewer for a quick
 # the heaviest operators on every n-th object only (contours and area meshes; strips and
 # sheets; offsets, passes and a stock simulation)
 EVERY = {"tool_regions": 3, "paper_layout": 4, "toolpath": 3}
-# Known open, outside this test's reach (another package's work): listed in the output and
-# the table's "known" column, not failed on. Each entry: operator -> (where the problem
-# must be, what it is); any other problem of that operator still fails.
-KNOWN_OPEN = {
-    "paper_layout": ("core/layout/pack.py", "manifold3d's round offset of a strip outline "
-                     "inside the packing raster runs past the hang limit (no tick inside "
-                     "manifold3d); the strip outline needs simplifying or a budget first"),
-}
 HANG_SECONDS = 20
 # the work budget's time limit per run: 1 s, 3 s for an offset (its refinement and
 # self-intersection test are the longest sound runs; under load 1 s refused most)
@@ -287,9 +279,9 @@ def fuzz_budget(freeform, monkeypatch):
 
 def test_fuzz_operators(freeform, fuzz_budget, capsys):
     rng = np.random.default_rng(SEED)
-    counts = {op: dict(runs=0, finished=0, refused=0, crashes=0, hangs=0, known=0)
+    counts = {op: dict(runs=0, finished=0, refused=0, crashes=0, hangs=0)
               for op in OPERATORS}
-    problems, known_open = [], []
+    problems = []
     worst = (0, "")
     slowest = (0.0, "")
     previous = signal.signal(signal.SIGALRM, _alarm)
@@ -330,13 +322,8 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
                     text = str(error)
                     if "_Hang" in text:  # the alarm went off inside the operator
                         where = _where(text)
-                        known = KNOWN_OPEN.get(op, ("\0",))[0]
-                        if where.startswith(f"(at {known}") or f"< {known}" in where:
-                            count["known"] += 1
-                            known_open.append(f"{label}: hang (> {HANG_SECONDS} s) {where}")
-                        else:
-                            count["hangs"] += 1
-                            problems.append(f"{label}: hang (> {HANG_SECONDS} s) {where}")
+                        count["hangs"] += 1
+                        problems.append(f"{label}: hang (> {HANG_SECONDS} s) {where}")
                     elif "Traceback" in text or "Python:" in text:
                         count["crashes"] += 1
                         lines = [x for x in text.strip().splitlines()
@@ -383,16 +370,10 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
     with capsys.disabled():
         print(f"\nfuzz: seed {SEED}, {OBJECTS} objects, {seconds:.0f} s")
         print(f"{'operator':<14}{'runs':>6}{'finished':>10}{'refused':>9}{'crashes':>9}"
-              f"{'hangs':>7}{'known':>7}")
+              f"{'hangs':>7}")
         for op, c in counts.items():
             print(f"{op:<14}{c['runs']:>6}{c['finished']:>10}{c['refused']:>9}"
-                  f"{c['crashes']:>9}{c['hangs']:>7}{c['known']:>7}")
-        for op, (where, what) in KNOWN_OPEN.items():
-            mine = [k for k in known_open if f" {op}: " in k]
-            if mine:
-                print(f"known open, {op} ({len(mine)}): {what}")
-                for line in mine:
-                    print(f"  {line}")
+                  f"{c['crashes']:>9}{c['hangs']:>7}")
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"peak RSS of the process {peak:.0f} MiB; the largest rise in one run "
               f"{worst[0] / 1024:.0f} MiB ({worst[1] or 'none'})")
