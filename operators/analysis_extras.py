@@ -15,9 +15,10 @@ def _class_color(cls):
     return colormap.map_values(np.array([cls]), kind="categorical").rgba[0]
 
 
-def trichotomy_regions(scene, source_name, analysis):
-    """Parabolic lines and convex/concave/saddle/flat meshes of a TRICHOTOMY analysis.
-    Returns {class: {"area": surface area, "share": fraction}} and the created objects."""
+def trichotomy_data(analysis):
+    """The parabolic lines and the convex/concave/saddle/flat region meshes of a
+    TRICHOTOMY analysis, computed, nothing written: (mesh data per class (``region_mesh_
+    data``), lines, closed flags)."""
     parts = {name: [] for name in REGION_CLASSES}
     lines, closed = [], []
     for i, sample in enumerate(analysis.samples):
@@ -46,10 +47,20 @@ def trichotomy_regions(scene, source_name, analysis):
             if regs_:
                 parts[name].append((i, spline, forms, am.region_cross_section(regs_),
                                     sample.us, sample.vs))
+    meshes = {name: am.region_mesh_data(parts[name]) for name in REGION_CLASSES}
+    return meshes, lines, closed
+
+
+def trichotomy_regions(scene, source_name, analysis, data=None):
+    """Write the parabolic lines and region meshes (``trichotomy_data``, or its ``data``
+    computed beforehand). Returns {class: {"area": surface area, "share": fraction}} and
+    the created objects."""
+    meshes, lines, closed = data if data is not None else trichotomy_data(analysis)
     made, areas = [], {}
     for cls, name in enumerate(REGION_CLASSES):
-        ob, areas[name] = am.region_mesh(scene, f"{source_name} {name}", parts[name],
-                                         _class_color(cls), source_name, name)
+        ob, areas[name] = am.region_mesh(scene, f"{source_name} {name}", None,
+                                         _class_color(cls), source_name, name,
+                                         data=meshes[name])
         if ob is not None:
             made.append(ob)
     total = sum(areas.values())
@@ -64,8 +75,9 @@ def trichotomy_regions(scene, source_name, analysis):
     return summary, made
 
 
-def slope_bands(scene, source_name, analysis, angles):
-    """Contours of the steepness at the given angles (degrees) as one curve object."""
+def slope_band_data(analysis, angles):
+    """The steepness contours at ``angles`` (degrees), computed, nothing written:
+    (lines, closed flags, counts per angle)."""
     up = am.UP_AXES[analysis.options.up_axis]
     lines, closed, counts = [], [], {}
     for angle in angles:
@@ -82,6 +94,13 @@ def slope_bands(scene, source_name, analysis, angles):
             closed += flags
             n += len(more)
         counts[f"{angle:g}"] = n
+    return lines, closed, counts
+
+
+def slope_bands(scene, source_name, analysis, angles, data=None):
+    """Contours of the steepness at the given angles (degrees) as one curve object
+    (``slope_band_data``, or its ``data`` computed beforehand)."""
+    lines, closed, counts = data if data is not None else slope_band_data(analysis, angles)
     ob = am.curve_result(scene, f"{source_name} slope bands", lines, closed, source_name,
                          "slope bands")
     if ob is not None:
@@ -89,22 +108,38 @@ def slope_bands(scene, source_name, analysis, angles):
     return counts, ob
 
 
-def write_extras(scene, source_name, analysis):
-    """The property's extras (see the module docstring) for one analysed source; removes
-    extras of an earlier analysis that this one does not make. Returns (summary dict,
-    created objects)."""
+def extras_data(analysis):
+    """Everything ``write_extras`` writes, computed first (so that a refusal or Esc while
+    computing leaves the scene as it was): {"regions": ..., "slope_bands": ...}."""
     options = analysis.options
     outputs = options.spec.outputs
+    data = {}
+    if "trichotomy_regions" in outputs and options.regions:
+        data["regions"] = trichotomy_data(analysis)
+    if "slope_bands" in outputs and options.slope_angles:
+        data["slope_bands"] = slope_band_data(analysis, options.slope_angles)
+    return data
+
+
+def write_extras(scene, source_name, analysis, data=None):
+    """The property's extras (see the module docstring) for one analysed source; removes
+    extras of an earlier analysis that this one does not make. ``data``: ``extras_data``
+    computed beforehand (default: computed here). Returns (summary dict, created
+    objects)."""
+    options = analysis.options
+    outputs = options.spec.outputs
+    data = extras_data(analysis) if data is None else data
     extras, made = {}, []
     if "trichotomy_regions" in outputs and options.regions:
-        summary, objs = trichotomy_regions(scene, source_name, analysis)
+        summary, objs = trichotomy_regions(scene, source_name, analysis, data["regions"])
         extras["regions"] = summary
         made += objs
     else:
         for name in REGION_CLASSES + ("parabolic",):
             am.remove_results(scene, source_name, name)
     if "slope_bands" in outputs and options.slope_angles:
-        counts, curve = slope_bands(scene, source_name, analysis, options.slope_angles)
+        counts, curve = slope_bands(scene, source_name, analysis, options.slope_angles,
+                                    data["slope_bands"])
         extras["slope_bands"] = counts
         if curve is not None:
             made.append(curve)

@@ -29,7 +29,7 @@ from ..core.analysis import PROPERTIES
 from ..ui import legend
 from . import analysis_mesh as am
 from . import cli, convert, limits, live, selection
-from .analysis_extras import set_extras_properties, write_extras
+from .analysis_extras import extras_data, set_extras_properties, write_extras
 from . import bezier_output
 from .bezier_output import BezierOutput, write_results_as_bezier
 from .demo_scene import fresh_collection, hide_in_viewport
@@ -134,15 +134,17 @@ def plan_analysis(context, objects, options):
         # computing leaves the scene as it was
         analyses = []
         for obj, splines in pairs:
-            analyses.append((obj, am.analyze_splines(obj.name, splines, options, progress)))
+            analysis = am.analyze_splines(obj.name, splines, options, progress)
+            # the extras (region meshes, parabolic lines, slope bands) computed here too
+            analyses.append((obj, analysis, extras_data(analysis)))
             yield
 
         def write():
             scene = context.scene
-            for obj, analysis in analyses:
+            for obj, analysis, data in analyses:
                 ob = am.create_result(context, analysis)
                 run.warnings += analysis.warnings
-                extras, made = write_extras(scene, obj.name, analysis)
+                extras, made = write_extras(scene, obj.name, analysis, data)
                 set_extras_properties(ob, extras)
                 live.remember(obj, analysis)
                 run.results.append(SourceResult(obj.name, analysis, ob, extras, made))

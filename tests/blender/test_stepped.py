@@ -258,3 +258,26 @@ def test_to_bezier_in_steps_esc_writes_nothing_and_the_end_equals_execute(modal_
         bpy.data.objects.remove(ob)
     assert bpy.ops.freeform.to_bezier(tolerance=1e-3) == {'FINISHED'}
     assert sorted(ob.name for ob in bpy.data.collections["Freeform"].all_objects) == modal
+
+
+def test_analysis_extras_are_computed_before_anything_is_written(modal_ui, monkeypatch):
+    """The trichotomy's region meshes are computed with the analysis, not while writing:
+    a refusal in the second source's region meshes leaves no result of the first."""
+    _two_sources()
+    before = _scene_state()
+    extras = modal_ui.operators.analysis_extras
+    calls = []
+    real = extras.am.region_mesh_data
+
+    def refuse_on_the_second_source(parts):
+        calls.append(1)
+        if len(calls) > 4:  # the four classes of the first source went through
+            raise modal_ui.operators.limits.WorkBudgetExceeded("test: region mesh refused")
+        return real(parts)
+
+    monkeypatch.setattr(extras.am, "region_mesh_data", refuse_on_the_second_source)
+    with pytest.raises(RuntimeError, match="region mesh refused"):
+        bpy.ops.freeform.analyze(property='TRICHOTOMY', resolution_mode='SPAN', resolution=3,
+                                 regions=True)
+    assert len(calls) == 5
+    assert _scene_state() == before
