@@ -222,12 +222,8 @@ class FREEFORM_OT_analyze(SteppedOperator, BezierOutput, bpy.types.Operator):
             return lambda context: self._finish(context, write())
         return Plan(f"analyze {options.property}", steps, steps_then_report)
 
-    def refusal(self, error):
-        if isinstance(error, (am.AnalysisError, convert.ConversionError)):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "analysis")
-        return None
+    refusals = (am.AnalysisError, convert.ConversionError)
+    budget_label = "analysis"
 
     def _finish(self, context, run):
         for warning in run.warnings:

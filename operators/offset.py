@@ -251,12 +251,8 @@ class FREEFORM_OT_offset(SteppedOperator, BezierOutput, bpy.types.Operator):
             return lambda context: self._finish(write(), warnings)
         return Plan("offset", total, steps_then_report)
 
-    def refusal(self, error):
-        if isinstance(error, OffsetFailure):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "offset")
-        return None
+    refusals = (OffsetFailure,)
+    budget_label = "offset"
 
     def _finish(self, summaries, warnings):
         for text in warnings:

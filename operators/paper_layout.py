@@ -380,12 +380,8 @@ class FREEFORM_OT_paper_layout(_LayoutProperties, SteppedOperator, bpy.types.Ope
             return lambda context: self._finish(context, layout, names, warnings)
         return Plan("paper layout", layout_step_count(surfaces), work)
 
-    def refusal(self, error):
-        if isinstance(error, LayoutFailure):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "paper layout")
-        return None
+    refusals = (LayoutFailure,)
+    budget_label = "paper layout"
 
     def _finish(self, context, layout, names, warnings):
         write_layout(context, layout, names, "Paper Layout")

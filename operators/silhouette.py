@@ -105,6 +105,10 @@ def silhouette(scene, source_name, splines, direction=None, eye=None, progress=N
     return drain(silhouette_steps(source_name, splines, direction, eye, progress))(scene)
 
 
+class NothingSelected(ValueError):
+    """No NURBS surface among the selected objects."""
+
+
 class FREEFORM_OT_silhouette(SteppedOperator, BezierOutput, bpy.types.Operator):
     """Silhouette curves of the selected NURBS surfaces for the view direction or an
     axis: the exact zero set of the normal's component along it (thesis 6.3)"""
@@ -149,12 +153,8 @@ class FREEFORM_OT_silhouette(SteppedOperator, BezierOutput, bpy.types.Operator):
             return lambda context: self._finish(context, writes, warnings)
         return Plan("silhouette", sum(len(s) for _, s in pairs), work)
 
-    def refusal(self, error):
-        if isinstance(error, NothingSelected):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "silhouette")
-        return None
+    refusals = (NothingSelected,)
+    budget_label = "silhouette"
 
     def _finish(self, context, writes, warnings):
         made = [ob for ob in (write(context.scene) for write in writes) if ob is not None]
@@ -166,10 +166,6 @@ class FREEFORM_OT_silhouette(SteppedOperator, BezierOutput, bpy.types.Operator):
         if bezier:
             self.report({'INFO'}, bezier)
         return {'FINISHED'}
-
-
-class NothingSelected(ValueError):
-    """No NURBS surface among the selected objects."""
 
 
 classes = (FREEFORM_OT_silhouette,)

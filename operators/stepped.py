@@ -18,8 +18,8 @@ An operator mixes in :class:`SteppedOperator` and defines
 
 - ``plan(self, context)`` -> :class:`Plan` (title, step count, the work generator
   function taking the :class:`~operators.progress.Progress`); it may raise a refusal;
-- ``refusal(self, error)`` -> the one-line message for an expected failure, or None for
-  a bug (re-raised);
+- ``refusals`` (the error types whose message is the report) and ``budget_label`` (what
+  a work-budget refusal names), read by the default ``refusal(self, error)``;
 - optionally ``defaults(self, context)``: copy the panel's settings into unset properties
   before an interactive run.
 
@@ -31,6 +31,7 @@ from typing import Callable
 
 import bpy
 
+from ..core.steps import run_to_end
 from . import limits
 from .progress import Progress
 
@@ -103,13 +104,7 @@ class SteppedRun:
             self.progress = None
 
 
-def drain(steps):
-    """Run a step generator to its end; returns what it returns (its ``finish``)."""
-    while True:
-        try:
-            next(steps)
-        except StopIteration as stop:
-            return stop.value
+drain = run_to_end  # a step generator run to its end (returns its ``finish``)
 
 
 def _start(operator, context):
@@ -134,8 +129,19 @@ class SteppedOperator:
     """Mixin: ``execute`` runs every step at once; ``invoke`` runs them from a modal
     timer in the UI (Esc cancels), at once in background mode."""
 
+    refusals = ()      # error types whose message is the report (expected failures)
+    budget_label = ""  # what a work-budget refusal names ("offset", "toolpath", ...)
+
     def defaults(self, context):
         """Copy the panel's settings into unset properties (interactive runs)."""
+
+    def refusal(self, error):
+        """The one-line report of an expected failure, or None for a bug (re-raised)."""
+        if isinstance(error, self.refusals):
+            return str(error)
+        if isinstance(error, limits.WorkBudgetExceeded):
+            return limits.refusal(error, self.budget_label)
+        return None
 
     def execute(self, context):
         run = _start(self, context)

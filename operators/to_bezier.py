@@ -99,12 +99,8 @@ class FREEFORM_OT_to_bezier(SteppedOperator, bpy.types.Operator):
             return lambda context: self._finish(write_planned(planned, tolerance), warnings)
         return Plan("to bezier", sum(len(s) for _, s in found), work)
 
-    def refusal(self, error):
-        if isinstance(error, BezierFailure):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "to Bézier")
-        return None
+    refusals = (BezierFailure,)
+    budget_label = "to Bézier"
 
     def _finish(self, summaries, warnings):
         for text in warnings:

@@ -210,12 +210,8 @@ class FREEFORM_OT_tool_regions(BezierOutput, SteppedOperator, bpy.types.Operator
             return lambda context: self._finish(context, writes, warnings)
         return Plan("tool regions", sum(len(s) for _, s in pairs), work)
 
-    def refusal(self, error):
-        if isinstance(error, am.AnalysisError):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "tool regions")
-        return None
+    refusals = (am.AnalysisError,)
+    budget_label = "tool regions"
 
     def _finish(self, context, writes, warnings):
         done = [write(context.scene) for write in writes]

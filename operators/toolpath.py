@@ -153,12 +153,8 @@ class FREEFORM_OT_toolpath(SteppedOperator, bpy.types.Operator):
             return lambda context: self._finish(plan)
         return StepPlan("toolpath", step_count(model, options), work)
 
-    def refusal(self, error):
-        if isinstance(error, ToolpathError):
-            return str(error)
-        if isinstance(error, limits.WorkBudgetExceeded):
-            return limits.refusal(error, "toolpath")
-        return None
+    refusals = (ToolpathError,)
+    budget_label = "toolpath"
 
     def _finish(self, plan):
         tw.write_toolpath(plan, self.curves)

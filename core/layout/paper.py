@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from .. import planar
+from ..steps import run_to_end
 from .drawing import ROUNDING, fit_page
 from .folds import TAB_FOLD, creases
 from .pack import Packer, page_size, rotate
@@ -170,12 +171,7 @@ def _label_point(piece2d, triangles):
 def paper_layout(*args, **options):
     """Lay ``surfaces`` out as paper pieces on pages: :func:`paper_layout_steps` run to
     its end. Returns a :class:`PaperLayout`."""
-    steps = paper_layout_steps(*args, **options)
-    while True:
-        try:
-            next(steps)
-        except StopIteration as stop:
-            return stop.value
+    return run_to_end(paper_layout_steps(*args, **options))
 
 
 def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page="A4",

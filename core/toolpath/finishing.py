@@ -15,6 +15,7 @@ oriented outwards, as ``core.samples.teapot``).
 import numpy as np
 
 from .. import budget
+from ..steps import run_to_end
 from ..spline import basis
 from ..algebra import cross, derivative
 from ..offset import offset
@@ -133,12 +134,7 @@ def _shorter_direction(surface, delta):
 def finishing_passes(*args, **options):
     """Cutting passes on every surface: :func:`finishing_steps` run to its end. Returns
     (passes, info)."""
-    steps = finishing_steps(*args, **options)
-    while True:
-        try:
-            next(steps)
-        except StopIteration as stop:
-            return stop.value
+    return run_to_end(finishing_steps(*args, **options))
 
 
 def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="auto",

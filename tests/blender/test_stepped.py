@@ -88,6 +88,8 @@ def _stand_in(name):
         for key, value in vars(klass).items():
             if callable(value) and not key.startswith("__") and key not in OPERATORS[name]:
                 setattr(stub, key, types.MethodType(value, stub))
+            elif key in ("refusals", "budget_label"):
+                setattr(stub, key, value)
     return stub
 
 
