@@ -114,6 +114,18 @@ def _result_shapes():
                   for ob in bpy.data.collections["Freeform"].all_objects)
 
 
+def _run_modal_to_the_end(op, most=100):
+    """invoke, then timer events until the run ends: (outcome, timer events)."""
+    context = _Context()
+    assert op.invoke(context, _event('NOTHING')) == {'RUNNING_MODAL'}
+    outcome, events = {'RUNNING_MODAL'}, 0
+    while outcome == {'RUNNING_MODAL'}:
+        outcome = op.modal(context, _event('TIMER'))
+        events += 1
+        assert events < most
+    return outcome, events
+
+
 @pytest.fixture
 def modal_ui(freeform, monkeypatch):
     """invoke takes the interactive path (as in a window)."""
@@ -145,13 +157,8 @@ def test_esc_cancels_and_writes_nothing(modal_ui, name):
 def test_modal_run_to_the_end_equals_execute(modal_ui, name):
     """Timer events until the run ends: the same results as the operator run at once."""
     _two_sources()
-    op, context = _stand_in(name), _Context()
-    assert op.invoke(context, _event('NOTHING')) == {'RUNNING_MODAL'}
-    outcome, events = {'RUNNING_MODAL'}, 0
-    while outcome == {'RUNNING_MODAL'}:
-        outcome = op.modal(context, _event('TIMER'))
-        events += 1
-        assert events < 100
+    op = _stand_in(name)
+    outcome, events = _run_modal_to_the_end(op)
     assert outcome == {'FINISHED'}, op.reports
     assert events >= 2                                            # it did run in steps
     modal = _result_shapes()
@@ -246,13 +253,7 @@ def test_to_bezier_in_steps_esc_writes_nothing_and_the_end_equals_execute(modal_
     assert op.modal(context, _event('TIMER')) == {'RUNNING_MODAL'}
     assert op.modal(context, _event('ESC', 'PRESS')) == {'CANCELLED'}
     assert _scene_state() == before
-    op, context = _stand_in("to_bezier"), _Context()
-    assert op.invoke(context, _event('NOTHING')) == {'RUNNING_MODAL'}
-    outcome, events = {'RUNNING_MODAL'}, 0
-    while outcome == {'RUNNING_MODAL'}:
-        outcome = op.modal(context, _event('TIMER'))
-        events += 1
-        assert events < 20
+    outcome, events = _run_modal_to_the_end(_stand_in("to_bezier"))
     assert outcome == {'FINISHED'} and events == 3   # two splines, then the write
     modal = sorted(ob.name for ob in bpy.data.collections["Freeform"].all_objects)
     assert modal == ["WaveA bezier", "WaveB bezier"]
