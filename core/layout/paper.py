@@ -297,16 +297,19 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         return rotate(np.asarray(points, dtype=float), angle) + np.asarray(offset) + origin
 
     page_tabs = {n: [] for n in range(len(pages))}
+    page_hinges = {n: [] for n in range(len(pages))}  # parallel to page_tabs
     for i in range(len(units)):
         p, flat, loop, section, tab_list, folds, unit = units[i]
         n, angle, offset = placement[i]
         sheet = pages[n]
         sheet.placed.append((p + 1, angle, offset))
         sheet.pieces.append(move(loop, angle, offset))
-        sheet.folds += [move(c, angle, offset) for c in folds]
+        hinges = [move(c, angle, offset) for c in folds]
+        page_hinges[n] += hinges
+        sheet.folds += hinges
         sheet.creases += [(move(flat[e], angle, offset), style)
                           for e, style in creases(pieces[p], math.radians(fold_angle))]
-        sheet.creases += [(move(c, angle, offset), TAB_FOLD) for c in folds]
+        sheet.creases += [(h, TAB_FOLD) for h in hinges]
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
             (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs
@@ -329,6 +332,11 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     for n, sheet in enumerate(pages):
         sections = [_section(loop) for loop in sheet.pieces]
         trimmed = trim(sections, page_tabs[n])
+        # a tab that trimming removed entirely leaves no hinge to fold
+        gone = {id(h) for t, h in zip(trimmed, page_hinges[n]) if t.area() <= 1e-6}
+        if gone:
+            sheet.folds = [f for f in sheet.folds if id(f) not in gone]
+            sheet.creases = [(c, style) for c, style in sheet.creases if id(c) not in gone]
         sheet.tabs = [canonical(loop) for t in trimmed for loop in planar.polygons(t)]
         sheet.cuts = [canonical(loop) for loop in planar.polygons(planar.union(sections + trimmed))]
 

@@ -290,3 +290,27 @@ def test_seam_between_patches_partial_and_reversed():
     # the seam lies on the shared curve: B's side is its whole boundary y = 1
     chain = layout.pieces[b_side.piece].points3d[b_side.vertices]
     assert np.allclose(chain[:, 1], 1.0) and np.ptp(chain[:, 0]) == pytest.approx(0.5)
+
+
+def test_a_tab_trimmed_away_leaves_no_hinge(monkeypatch):
+    """When trimming removes a tab entirely, its hinge is neither a fold line nor a
+    crease on the page (the other tabs keep theirs)."""
+    from core import planar
+    from core.layout import paper as paper_module
+
+    whole = paper_layout([sphere()], 0.05, size=80.0, page="A4")
+    real_trim = paper_module.trim
+
+    def drop_the_first_tab(sections, tabs):
+        out = real_trim(sections, tabs)
+        return [planar.empty()] + out[1:] if out else out
+
+    monkeypatch.setattr(paper_module, "trim", drop_the_first_tab)
+    cut = paper_layout([sphere()], 0.05, size=80.0, page="A4")
+    for a, b in zip(whole.pages, cut.pages):
+        if not a.folds:
+            continue
+        assert len(b.folds) == len(a.folds) - 1
+        assert all(np.array_equal(x, y) for x, y in zip(b.folds, a.folds[1:]))
+        hinge_creases = [c for c, style in a.creases if any(c is f for f in a.folds)]
+        assert len(b.creases) == len(a.creases) - 1 and len(hinge_creases) == len(a.folds)
