@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .. import planar
+from .. import budget, planar
 from ..steps import run_to_end
 from .drawing import ROUNDING, fit_page
 from .folds import TAB_FOLD, creases
@@ -226,6 +226,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     yield "strips"
     pieces = []
     for index, st in enumerate(strips):
+        budget.tick("unrolling")
         pieces += unroll(st, chord_tol, index)
         yield "unrolled"
 
@@ -235,6 +236,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     allowance = tab_width if tabs else 0.0
     queue, fitted = list(pieces), []
     while queue:
+        budget.tick("fitting pieces on pages")
         piece = queue.pop(0)
         grown = planar.offset(_section(piece.points2d[piece.outline] * scale), allowance,
                               "miter")
@@ -283,6 +285,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     order = sorted(range(len(units)), key=lambda i: -units[i][6].area())
     placement = {}
     for i in order:
+        budget.tick("packing")
         where = packer.place(units[i][6])
         if where is None:  # cannot happen: every piece was checked against an empty page
             raise ValueError("packing: a piece does not fit an empty page")

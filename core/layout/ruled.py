@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from .. import budget
 from ..spline import basis, bezier
 from ..algebra import add, multiply, rational, subtract
 from ..analysis import fundamental_forms
@@ -515,6 +516,7 @@ def _level_order(pieces, tol, split):
     out = [[] for _ in pieces]
     level = [(i, *p.surface.domain[1]) for i, p in enumerate(pieces)]
     while level:
+        budget.tick("ruled strips")  # the time limit holds between split levels
         coefs, bounds = _bezier_fits(pieces, level, tol)
         failing = []
         for (i, a, b), net, bound in zip(level, coefs, bounds):
@@ -551,6 +553,7 @@ def _strips_of_piece(piece, tol, split):
     out = []
     stack = [(lo, hi)]
     while stack:
+        budget.tick("ruled strips")
         a, b = stack.pop()
         strip, bound = fit(a, b)
         if bound <= tol:

@@ -122,3 +122,16 @@ def test_time_limit_stops_the_toolpath_loops():
             time.sleep(0.001)
             with pytest.raises(WorkBudgetExceeded, match="time limit"):
                 run()
+
+
+def test_time_limit_stops_the_paper_layout():
+    """The ruled strips' split levels, the unrolling, the page fitting and the packing
+    tick the time limit."""
+    from core.layout import paper_layout, ruled_approximation, sphere
+
+    for run in (lambda: ruled_approximation(sphere(), 0.01),
+                lambda: paper_layout([sphere()], 0.05, size=80.0)):
+        with work_budget(seconds=1e-9):
+            time.sleep(0.001)
+            with pytest.raises(WorkBudgetExceeded, match="time limit"):
+                run()
