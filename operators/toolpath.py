@@ -11,7 +11,7 @@ from pathlib import Path
 import bpy
 from bpy_extras.io_utils import ExportHelper
 
-from ..core.toolpath import DIALECTS, ORIGINS, write_gcode
+from ..core.toolpath import DIALECTS, ORIGINS, default_chord_tolerance, write_gcode
 from . import cli, limits, results
 from . import toolpath_write as tw
 from .stepped import Plan as StepPlan, SteppedOperator
@@ -284,7 +284,8 @@ def _line_tolerance(args):
     (fitted within the other half) stay within the user's tolerance of the curves."""
     if not args.arcs or not args.tool_radius > 0:  # (a bad radius is reported by the plan)
         return args.chord_tolerance
-    chord = args.chord_tolerance if args.chord_tolerance is not None else 1e-3 * args.tool_radius
+    chord = args.chord_tolerance if args.chord_tolerance is not None else \
+        default_chord_tolerance(args.tool_radius)
     return 0.5 * chord
 
 

@@ -20,8 +20,8 @@ Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysi
 from .arcs import Blocks, fit_blocks
 from .clearance import ModelClearance, trim_passes, unreachable_share
 from .dropcutter import MeshGrid, blocked, drop_heights
-from .finishing import (Pass, finishing_passes, finishing_steps, smooth_pieces, tip_curve,
-                        tool_side)
+from .finishing import (Pass, default_chord_tolerance, finishing_passes, finishing_steps,
+                        smooth_pieces, tip_curve, tool_side)
 from .program import DIALECTS, ORIGINS, Program, gcode, save_program, work_origin, write_gcode
 from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
 from .links import Move, Toolpath, order_passes
@@ -30,7 +30,7 @@ from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_fo
 from .simulation import Simulation, simulate
 
 __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
-           "Pass", "finishing_passes", "finishing_steps", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
+           "Pass", "default_chord_tolerance", "finishing_passes", "finishing_steps", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
            "write_gcode", "ORIGINS", "Program", "save_program", "work_origin", "fit_blocks",
            "Blocks",
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",

@@ -131,6 +131,11 @@ def _shorter_direction(surface, delta):
     return best
 
 
+def default_chord_tolerance(radius):
+    """The passes' chord tolerance when none is given: a thousandth of the tool radius."""
+    return 1e-3 * radius
+
+
 def finishing_passes(*args, **options):
     """Cutting passes on every surface: :func:`finishing_steps` run to its end. Returns
     (passes, info)."""
@@ -186,7 +191,7 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
     if delta > size:
         raise ValueError(f"spacing {delta:g} is larger than the model ({size:g})")
     offset_tol = 1e-3 * r if offset_tol is None else float(offset_tol)
-    chord_tol = 1e-3 * r if chord_tol is None else float(chord_tol)
+    chord_tol = default_chord_tolerance(r) if chord_tol is None else float(chord_tol)
     up = np.asarray(up, float) / np.linalg.norm(up)
     passes, bounds, spacings, directions, offsets, signs = [], [], [], [], [], []
     for index, s in enumerate(surfaces):
