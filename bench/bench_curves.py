@@ -9,6 +9,7 @@ import _common  # noqa: F401  (sys.path)
 import numpy as np
 
 from core import Spline
+from core.samples import nurbs_circle
 from core.curves import cubic_approximation
 
 PEER = {1e-4: 29, 1e-3: 17}
@@ -22,15 +23,6 @@ def issue_curve():
     knots = np.concatenate([np.zeros(order), np.linspace(0, 1, 16 - order + 2)[1:-1],
                             np.ones(order)])
     return Spline(knots, pts)
-
-
-def circle():
-    r = np.sqrt(0.5)
-    pts = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1],
-                    [1, 0]], float)
-    w = np.array([1, r, 1, r, 1, r, 1, r, 1])
-    knots = np.array([0, 0, 0, .25, .25, .5, .5, .75, .75, 1, 1, 1], float)
-    return Spline(knots, np.concatenate([pts * w[:, None], w[:, None]], 1), rational=True)
 
 
 VARIANTS = [
@@ -58,7 +50,7 @@ def main():
                   f"{PEER[tol]}), bound {fit.bound:.3g}, median {ms:7.2f} ms "
                   f"(C library 0.13 ms, target < {TARGET_MS:g} ms: {verdict})")
     for label, kw in VARIANTS[:4]:
-        fit = cubic_approximation(circle(), 1e-4, **kw)
+        fit = cubic_approximation(nurbs_circle(), 1e-4, **kw)
         print(f"unit circle tol 1e-4, {label}: {len(fit)} cubics (minimum 5), "
               f"bound {fit.bound:.3g}")
 

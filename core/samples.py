@@ -1,4 +1,5 @@
-"""Bundled sample surfaces: Newell's teapot and a wavy B-spline test surface.
+"""Bundled sample geometry: Newell's teapot, a wavy B-spline test surface and the
+standard 9-point NURBS circle.
 
 Pure numpy, no bpy. Shapes: a Bézier patch's control net is ``ctrl`` (4, 4, 3), indexed
 ``ctrl[i, j]`` with ``i`` along the first parameter u and ``j`` along v; every surface is
@@ -86,3 +87,14 @@ def wavy_surface():
     grid_x, grid_y = np.meshgrid(x, y, indexing="ij")
     ctrl = np.stack([grid_x, grid_y, wavy_height(grid_x, grid_y)], axis=-1)  # (10, 10, 3)
     return Spline([knots_u, knots_v], ctrl)
+
+
+def nurbs_circle(radius=1.0, centre=(0.0, 0.0)):
+    """The standard 9-point rational quadratic circle (four 90° arcs, knots 0, 0, 0, ¼,
+    ¼, ½, ½, ¾, ¾, 1, 1, 1), counter-clockwise from (radius, 0) about ``centre``."""
+    w = np.sqrt(0.5)
+    pts = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1],
+                    [1, 0]], float) * radius + np.asarray(centre, float)
+    weights = np.array([1, w, 1, w, 1, w, 1, w, 1])
+    knots = np.array([0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 4]) / 4
+    return Spline([knots], np.c_[pts * weights[:, None], weights], rational=True)

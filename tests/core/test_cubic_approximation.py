@@ -10,6 +10,7 @@ import pytest
 from core import Spline, basis, extrema
 from core.algebra import dot, subtract
 from core.curves import CubicApproximation, cubic_approximation, fit_cubics
+from core.samples import nurbs_circle
 
 SAMPLES = 10_000
 COARSE = 1000
@@ -314,16 +315,6 @@ def test_quadratic_source_is_raised_exactly():
     t = np.linspace(0, 1, 501)
     np.testing.assert_allclose(cubic_points(result, t), curve(t), atol=1e-14)
     assert result.bound <= 1e-14
-
-
-def nurbs_circle():
-    """The 9-point rational quadratic unit circle (knots 0,0,0,¼,¼,½,½,¾,¾,1,1,1)."""
-    r = np.sqrt(0.5)
-    pts = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1],
-                    [1, 0]], float)
-    w = np.array([1, r, 1, r, 1, r, 1, r, 1])
-    knots = np.array([0, 0, 0, .25, .25, .5, .5, .75, .75, 1, 1, 1], float)
-    return Spline(knots, np.concatenate([pts * w[:, None], w[:, None]], 1), rational=True)
 
 
 def test_unit_circle_at_1e_4():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from core import Spline, basis, intersect, self_intersections, zeros
+from core.samples import nurbs_circle
 
 
 def bezier(points, rational=False):
@@ -16,12 +17,7 @@ def bezier(points, rational=False):
 
 def circle(cx, cy, radius):
     """Exact circle: four rational quadratic arcs, parameter [0, 1]."""
-    w = np.sqrt(0.5)
-    pts = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1],
-                    [1, 0]], float) * radius + [cx, cy]
-    ws = np.array([1, w, 1, w, 1, w, 1, w, 1])
-    knots = np.array([0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 4]) / 4
-    return Spline([knots], np.c_[pts * ws[:, None], ws], rational=True)
+    return nurbs_circle(radius, (cx, cy))
 
 
 def assert_pairs(res, expected, tol=1e-9):
