@@ -23,12 +23,13 @@ direction (G¹, C¹ under ``result.knots``).
 import numpy as np
 
 from ..spline import bezier
-from . import distance, hermite
+from . import distance, hermite, spans
 from .result import CubicApproximation, c1_knots
 from .source import check_tolerance, from_polyline, from_spline
 
 EPS = np.finfo(float).eps
 SPEEDS = ("optimal", "source")
+METHODS = ("fewest", "fast")
 # Work limits: Alg. 6.1 rounds, and cubics in the answer.
 _MAX_ROUNDS = 200
 _MAX_PIECES = 200_000
@@ -39,7 +40,7 @@ _TIGHTNESS = 0.1    # proven bound² within (1 + this) of the largest error² fo
 
 
 def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametrize=True,
-                        fewer_pieces=True):
+                        fewer_pieces=True, method="fewest"):
     """C¹ piecewise cubic Bézier approximation of ``curve`` (a one-parameter
     ``core.Spline``, any order, rational or not, any dimension, any knots) within the
     distance ``tol`` (Alg. 6.1): a ``CubicApproximation`` whose ``bound`` ≤ tol is the
@@ -49,7 +50,14 @@ def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametri
     pieces, "chains" from whole runs between corners. ``reparametrize=False`` proves the
     bound on the plain parametric distance ‖C(t) − B(v)‖ (the thesis' δ).
     ``fewer_pieces=False`` stops after the subdivision (about 2.5x faster, up to twice
-    the cubics: the unit circle at 1e-4 takes 8 instead of 5)."""
+    the cubics: the unit circle at 1e-4 takes 8 instead of 5).
+
+    ``method``: "fewest" (default) is the above; "fast", for polynomial curves, goes
+    span by span, halving at the middle, with the speeds in closed form and the plain
+    parametric distance proven on the error's Bézier coefficients (``spans``: about
+    five times faster, 1.7 times the cubics on the random test curves; ``start``,
+    ``reparametrize`` and ``fewer_pieces`` do not apply); rational curves take the
+    default route under either method."""
     if fewer_pieces not in (True, False):
         raise ValueError(f"fewer_pieces must be True or False, got {fewer_pieces!r}")
     tol = check_tolerance(tol)
@@ -57,9 +65,17 @@ def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametri
         raise ValueError(f"speeds must be one of {SPEEDS}, got {speeds!r}")
     if start not in ("spans", "chains"):
         raise ValueError(f"start must be 'spans' or 'chains', got {start!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     source = from_spline(curve)
     if not source.rational and source.order <= 4:
         return _exact(source, tol)
+    if method == "fast" and not source.rational:
+        allowance = _checked_allowance(source, tol)
+        t0, t1, cub, sp, bound = spans.approximate(source, tol - allowance,
+                                                   optimise=speeds == "optimal",
+                                                   max_pieces=_MAX_PIECES)
+        return _assemble(source, [t0, t1, cub, sp, bound ** 2, None], allowance, tol)
     return _approximate(source, tol, speeds, start, reparametrize, fewer_pieces)
 
 
@@ -129,27 +145,27 @@ def _split_points(source, t0, t1, at):
     return at
 
 
-def _approximate(source, tol, speeds, start, reparametrize=True, fewer_pieces=True):
+def _checked_allowance(source, tol):
     allowance = _allowance(source)
     if tol <= 4.0 * allowance:
         raise ValueError(f"tol {tol:.3g} is below what double precision can prove for a "
                          f"curve of this size (about {4.0 * allowance:.3g})")
+    return allowance
+
+
+def _approximate(source, tol, speeds, start, reparametrize=True, fewer_pieces=True):
+    allowance = _checked_allowance(source, tol)
     limit = (tol - allowance) ** 2
     floor = (1e-3 * tol) ** 2
 
     def attempt(t0, t1):
         """Lines (1)-(2) of Alg. 6.1 for the pieces [t0, t1], batched: the cubics, their
         speeds, the proven squared distance bound and where the largest error was."""
-        p0, tan0, p3, tan1 = hermite.ends(source, t0, t1)
-        sp, phi = hermite.fit_pieces(source, t0, t1, p0, tan0, p3, tan1,
-                                     optimise=speeds == "optimal", reparametrize=reparametrize)
-        cub = hermite.cubics(p0, tan0, p3, tan1, sp)
-        if reparametrize:
-            approximant = hermite.pair_approximants(source, t0, t1, cub, phi)
-        else:
-            approximant = cub
-        F, W, owner, box = distance.error_model(source, t0, t1, approximant,
-                                                per_pair=reparametrize)
+        rows = distance.Rows(source, t0, t1)
+        cub, sp, approximant = hermite.fit(source, rows, optimise=speeds == "optimal",
+                                           reparametrize=reparametrize)
+        F, W, owner, box = distance.error_model(source, rows, approximant,
+                                                per_row=reparametrize)
         upper, best, at = distance.proven_max(F, W, owner, box, len(t0), limit,
                                               rtol=_TIGHTNESS, floor=floor)
         return [t0, t1, cub, sp, upper, best], at

@@ -30,41 +30,63 @@ _MAX_DEPTH = 40
 _MAX_ROWS = 1 << 16
 
 
-def pairs(source, t0, t1):
-    """The (cubic, source piece) overlaps of the cubics on [t0, t1]: ``owner`` (P,) the
-    cubic, ``piece`` (P,) the source piece, ``lo``, ``hi`` (P,) the global interval, and
-    the same interval local to the source piece (``u0``, ``u1``) and to the cubic
-    (``v0``, ``v1``)."""
-    first = source.piece_of(t0, "right")
-    last = np.maximum(source.piece_of(t1, "left"), first)
-    counts = last - first + 1
-    owner = np.repeat(np.arange(len(t0)), counts)
-    offsets = np.cumsum(counts) - counts
-    piece = first[owner] + np.arange(owner.size) - offsets[owner]
-    lo = np.maximum(t0[owner], source.breaks[piece])
-    hi = np.minimum(t1[owner], source.breaks[piece + 1])
-    span = source.breaks[piece + 1] - source.breaks[piece]
-    u0 = np.clip((lo - source.breaks[piece]) / span, 0.0, 1.0)
-    u1 = np.clip((hi - source.breaks[piece]) / span, 0.0, 1.0)
-    h = (t1 - t0)[owner]
-    v0 = np.clip((lo - t0[owner]) / h, 0.0, 1.0)
-    v1 = np.clip((hi - t0[owner]) / h, 0.0, 1.0)
-    return owner, piece, lo, hi, u0, u1, v0, v1
+class Rows:
+    """The (cubic, source piece) overlaps of G cubics on [t0, t1], in cubic order (P
+    rows): ``owner`` (P,) the cubic, ``piece`` (P,) the source piece, ``lo``, ``hi``
+    (P,) the global interval, the same interval local to the cubic (``v0``, ``v1``),
+    ``first`` / ``last`` (G,) each cubic's first and last row, and ``hom`` (P, n, C)
+    the source's Bézier coefficients restricted to each row (homogeneous when
+    rational), as functions of the row's own parameter w in [0, 1]."""
+
+    __slots__ = ("owner", "piece", "lo", "hi", "v0", "v1", "first", "last", "hom")
+
+    def __init__(self, source, t0, t1):
+        first = source.piece_of(t0, "right")
+        last = np.maximum(source.piece_of(t1, "left"), first)
+        counts = last - first + 1
+        self.last = np.cumsum(counts) - 1
+        self.first = self.last - counts + 1
+        if len(counts) == counts.sum():     # each cubic inside one source piece
+            owner = np.arange(len(t0))
+            piece = first
+        else:
+            owner = np.repeat(np.arange(len(t0)), counts)
+            piece = first[owner] + np.arange(owner.size) - self.first[owner]
+        brk = source.breaks
+        b0, b1 = brk[piece], brk[piece + 1]
+        lo = np.maximum(t0[owner], b0)
+        hi = np.minimum(t1[owner], b1)
+        span = b1 - b0
+        u0 = np.minimum(np.maximum((lo - b0) / span, 0.0), 1.0)
+        u1 = np.minimum(np.maximum((hi - b0) / span, 0.0), 1.0)
+        start = t0[owner]
+        h = t1[owner] - start
+        self.v0 = np.minimum(np.maximum((lo - start) / h, 0.0), 1.0)
+        self.v1 = np.minimum(np.maximum((hi - start) / h, 0.0), 1.0)
+        self.owner, self.piece, self.lo, self.hi = owner, piece, lo, hi
+        self.hom = _restricted(source.pieces[piece], u0, u1)
+
+    def __len__(self):
+        return len(self.owner)
+
+    @property
+    def single(self):
+        """Each cubic lies inside one source piece (one row per cubic)."""
+        return len(self.owner) == len(self.first)
 
 
-def error_model(source, t0, t1, cubics, per_pair=False):
-    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each pair;
-    ``cubics`` (G, k, dim) are the approximants as functions of v (any order k: the
-    cubics composed with a reparametrisation, ``hermite.composed``), or with
-    ``per_pair`` (P, k, dim) the approximant of each pair of ``pairs`` as a function of
-    the pair's own local parameter (``hermite.pair_approximants``).
+def error_model(source, rows, approximant, per_row=True):
+    """Scalar Bézier batches (F, W, owner, box) with F / W = ‖δ‖² on each row of
+    ``rows`` (``Rows``); ``approximant`` (P, k, dim) the approximant of each row as a
+    function of the row's own parameter (``hermite.fit``'s cubics composed with the
+    row's reparametrisation), or without ``per_row`` the cubics (G, k, dim) as
+    functions of v, restricted here to each row.
 
     F: (P, K) coefficients of ‖N − w B‖²; W: (P, K) those of w² (None when the curve
     is polynomial: W = 1)."""
-    owner, piece, lo, hi, u0, u1, v0, v1 = pairs(source, t0, t1)
-    hom = _restricted(source.pieces[piece], u0, u1)                  # (P, n, C)
-    cub = cubics if per_pair else _restricted(cubics[owner], v0, v1)  # (P, k_app, dim)
-    k_app = cubics.shape[1]
+    hom = rows.hom                                                    # (P, n, C)
+    cub = approximant if per_row else _restricted(approximant[rows.owner], rows.v0, rows.v1)
+    k_app = cub.shape[1]
     if source.rational:   # N − w B, w B by eq. 2.13 as a scaled convolution
         w = hom[:, :, -1]
         num = _raised(hom[:, :, :-1], hom.shape[1] + k_app - 1)
@@ -79,7 +101,7 @@ def error_model(source, t0, t1, cubics, per_pair=False):
     sq = scaled.unscale(scaled.squared_norm(err))                      # (P, K)
     if W is not None:
         W = bezier.elevate_to(W, (sq.shape[1],))
-    return sq, W, owner, np.stack([lo, hi], axis=1)
+    return sq, W, rows.owner, np.stack([rows.lo, rows.hi], axis=1)
 
 
 def _raised(pieces, order):
@@ -93,13 +115,14 @@ def _raised(pieces, order):
 
 def _restricted(pieces, lo, hi):
     """Bézier pieces (P, k, C) restricted to their local [lo, hi] (``bezier.split_weights``),
-    rows spanning the whole piece copied as they are (the common case: a cubic per
-    source piece)."""
-    out = pieces.copy()
+    rows spanning the whole piece taken as they are (the common case: a cubic per source
+    piece; ``pieces`` itself when no row needs a restriction)."""
     part = (lo > 0.0) | (hi < 1.0)
-    if np.any(part):
-        mats = bezier.split_weights(lo[part], hi[part], pieces.shape[1])
-        out[part] = np.einsum("prj,pjc->prc", mats, pieces[part])
+    if not np.any(part):
+        return pieces
+    out = pieces.copy()
+    mats = bezier.split_weights(lo[part], hi[part], pieces.shape[1])
+    out[part] = np.einsum("prj,pjc->prc", mats, pieces[part])
     return out
 
 

@@ -16,10 +16,12 @@ samples only *choose* the speeds and phi; the error is then proven by ``distance
 
 Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2); phi (G, 8).
 """
+from functools import lru_cache
+
 import numpy as np
 
 from ..spline import bezier
-from . import distance, scaled
+from . import scaled
 
 # Speeds are relative to the source's. Beyond this range the cubic's parametrisation
 # strays so far from the source's (s(v) ~ 1 - sqrt(1 - v) near a slow end) that no
@@ -27,17 +29,9 @@ from . import distance, scaled
 # curves the range also gives fewer pieces than (0.05, 20).
 SPEED_RANGE = (0.2, 5.0)
 _SAMPLES = np.sin(0.5 * np.pi * np.linspace(-1.0, 1.0, 26)[1:-1]) * 0.5 + 0.5  # Chebyshev-like
+_NODES = np.concatenate([[0.0], _SAMPLES, [1.0]])   # a row's samples and its ends
 _LAWSON_STEPS = 4   # tangent-distance steps converge fast; more do not lower the counts
 _FOOT_STEPS = 3     # Newton steps for the foot points when the speeds are fixed
-
-
-def ends(source, t0, t1):
-    """End points and scaled end tangents of the pieces [t0, t1]: (P0, T0, P3, T1), each
-    (G, dim); tangents one-sided from inside the piece."""
-    p0, d0 = source.evaluate(t0, "right", derivative=True)
-    p3, d1 = source.evaluate(t1, "left", derivative=True)
-    h = (t1 - t0)[:, None]
-    return p0, d0 * h, p3, d1 * h
 
 
 def cubics(p0, tan0, p3, tan1, speeds):
@@ -70,16 +64,62 @@ _PHI_ORDER = 8
 _PHI_ROWS, _PHI_FIRST, _PHI_LAST = _reparametrisation_rows(_PHI_ORDER)
 _PHI_CUBIC_ROWS, _PHI_CUBIC_FIRST, _PHI_CUBIC_LAST = _reparametrisation_rows(4)
 _PHI_BASIS = bezier.bernstein(_PHI_ORDER, _SAMPLES)                   # (K, order)
+_PHI_RAISE = bezier.elevation_matrix(4, _PHI_ORDER - 4).T             # (4, order), eq. 2.9
 
 
-def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=True):
-    """Speeds (G, 2) and reparametrisations phi (G, _PHI_ORDER) for the pieces [t0, t1].
+@lru_cache(maxsize=32)
+def _node_bases(order):
+    """Bernstein bases (K + 2, order) and (K + 2, order − 1) at the row nodes: values
+    and first derivatives of a row from its coefficients in one product each."""
+    return (bezier.bernstein(order, _NODES), bezier.bernstein(max(order - 1, 1), _NODES))
+
+
+def dot(a, b):
+    """Component sums Σ_d a_d b_d over the last axis (a few ufuncs: a reduction over a
+    short axis costs more than the arithmetic)."""
+    out = a[..., 0] * b[..., 0]
+    for d in range(1, a.shape[-1]):
+        out = out + a[..., d] * b[..., d]
+    return out
+
+
+def _source_nodes(source, rows):
+    """Source points and d/dv (P, K + 2, dim) at the nodes of each row, from the row's
+    restricted coefficients (quotient rule when rational)."""
+    hom = rows.hom
+    n = hom.shape[1]
+    values, slopes = _node_bases(n)
+    val = values @ hom
+    der = slopes @ ((n - 1) * np.diff(hom, axis=1)) if n > 1 else np.zeros_like(val)
+    if source.rational:
+        w = val[..., -1:]
+        c = val[..., :-1] / w
+        dc = (der[..., :-1] - c * der[..., -1:]) / w
+    else:
+        c, dc = val, der
+    return c, dc / (rows.v1 - rows.v0)[:, None, None]
+
+
+def _per_cubic(values, rows, ufunc=np.add):
+    """Row values (P, ...) combined per cubic (G, ...) by ``ufunc`` (rows are grouped
+    by cubic)."""
+    return values if rows.single else ufunc.reduceat(values, rows.first, axis=0)
+
+
+def fit(source, rows, optimise=True, reparametrize=True):
+    """The Hermite cubics (G, 4, dim) of the pieces of ``rows`` (``distance.Rows``),
+    their speeds (G, 2), and the approximant of each row (P, 3 m − 2, dim): the cubic
+    composed with the row's reparametrisation phi (``reparametrize``), or else the
+    cubics themselves (G, 4, dim), compared at phi(v) = v.
+
+    Everything runs on the rows' nodes (K + 2 per row, its ends included), batched over
+    all rows; sums over a cubic's samples gather its rows (``_per_cubic``).
 
     Speeds, with ``optimise``: Lawson's iteratively re-weighted least squares towards the
-    minimax error over the samples C_k = C(t_k). The cubic is affine in (a, b), B(s) =
-    B_0(s) + a U(s) + b V(s) with U = beta1 T0 / 3, V = −beta2 T1 / 3 (beta the cubic
-    Bernstein basis), so each step is a 2 x 2 solve per piece, batched; the weights are
-    then scaled by the residual norms. Which error is fitted follows the proof:
+    minimax error over the samples C_k of the source. The cubic is affine in (a, b),
+    B(s) = B_0(s) + a U(s) + b V(s) with U = beta1 T0 / 3, V = −beta2 T1 / 3 (beta the
+    cubic Bernstein basis), so each step is a 2 x 2 solve per cubic, batched; the weights
+    are then scaled by the residual norms. Which error is fitted follows the proof:
     - with ``reparametrize`` (the distance is proven against B(phi(v))), the geometric
       distance: the residual at the foot points s_k of the C_k on the cubic, projected
       normal to the cubic there (the tangent-distance step; fitting the tangential part
@@ -89,65 +129,78 @@ def fit_pieces(source, t0, t1, p0, tan0, p3, tan1, optimise=True, reparametrize=
     A tiny ridge towards a = b = 1 keeps a piece with a vanishing end tangent (a cusp)
     well posed. Without ``optimise``: a = b = 1, the source's speed (the thesis' choice).
 
-    Reparametrisation phi (``_reparametrisation``): a polynomial with phi(0) = 0,
-    phi(1) = 1 and its Bernstein coefficients in [0, 1], so phi maps [0, 1] onto [0, 1]
-    (convex hull) and B(phi(v)) runs over the cubic piece itself: the proof in
-    ``distance`` then bounds the distance both ways. Without ``reparametrize``:
-    phi(v) = v."""
-    g = len(t0)
-    k = len(_SAMPLES)
-    t = (t0[:, None] + _SAMPLES * (t1 - t0)[:, None]).ravel()
-    c, dc = source.evaluate(t, derivative=True)
-    c = c.reshape(g, k, -1)                                          # (G, K, dim)
+    Reparametrisation phi_j of row j (``_reparametrisation``), fitted to the foot points
+    on that row alone: where a cubic spans several source pieces, the source's
+    parametrisation has a kink in its higher derivatives at each knot between them, and
+    so has the foot-point map s(v); one polynomial phi cannot follow it (a 72° arc of
+    the circle across its double knot: 4.8e-4 against a distance of 6.6e-5), piecewise
+    ones can. Each phi_j stays in [0, 1] (its Bernstein coefficients clipped, the
+    convex hull), the rows' phi_j join continuously (the same foot point at a break on
+    both sides) and run from 0 at the cubic's start to 1 at its end: together they map
+    [0, 1] onto [0, 1], B(phi(v)) runs over the whole cubic piece, and the proof of
+    ``distance`` bounds the distance both ways."""
+    owner, first, last = rows.owner, rows.first, rows.last
+    c, dc = _source_nodes(source, rows)                           # (P, K + 2, dim)
+    p0, p3 = c[first, 0], c[last, -1]
+    tan0, tan1 = dc[first, 0], dc[last, -1]                       # d/dv: C'(t) (t1 − t0)
+    g = len(first)
+    s = rows.v0[:, None] + _NODES * (rows.v1 - rows.v0)[:, None]   # (P, K + 2)
     speeds = np.ones((g, 2))
-    s = np.broadcast_to(_SAMPLES, (g, k))
     if optimise:
         steps = _LAWSON_STEPS
     else:
         steps = _FOOT_STEPS if reparametrize else 0
     chord = p3 - p0
-    columns = np.stack([tan0, -tan1], axis=1) / 3.0                    # (G, 2, dim)
-    c0 = c - p0[:, None]
+    columns = np.stack([tan0, -tan1], axis=1) / 3.0                # (G, 2, dim)
+    c0 = c - p0[owner][:, None]
+    col_rows = columns[owner]                                      # (P, 2, dim)
     if optimise:
-        weights = np.full((g, k), 1.0 / k)
+        weights = np.ones(s.shape)
         if reparametrize:  # unit tangents at the foot points: the source's to begin with
-            tau = dc.reshape(g, k, -1)
-            tau = tau / np.maximum(np.linalg.norm(tau, axis=2, keepdims=True), 1e-300)
+            tau = dc / np.maximum(np.sqrt(dot(dc, dc)), 1e-300)[..., None]
         else:              # no projection: the whole parametric error
             tau = np.zeros_like(c)
-        dots = np.einsum("gid,gjd->gij", columns, columns)
-        fixed = (np.einsum("gjd,gkd->gkj", columns, c0),               # E (C − P0)
-                 np.einsum("gjd,gd->gj", columns, chord)[:, None])     # E (P3 − P0)
+        dots = columns @ np.swapaxes(columns, 1, 2)                # (G, 2, 2)
+        e_c = c0 @ np.swapaxes(col_rows, 1, 2)                     # E (C − P0) (P, K + 2, 2)
+        e_chord = (col_rows @ chord[owner][..., None])[:, None, :, 0]  # E (P3 − P0)
+        chord_rows = chord[owner][:, None]
     for step in range(steps):
-        basis = _hermite_basis(s)                                      # (G, K, 3, 3)
+        basis = _hermite_basis(s)                                  # (P, K + 2, 3, 3)
         if optimise:
-            speeds = _weighted_speeds(basis[:, :, 0], weights, tau, c0, chord, fixed,
-                                      columns, dots)
+            speeds = _weighted_speeds(basis[:, :, 0], weights, tau, c0, chord_rows,
+                                      (e_c, e_chord), col_rows, dots, rows)
         # B − P0, B', B'' at s: one product with (P3 − P0, a T0 / 3, −b T1 / 3)
         q = np.concatenate([chord[:, None], speeds[..., None] * columns], axis=1)
-        x = np.einsum("gkjm,gmd->gkjd", basis, q)
+        x = (basis.reshape(len(s), -1, 3) @ q[owner]).reshape(basis.shape[:3] + (-1,))
         diff = x[:, :, 0] - c0
         if reparametrize:  # one Newton step towards the foot points
             d1, d2 = x[:, :, 1], x[:, :, 2]
-            grad = np.einsum("gkd,gkd->gk", diff, d1)
-            hess = np.einsum("gkd,gkd->gk", d1, d1) + np.einsum("gkd,gkd->gk", diff, d2)
+            grad = dot(diff, d1)
+            hess = dot(d1, d1) + dot(diff, d2)
             move = np.where(hess > 0, grad / np.where(hess > 0, hess, 1.0), 0.0)
-            s = np.clip(s - move, 0.0, 1.0)
+            s = np.minimum(np.maximum(s - move, 0.0), 1.0)
         if optimise and step < steps - 1:
             if reparametrize:  # residual and tangent at the moved foot points, to first order
-                norm = np.linalg.norm(diff - move[..., None] * d1, axis=2)
+                off = diff - move[..., None] * d1
                 tangent = d1 - move[..., None] * d2
-                length = np.linalg.norm(tangent, axis=2, keepdims=True)
+                length = np.sqrt(dot(tangent, tangent))[..., None]
                 tau = np.where(length > 0, tangent / np.where(length > 0, length, 1.0), tau)
             else:
-                norm = np.linalg.norm(diff, axis=2)
-            top = norm.max(axis=1, keepdims=True)
+                off = diff
+            norm = np.sqrt(dot(off, off))
+            top = _per_cubic(norm.max(axis=1), rows, np.maximum)[owner][:, None]
             weights = weights * norm / np.where(top > 0, top, 1.0) + 1e-12
-            weights /= weights.sum(axis=1, keepdims=True)
-    phi = np.tile(np.linspace(0.0, 1.0, _PHI_ORDER), (g, 1))
-    if reparametrize:
-        phi = _reparametrisation(s, c, cubics(p0, tan0, p3, tan1, speeds))
-    return speeds, phi
+    ctrl = cubics(p0, tan0, p3, tan1, speeds)
+    if not reparametrize:
+        return ctrl, speeds, ctrl
+    ends = np.stack([s[:, 0], s[:, -1]], axis=1)
+    ends[first, 0], ends[last, 1] = 0.0, 1.0
+    if not rows.single:   # a break's foot point, one value for the rows on both sides
+        inner = np.ones(len(owner), dtype=bool)
+        inner[first] = False
+        ends[inner, 0] = ends[np.flatnonzero(inner) - 1, 1]
+    phis = _reparametrisation(s[:, 1:-1], c[:, 1:-1], ctrl[owner], ends[:, 0], ends[:, 1])
+    return ctrl, speeds, composed(ctrl[owner], phis)
 
 
 def _reparametrisation(s, c, ctrl, s0=None, s1=None):
@@ -166,76 +219,43 @@ def _reparametrisation(s, c, ctrl, s0=None, s1=None):
                       - s1[:, None] * _PHI_CUBIC_LAST) @ _PHI_CUBIC_ROWS.T
     for fit in (high, low):
         fit[:, 0, 0], fit[:, -1, 0] = s0, s1
-    both = np.clip(np.concatenate([high, bezier.elevate(low, 0, _PHI_ORDER - 4)])[..., 0],
-                   0.0, 1.0)                                          # (2G, order)
+    both = np.concatenate([high[..., 0], low[..., 0] @ _PHI_RAISE])
+    both = np.minimum(np.maximum(both, 0.0), 1.0)                     # (2G, order)
     at = both @ _PHI_BASIS.T                                          # (2G, K)
     power = _power_form(np.concatenate([ctrl, ctrl]))
     x = at[..., None]
-    val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
-    err = np.linalg.norm(val - np.concatenate([c, c]), axis=2).max(axis=1)
+    val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0] - np.concatenate([c, c])
+    err = dot(val, val).max(axis=1)
     use_low = err[g:] < err[:g]
     return np.where(use_low[:, None], both[g:], both[:g])
 
 
-def pair_approximants(source, t0, t1, ctrl, phi):
-    """The approximant (P, 3 m − 2, dim) on each (cubic, source piece) pair of
-    ``distance.pairs``, as a function of the pair's local parameter w: B(phi_j(w)) with
-    phi_j fitted to the foot points on that pair alone. Where a cubic spans several
-    source pieces, the source's parametrisation has a kink in its higher derivatives
-    at each knot between them, and so has the foot-point map s(v); one polynomial phi
-    cannot follow it (a 72° arc of the circle across its double knot: 4.8e-4 against a
-    distance of 6.6e-5), piecewise ones can. The pieces join continuously (the same
-    foot point of the knot's source point on both sides, s = 0 and 1 at the cubic's
-    ends), and each stays in [0, 1]: together they map [0, 1] onto [0, 1], so the
-    proof of ``distance`` holds both ways. ``phi`` (G, m): the whole cubic's fit, the
-    Newton start."""
-    owner, _, _, _, _, _, v0, v1 = distance.pairs(source, t0, t1)
-    if len(owner) == len(t0):   # each cubic inside one source piece: phi as it is
-        return composed(ctrl, phi)
-    nodes = np.concatenate([[0.0], _SAMPLES, [1.0]])
-    v = v0[:, None] + nodes * (v1 - v0)[:, None]                      # (P, K + 2)
-    t = t0[owner][:, None] + v * (t1 - t0)[owner][:, None]
-    p, k = v.shape
-    c = source.evaluate(t.ravel()).reshape(p, k, -1)
-    s = bezier.bernstein(phi.shape[1], v) @ phi[owner][..., None]
-    s = s[..., 0]
-    power = [part[owner] for part in _power_form(ctrl)]
-    for _ in range(_FOOT_STEPS):   # Newton for the foot points, from the cubic's phi
-        x = s[..., None]
-        val = ((power[3] * x + power[2]) * x + power[1]) * x + power[0]
-        d1 = (3.0 * power[3] * x + 2.0 * power[2]) * x + power[1]
-        d2 = 6.0 * power[3] * x + 2.0 * power[2]
-        diff = val - c
-        grad = np.einsum("pkd,pkd->pk", diff, d1)
-        hess = np.einsum("pkd,pkd->pk", d1, d1) + np.einsum("pkd,pkd->pk", diff, d2)
-        s = np.clip(s - np.where(hess > 0, grad / np.where(hess > 0, hess, 1.0), 0.0),
-                    0.0, 1.0)
-    s0 = np.where(v0 == 0.0, 0.0, s[:, 0])
-    s1 = np.where(v1 == 1.0, 1.0, s[:, -1])
-    phis = _reparametrisation(s[:, 1:-1], c[:, 1:-1], ctrl[owner], s0, s1)
-    return composed(ctrl[owner], phis)
-
-
-def _weighted_speeds(hb, weights, tau, c0, chord, fixed, columns, dots):
+def _weighted_speeds(hb, weights, tau, c0, chord, fixed, columns, dots, rows):
     """Weighted least-squares speeds (G, 2) for the residual P (R − a U − b V) at the
     samples, R = C − P0 − (P3 − P0) h, U = beta1 T0 / 3, V = −beta2 T1 / 3, P = I − tau
-    tauᵀ (tau (G, K, dim) unit tangents of the cubic, or zero for no projection).
-    ``hb`` (G, K, 3): h = beta2 + beta3, beta1, beta2 at the foot parameters; ``columns``
-    (G, 2, dim): E = (T0 / 3, −T1 / 3); ``dots`` (G, 2, 2) their Gram matrix; ``fixed``:
-    E (C − P0) (G, K, 2) and E (P3 − P0) (G, 1, 2). Normal equations:
+    tauᵀ (tau (P, K, dim) unit tangents of the cubic, or zero for no projection).
+    ``hb`` (P, K, 3): h = beta2 + beta3, beta1, beta2 at the foot parameters; ``columns``
+    (P, 2, dim): E = (T0 / 3, −T1 / 3) of each row's cubic; ``dots`` (G, 2, 2) their
+    Gram matrix; ``fixed``: E (C − P0) (P, K, 2) and E (P3 − P0) (P, 1, 2). Normal
+    equations, summed over the samples of all rows of a cubic:
     A = Σ w b bᵀ ∘ (E Eᵀ − (E tau)(E tau)ᵀ), r = Σ w b ∘ (E R − (E tau)(tau·R)),
     b = (beta1, beta2)."""
     h = hb[:, :, :1]
     basis = hb[:, :, 1:]                                             # beta1, beta2
-    R = c0 - chord[:, None] * h
-    e_tau = np.einsum("gjd,gkd->gkj", columns, tau)
+    R = c0 - chord * h
+    e_tau = tau @ np.swapaxes(columns, 1, 2)                         # (P, K, 2)
     e_r = fixed[0] - fixed[1] * h
-    r_tau = np.einsum("gkd,gkd->gk", tau, R)[..., None]
+    r_tau = dot(tau, R)[..., None]
     wb = weights[..., None] * basis
-    A = dots * np.einsum("gki,gkj->gij", wb, basis) \
-        - np.einsum("gki,gkj->gij", wb * e_tau, basis * e_tau)
-    r = np.einsum("gki,gki->gi", wb, e_r - e_tau * r_tau)
-    return _solve_speeds(A[:, 0, 0], A[:, 0, 1], A[:, 1, 1], r[:, 0], r[:, 1])
+    wbt = np.swapaxes(wb * e_tau, 1, 2)
+    whole = dots * _per_cubic(np.swapaxes(wb, 1, 2) @ basis, rows)  # unprojected
+    A = whole - _per_cubic(wbt @ (basis * e_tau), rows)             # (G, 2, 2)
+    r = _per_cubic(_ONES @ (wb * (e_r - e_tau * r_tau)), rows)       # (G, 2)
+    # the ridge scales with the unprojected system: on a straight piece the normal
+    # residual vanishes for every speed, the projected system is rounding noise, and
+    # the source's speeds (the ridge's target) are the choice that leaves phi least to do
+    ridge = 1e-10 * (whole[:, 0, 0] + whole[:, 1, 1]) + 1e-300
+    return solve_speeds(A[:, 0, 0], A[:, 0, 1], A[:, 1, 1], r[:, 0], r[:, 1], ridge)
 
 
 # B − P0 = (P3 − P0) h + a (T0 / 3) beta1 + b (−T1 / 3) beta2 and its first two
@@ -245,25 +265,32 @@ _HERMITE_POWERS = np.array([
     [[0, 0, 3, -2], [0, 3, -6, 3], [0, 0, 3, -3]],
     [[0, 6, -6, 0], [3, -12, 9, 0], [0, 6, -9, 0]],
     [[6, -12, 0, 0], [-12, 18, 0, 0], [6, -18, 0, 0]]], dtype=float).reshape(9, 4).T
-_POWERS = np.arange(4)
+_ONES = np.ones(len(_NODES))   # sums over a row's nodes as one product
 
 
 def _hermite_basis(s):
-    """h, beta1, beta2 and their first two derivatives at s (G, K): (G, K, 3, 3), axis 2
+    """h, beta1, beta2 and their first two derivatives at s (P, K): (P, K, 3, 3), axis 2
     the derivative order."""
-    return (s[..., None] ** _POWERS @ _HERMITE_POWERS).reshape(s.shape + (3, 3))
+    powers = np.empty(s.shape + (4,))
+    powers[..., 0] = 1.0
+    powers[..., 1] = s
+    powers[..., 2] = s * s
+    powers[..., 3] = powers[..., 2] * s
+    return (powers @ _HERMITE_POWERS).reshape(s.shape + (3, 3))
 
 
-def _solve_speeds(A11, A12, A22, r1, r2):
-    """The 2 x 2 weighted least-squares speeds, with a tiny ridge towards a = b = 1."""
-    ridge = 1e-12 * (A11 + A22) + 1e-300
-    A11, A22, r1, r2 = A11 + ridge, A22 + ridge, r1 + ridge, r2 + ridge
+def solve_speeds(A11, A12, A22, r1, r2, ridge):
+    """The 2 x 2 weighted least-squares speeds, with a tiny ridge towards a = b = 1,
+    clipped to ``SPEED_RANGE``."""
+    A11, A22 = A11 + ridge, A22 + ridge
+    r1, r2 = r1 + ridge, r2 + ridge
     det = A11 * A22 - A12 * A12
     ok = det > 1e-14 * A11 * A22
-    safe = np.where(ok, det, 1.0)
-    a = np.where(ok, (A22 * r1 - A12 * r2) / safe, 1.0)
-    b = np.where(ok, (A11 * r2 - A12 * r1) / safe, 1.0)
-    return np.clip(np.stack([a, b], axis=1), *SPEED_RANGE)
+    det = np.where(ok, det, 1.0)
+    speeds = np.empty((len(A11), 2))
+    speeds[:, 0] = np.where(ok, (A22 * r1 - A12 * r2) / det, 1.0)
+    speeds[:, 1] = np.where(ok, (A11 * r2 - A12 * r1) / det, 1.0)
+    return np.minimum(np.maximum(speeds, SPEED_RANGE[0]), SPEED_RANGE[1])
 
 
 def composed(ctrl, phi):

@@ -7,6 +7,8 @@ columns when rational (weight last, premultiplied), C = dim otherwise; ``breaks`
 the global parameters of the piece ends. Parameters named ``t`` are global, ``u`` local
 to a source piece, ``v`` local to a cubic piece.
 """
+from functools import lru_cache
+
 import numpy as np
 
 from ..spline import bezier
@@ -109,16 +111,74 @@ def from_spline(curve):
     points = curve.cartesian_coefs()
     if not np.any(np.ptp(points, axis=0) > 0):
         raise ValueError("curve is degenerate: all its control points coincide")
-    pieces, (breaks,) = curve.bezier_pieces()
+    if not curve.rational and curve.orders[0] <= 4:   # the exact route returns these
+        pieces, (breaks,) = curve.bezier_pieces()
+    else:
+        pieces, breaks = bezier_pieces(curve.knots[0], curve.coefs, curve.orders[0])
     src = Source(pieces, breaks, curve.rational, [breaks[[0, -1]]])
     inner = np.asarray(breaks[1:-1])
     if inner.size:
-        _, left = src.evaluate(inner, "left", derivative=True)
-        _, right = src.evaluate(inner, "right", derivative=True)
+        left, right = _end_directions(pieces, breaks, curve.rational)
         cuts = inner[_directions_differ(left, right)]
         edges = np.concatenate([[breaks[0]], cuts, [breaks[-1]]])
         src.chains = np.stack([edges[:-1], edges[1:]], axis=1)
     return src
+
+
+def bezier_pieces(knots, coefs, order):
+    """Bézier pieces (S, order, C) and breaks (S + 1,) of a curve on ``knots``: the
+    coefficient r of the span [a, b] is the blossom at (a^(order − 1 − r), b^r), by de
+    Boor's algorithm (convex combinations for arguments in the span), vectorised over
+    every span and every r at once: what ``Spline.bezier_pieces`` gives by knot insertion
+    (to a few units of rounding), in a fraction of the time."""
+    p = order - 1
+    n = len(knots) - order
+    values = np.unique(knots)
+    breaks = values[(values >= knots[p]) & (values <= knots[n])]
+    mu = np.searchsorted(knots, breaks[:-1], side="right") - 1          # (S,) span index
+    d = coefs[mu[:, None] - p + np.arange(order)][:, None]               # (S, 1, order, C)
+    if p == 0:
+        return d[:, :, 0], breaks
+    level, j, first_arg = _de_boor_table(order)
+    lo = knots[mu[:, None] - p + j]                                      # (S, T)
+    hi = knots[mu[:, None] + 1 + j - level]
+    x = np.where(first_arg, breaks[:-1, None, None], breaks[1:, None, None])  # (S, order, T)
+    alpha = ((x - lo[:, None]) / (hi - lo)[:, None])[..., None]
+    start = 0
+    for m in range(p, 0, -1):   # level p + 1 − m: m new values from m + 1 old ones
+        w = alpha[:, :, start:start + m]
+        d = d[:, :, :-1] + w * (d[:, :, 1:] - d[:, :, :-1])
+        start += m
+    return d[:, :, 0], breaks
+
+
+@lru_cache(maxsize=32)
+def _de_boor_table(order):
+    """Level l and index j (T,) of every de Boor step, levels in turn (j = l .. p), and
+    whether (order, T) Bézier coefficient r takes the span's start a as its argument at
+    that level (its first p − r arguments are a, the rest b)."""
+    p = order - 1
+    level = np.concatenate([np.full(p - l + 1, l) for l in range(1, p + 1)])
+    j = np.concatenate([np.arange(l, p + 1) for l in range(1, p + 1)])
+    first_arg = level[None, :] <= p - np.arange(order)[:, None]
+    return level, j, first_arg
+
+
+def _end_directions(pieces, breaks, rational):
+    """One-sided derivatives d/dt (S − 1, dim) at each interior break, from the pieces'
+    end coefficients: (order − 1) times the difference of the two end coefficients over
+    the span length; for N / w, (N' − C w') / w."""
+    h = np.diff(breaks)[:, None]
+    scale = pieces.shape[1] - 1
+    left = (pieces[:-1, -1] - pieces[:-1, -2]) * (scale / h[:-1])
+    right = (pieces[1:, 1] - pieces[1:, 0]) * (scale / h[1:])
+    if not rational:
+        return left, right
+    at_left, at_right = pieces[:-1, -1], pieces[1:, 0]
+    point_left = at_left[:, :-1] / at_left[:, -1:]
+    point_right = at_right[:, :-1] / at_right[:, -1:]
+    return ((left[:, :-1] - point_left * left[:, -1:]) / at_left[:, -1:],
+            (right[:, :-1] - point_right * right[:, -1:]) / at_right[:, -1:])
 
 
 def from_polyline(points):
