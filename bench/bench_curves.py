@@ -2,7 +2,10 @@
 order-8 planar curve (16 control points P_k = (k/15, 0.5 + 0.3 sin(4 pi k / 15)),
 clamped uniform knots), against the author's C library on this machine: 29 cubics at
 tol 1e-4 and 17 at 1e-3 in 0.13 ms (span by span; 82 for its whole-curve variant).
-Also the unit circle (9-point rational quadratic) at 1e-4 (at least 5 cubics needed)."""
+Also the unit circle (9-point rational quadratic) at 1e-4 (at least 5 cubics needed).
+Methods: "fewest" (the default: optimised speeds, reparametrised proof, fewer pieces)
+and "fast" (polynomial curves span by span, closed-form speeds, parametric proof; the
+circle, rational, takes the default route under it)."""
 import os
 
 import _common  # noqa: F401  (sys.path)
@@ -26,30 +29,40 @@ def issue_curve():
 
 
 VARIANTS = [
-    ("optimal speeds, reparametrised proof", dict(speeds="optimal")),
-    ("source speeds, reparametrised proof", dict(speeds="source")),
-    ("optimal speeds, plain parametric proof", dict(speeds="optimal", reparametrize=False)),
-    ("source speeds, plain parametric proof (thesis)", dict(speeds="source",
+    ("fewest: optimal speeds, reparametrised proof", dict(speeds="optimal")),
+    ("fewest: source speeds, reparametrised proof", dict(speeds="source")),
+    ("fewest: optimal speeds, plain parametric proof", dict(speeds="optimal",
                                                             reparametrize=False)),
-    ("optimal speeds, whole-curve start", dict(speeds="optimal", start="chains")),
-    ("optimal speeds, subdivision only (fewer_pieces=False)", dict(fewer_pieces=False)),
+    ("fewest: source speeds, plain parametric proof", dict(speeds="source",
+                                                           reparametrize=False)),
+    ("fewest: optimal speeds, whole-curve start", dict(speeds="optimal", start="chains")),
+    ("fewest: subdivision only (fewer_pieces=False)", dict(fewer_pieces=False)),
+    ("fast: least-squares speeds, span by span", dict(method="fast")),
+    ("fast: source speeds (thesis), span by span", dict(method="fast", speeds="source")),
 ]
+RUNS = 31   # warm runs per median
 
 
 def main():
     curve = issue_curve()
     # the machine is shared: wall medians mean little above a load of about 1
     print(f"order-8 planar curve, 16 control points (load average "
-          f"{os.getloadavg()[0]:.1f})")
+          f"{os.getloadavg()[0]:.1f}); C library: {PEER[1e-4]} / {PEER[1e-3]} cubics at "
+          f"1e-4 / 1e-3 in 0.13 ms; target: no more cubics in < {TARGET_MS:g} ms "
+          f"(median of {RUNS} warm runs)")
+    met = {}
     for label, kw in VARIANTS:
         for tol in (1e-4, 1e-3):
-            fit = cubic_approximation(curve, tol, **kw)
-            ms = _common.median_ms(lambda: cubic_approximation(curve, tol, **kw), 15)
+            ms, fit = _common.warm_median_ms(lambda: cubic_approximation(curve, tol, **kw), RUNS)
             verdict = "met" if ms < TARGET_MS and len(fit) <= PEER[tol] else "missed"
-            print(f"  {label:54s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
-                  f"{PEER[tol]}), bound {fit.bound:.3g}, median {ms:7.2f} ms "
-                  f"(C library 0.13 ms, target < {TARGET_MS:g} ms: {verdict})")
-    for label, kw in VARIANTS[:4]:
+            met[label, tol] = verdict == "met"
+            print(f"  {label:48s} tol {tol:.0e}: {len(fit):3d} cubics (C library "
+                  f"{PEER[tol]:2d}), bound {fit.bound:.3g}, median {ms:6.2f} ms: {verdict}")
+    for tol in (1e-4, 1e-3):
+        which = [label for label, t in met if t == tol and met[label, t]]
+        print(f"target at tol {tol:.0e}: " + (f"met ({'; '.join(which)})" if which
+                                              else "missed"))
+    for label, kw in VARIANTS[:4] + VARIANTS[6:]:
         fit = cubic_approximation(nurbs_circle(), 1e-4, **kw)
         print(f"unit circle tol 1e-4, {label}: {len(fit)} cubics (minimum 5), "
               f"bound {fit.bound:.3g}")

@@ -279,6 +279,84 @@ def test_both_speed_choices_are_proven(speeds):
     check_joins(result, curve)
 
 
+FAST_CASES = [(order, dim) for order in range(5, 13) for dim in (2, 3)]
+
+
+@pytest.mark.parametrize("order,dim", FAST_CASES)
+def test_fast_method_is_proven_and_sharp_on_random_polynomial_curves(order, dim):
+    rng = np.random.default_rng(1000 * order + 10 * dim)
+    curve = random_curve(rng, order, int(rng.integers(1, 4)), dim, False)
+    tol = size(curve) * 10 ** rng.uniform(-3.5, -2.0)
+    result = cubic_approximation(curve, tol, method="fast")
+    assert np.asarray(result).shape == (len(result), 4, dim)
+    assert 0 <= result.bound <= tol
+    forward, backward = sampled_distances(curve, result)
+    slack = 1e-7 * size(curve)
+    assert forward <= result.bound + slack and backward <= result.bound + slack
+    worst = max(forward, backward)
+    if worst > 0.05 * tol:
+        assert result.bound <= 4 * worst, (result.bound, worst)
+    np.testing.assert_allclose(result[0][0], curve(np.array([0.0]))[0], atol=1e-12 * size(curve))
+    np.testing.assert_allclose(result[-1][-1], curve(np.array([1.0]))[0], atol=1e-12 * size(curve))
+    check_joins(result, curve)
+    source_speeds = cubic_approximation(curve, tol, method="fast", speeds="source")
+    np.testing.assert_array_equal(source_speeds.speeds, 1.0)
+    assert max(sampled_distances(curve, source_speeds)) <= source_speeds.bound + slack
+
+
+def issue_curve():
+    """Issue 13's speed case: order 8, P_k = (k/15, 0.5 + 0.3 sin(4 pi k / 15)), clamped
+    uniform knots (as in bench/bench_curves.py)."""
+    k = np.arange(16)
+    pts = np.stack([k / 15, 0.5 + 0.3 * np.sin(4 * np.pi * k / 15)], axis=1)
+    return Spline(basis.clamped_knots(0.0, 1.0, 8, np.linspace(0, 1, 10)[1:-1]), pts)
+
+
+@pytest.mark.parametrize("tol, c_library", [(1e-4, 29), (1e-3, 17)])
+def test_issue_curve_needs_no_more_cubics_than_the_c_library(tol, c_library):
+    """Both methods reach the author's C library's counts (span by span) at the same
+    proven tolerance: today 6 and 5 cubics ("fewest"), 23 and 13 ("fast")."""
+    curve = issue_curve()
+    for method in ("fewest", "fast"):
+        result = cubic_approximation(curve, tol, method=method)
+        assert len(result) <= c_library, (method, len(result))
+        forward, backward = sampled_distances(curve, result)
+        assert max(forward, backward) <= result.bound <= tol
+        check_joins(result, curve)
+
+
+def test_fast_method_takes_the_default_route_for_rational_curves():
+    rng = np.random.default_rng(21)
+    curve = random_curve(rng, 6, 2, 2, True)
+    tol = 1e-3 * size(curve)
+    fast = cubic_approximation(curve, tol, method="fast")
+    default = cubic_approximation(curve, tol)
+    np.testing.assert_array_equal(np.asarray(fast), np.asarray(default))
+    assert fast.bound == default.bound
+
+
+@pytest.mark.parametrize("order,rational,clamped", [(2, False, True), (5, True, True),
+                                                     (8, False, False), (12, True, False)])
+def test_source_pieces_match_the_splines_own_bezier_pieces(order, rational, clamped):
+    """The blossom extraction of ``source.bezier_pieces`` against knot insertion
+    (``Spline.bezier_pieces``): the same breaks, the coefficients to rounding."""
+    from core.curves.source import bezier_pieces
+    rng = np.random.default_rng(order)
+    if clamped:
+        curve = random_curve(rng, order, 5, 3, rational)
+    else:
+        knots = np.sort(rng.uniform(0.0, 1.0, 3 * order))
+        knots[order + 1] = knots[order + 2]
+        coefs = rng.normal(size=(len(knots) - order, 3))
+        if rational:
+            coefs[:, -1] = rng.uniform(0.3, 3.0, len(coefs))
+        curve = Spline(knots, coefs, rational=rational)
+    reference, (breaks,) = curve.bezier_pieces()
+    pieces, ours = bezier_pieces(curve.knots[0], curve.coefs, order)
+    np.testing.assert_array_equal(ours, breaks)
+    np.testing.assert_allclose(pieces, reference, rtol=0, atol=1e-14 * np.abs(reference).max())
+
+
 def test_piece_bound_matches_extrema_of_the_symbolic_difference():
     """Independent oracle: ‖C − B‖² built with core.algebra on one piece, bounded by
     core.extrema; our proven bound (here on the plain parametric distance, the one this
@@ -365,6 +443,11 @@ def _polyline_knots(points):
 def test_bad_tolerance(tol):
     with pytest.raises(ValueError, match="tol"):
         cubic_approximation(nurbs_circle(), tol)
+
+
+def test_bad_method():
+    with pytest.raises(ValueError, match="method"):
+        cubic_approximation(nurbs_circle(), 1e-3, method="quick")
 
 
 def test_bad_curves():
