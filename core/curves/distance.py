@@ -122,7 +122,7 @@ def _restricted(pieces, lo, hi):
         return pieces
     out = pieces.copy()
     mats = bezier.split_weights(lo[part], hi[part], pieces.shape[1])
-    out[part] = np.einsum("prj,pjc->prc", mats, pieces[part])
+    out[part] = mats @ pieces[part]
     return out
 
 
@@ -166,9 +166,9 @@ def proven_max(F, W, owner, box, count, limit, rtol=0.1, floor=0.0):
         # values taken: both ends, and the point under the largest coefficient
         node = np.argmax(ratio, axis=1) / (k - 1)
         basis = bezier.bernstein(k, node)        # one product, not k de Casteljau levels
-        value = np.einsum("pk,pk->p", basis, F)
+        value = (basis[:, None] @ F[..., None])[:, 0, 0]
         if W is not None:
-            value = value / np.einsum("pk,pk->p", basis, W)
+            value = value / (basis[:, None] @ W[..., None])[:, 0, 0]
         cand = np.stack([ratio[:, 0], ratio[:, -1], value], axis=1)
         which = np.argmax(cand, axis=1)
         taken = cand[np.arange(len(cand)), which]

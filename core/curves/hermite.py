@@ -303,4 +303,4 @@ def composed(ctrl, phi):
     q = scaled.scale(1.0 - phi)
     p2, q2 = conv(p, p), conv(q, q)
     terms = [conv(q2, q), 3.0 * conv(p, q2), 3.0 * conv(p2, q), conv(p2, p)]
-    return scaled.unscale(np.einsum("igk,gid->gkd", np.stack(terms), ctrl))
+    return scaled.unscale(np.stack(terms, axis=2) @ ctrl)

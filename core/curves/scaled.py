@@ -69,4 +69,4 @@ def convolve(a, b):
 def squared_norm(e):
     """Scaled coefficients (N, 2 k − 1) of ‖e‖² for a scaled vector batch e (N, k, dim):
     Σ_d e_d * e_d, the sum over components taken inside the outer product."""
-    return anti_diagonal_sums(np.einsum("nid,njd->nij", e, e))
+    return anti_diagonal_sums(e @ np.swapaxes(e, 1, 2))
