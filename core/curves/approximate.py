@@ -301,7 +301,8 @@ def _assemble(source, fit, allowance, tol):
     # neighbours share the end point exactly (the same source evaluation at the cut)
     pieces = pieces.copy()
     pieces[1:, 0] = pieces[:-1, 3]
-    corners = np.isin(t0[1:], source.chains[1:, 0])
+    corners = np.isin(t0[1:], source.chains[1:, 0]) if len(source.chains) > 1 \
+        else np.zeros(len(t0) - 1, dtype=bool)
     bound = float(np.sqrt(max(float(upper.max()), 0.0))) + allowance
     return CubicApproximation(pieces, breaks, c1_knots(pieces, breaks, corners), corners,
                               speeds, bound, tol)

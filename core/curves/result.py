@@ -72,9 +72,7 @@ def c1_knots(pieces, breaks, corners):
     first = np.flatnonzero(np.r_[True, run[1:] != run[:-1]])
     rel = np.exp(csum - csum[first][run])                    # h_i / h_first in its run
     runs = run[-1] + 1
-    want = np.zeros(runs)
-    have = np.zeros(runs)
-    np.add.at(want, run, src_len)
-    np.add.at(have, run, rel)
+    want = np.bincount(run, weights=src_len, minlength=runs)
+    have = np.bincount(run, weights=rel, minlength=runs)
     h = rel * (want / have)[run]
     return np.concatenate([[breaks[0]], breaks[0] + np.cumsum(h)])

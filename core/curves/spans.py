@@ -44,11 +44,16 @@ _MAX_DEPTH = 40   # halvings of a span
 
 @lru_cache(maxsize=32)
 def _raised_basis(order):
-    """K (order, 4): the cubic Bernstein basis raised to ``order`` (eq. 2.9), and the
-    Gram entries Σ_m k1_m², Σ k1_m k2_m, Σ k2_m² of its columns β_1, β_2."""
+    """The cubic Bernstein basis raised to ``order`` (eq. 2.9) as columns (order, 1):
+    β_0 + β_1 and β_2 + β_3 (the cubic at a = b = 0 is P0 (β_0 + β_1) + P3 (β_2 + β_3)),
+    β_1 and β_2; the rows (2, order) of β_1, β_2; and the Gram entries Σ_m k1_m²,
+    Σ k1_m k2_m, Σ k2_m² of k1 = β_1, k2 = β_2."""
     K = bezier.elevation_matrix(4, order - 4)
     k1, k2 = K[:, 1], K[:, 2]
-    return K, (float(k1 @ k1), float(k1 @ k2), float(k2 @ k2))
+    columns = tuple(np.ascontiguousarray(c[:, None])
+                    for c in (K[:, 0] + k1, k2 + K[:, 3], k1, k2))
+    return columns, np.ascontiguousarray(K[:, 1:3].T), (float(k1 @ k1), float(k1 @ k2),
+                                                        float(k2 @ k2))
 
 
 def fit_and_bound(rows, optimise=True):
@@ -56,18 +61,18 @@ def fit_and_bound(rows, optimise=True):
     their speeds (N, 2) and the proven bound (N,) of the parametric distance between
     each cubic and its row."""
     n = rows.shape[1]
-    K, (s11, s12, s22) = _raised_basis(n)
+    (start, end, k1, k2), k12, (s11, s12, s22) = _raised_basis(n)
     p0, p3 = rows[:, 0], rows[:, -1]
     u = rows[:, 1] - p0
     u *= (n - 1) / 3.0                                  # T0 / 3, T0 = d/dv at v = 0
     v = rows[:, -2] - p3
     v *= (n - 1) / 3.0                                  # −T1 / 3
-    k1, k2 = K[:, 1:2], K[:, 2:3]
-    R = rows - (K[:, 0:1] + k1) * p0[:, None] - (k2 + K[:, 3:4]) * p3[:, None]
+    R = rows - start * p0[:, None] - end * p3[:, None]
     if optimise:   # normal equations of min Σ_m ‖R_m − a k1_m T0 / 3 + b k2_m T1 / 3‖²
         A11, A22 = s11 * hermite.dot(u, u), s22 * hermite.dot(v, v)
         A12 = s12 * hermite.dot(u, v)
-        r1, r2 = hermite.dot(u, K[:, 1] @ R), hermite.dot(v, K[:, 2] @ R)
+        kr = k12 @ R                                     # (N, 2, dim)
+        r1, r2 = hermite.dot(u, kr[:, 0]), hermite.dot(v, kr[:, 1])
         speeds = hermite.solve_speeds(A11, A12, A22, r1, r2, 1e-12 * (A11 + A22) + 1e-300)
     else:
         speeds = np.ones((len(rows), 2))
