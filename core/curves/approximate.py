@@ -3,11 +3,11 @@ any order, rational or not (``cubic_approximation``), and for polylines (``fit_c
 
 Alg. 6.1, batched over every open piece at once:
 (1) a Hermite cubic per piece (end points and tangent directions of the source; the
-    speeds chosen by ``hermite.fit_pieces``, or the source's speed),
+    speeds chosen by ``hermite.fit``, or the source's speed),
 (2) the distance δ between cubic and source, raised to the source's order symbolically
     and bounded globally (``distance``); the cubic is compared at a reparametrised
     parameter phi(v), one polynomial per source piece it overlaps, fitted to its foot
-    points (``hermite.pair_approximants``), which leaves the bound valid both ways (phi
+    points on that piece (``hermite.fit``, on the rows of ``distance.Rows``), which leaves the bound valid both ways (phi
     maps [0, 1] onto [0, 1]) and brings it within a few per cent of the true distance
     instead of adding the tangential drift of the two parametrisations,
 (3) pieces whose proven bound exceeds the tolerance are subdivided at the parameter of

@@ -10,11 +10,14 @@ speeds a, b of the end tangents (sec. 6.1):
 a = b = 1 is the source's own speed (the thesis' choice). The thesis names optimising the
 speeds as open; here they minimise the largest distance from samples of the source to
 the cubic by Lawson's iteratively re-weighted least squares with tangent-distance steps
-(``fit_pieces``), and a reparametrisation phi of the cubic follows the foot points, so
-that the parametric proof of ``distance`` measures nearly the distance itself. The
-samples only *choose* the speeds and phi; the error is then proven by ``distance``.
+(``fit``), and a reparametrisation phi of the cubic follows the foot points, so that the
+parametric proof of ``distance`` measures nearly the distance itself. The samples only
+*choose* the speeds and phi; the error is then proven by ``distance``. Everything runs
+on the rows of ``distance.Rows`` (a cubic's overlaps with the source pieces), batched
+over all rows of all cubics.
 
-Shapes: G pieces; ends (G, dim); cubics (G, 4, dim); speeds (G, 2); phi (G, 8).
+Shapes: G pieces, P rows, K + 2 nodes per row; ends (G, dim); cubics (G, 4, dim);
+speeds (G, 2); phi (P, 8).
 """
 from functools import lru_cache
 
