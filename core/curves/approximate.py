@@ -74,7 +74,7 @@ def cubic_approximation(curve, tol, speeds="optimal", start="spans", reparametri
         allowance = _checked_allowance(source, tol)
         t0, t1, cub, sp, bound = spans.approximate(source, tol - allowance,
                                                    optimise=speeds == "optimal",
-                                                   max_pieces=_MAX_PIECES)
+                                                   max_pieces=_MAX_PIECES, tol=tol)
         return _assemble(source, [t0, t1, cub, sp, bound ** 2, None], allowance, tol)
     return _approximate(source, tol, speeds, start, reparametrize, fewer_pieces)
 

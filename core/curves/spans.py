@@ -87,11 +87,13 @@ def fit_and_bound(rows, optimise=True):
     return cubics, speeds, np.sqrt(squares.max(axis=1))
 
 
-def approximate(source, limit, optimise=True, max_pieces=200_000):
+def approximate(source, limit, optimise=True, max_pieces=200_000, tol=None):
     """Cubics within the distance ``limit`` of ``source`` (``source.Source`` of a
     polynomial curve of order ≥ 5), span by span: (t0, t1, cubics, speeds, bounds)
     ordered along the curve.
-    Raises ValueError when the halvings or the piece count run out."""
+    Raises ValueError (naming ``tol``, default ``limit``) when the halvings or the piece
+    count run out."""
+    tol = limit if tol is None else tol
     found = []
     count = [0]
 
@@ -105,9 +107,10 @@ def approximate(source, limit, optimise=True, max_pieces=200_000):
         if ok.all():
             return None
         if depth == _MAX_DEPTH:
-            raise ValueError(f"tol not reached after {_MAX_DEPTH} halvings of a span")
+            raise ValueError(f"tol {tol:.3g} not reached after {_MAX_DEPTH} halvings of a "
+                             f"span")
         if count[0] + 2 * int((~ok).sum()) > max_pieces:
-            raise ValueError(f"tol needs more than {max_pieces} cubics")
+            raise ValueError(f"tol {tol:.3g} needs more than {max_pieces} cubics")
         return ~ok, None
 
     brk = source.breaks
