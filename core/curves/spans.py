@@ -77,14 +77,18 @@ def fit_and_bound(rows, optimise=True):
     else:
         speeds = np.ones((len(rows), 2))
     err = R - (speeds[:, None, :1] * k1) * u[:, None] - (speeds[:, None, 1:] * k2) * v[:, None]
-    n_rows, k, dim = err.shape
-    parts = bezier.split_uniform(np.swapaxes(err, 1, 2).reshape(-1, k), _PARTS)
-    parts = parts.reshape(n_rows, dim, -1)
-    squares = parts[:, 0] * parts[:, 0]
-    for d in range(1, dim):
-        squares += parts[:, d] * parts[:, d]
+    parts = _split_rows(n) @ err                        # (N, parts n, dim)
+    squares = hermite.dot(parts, parts)
     cubics = np.stack([p0, p0 + speeds[:, :1] * u, p3 + speeds[:, 1:] * v, p3], axis=1)
     return cubics, speeds, np.sqrt(squares.max(axis=1))
+
+
+@lru_cache(maxsize=32)
+def _split_rows(order):
+    """The matrix (_PARTS order, order) of ``bezier.split_uniform``: a row's coefficients
+    on each of the _PARTS equal sub-intervals, all components in one product."""
+    return np.ascontiguousarray(
+        bezier.split_uniform(np.eye(order), _PARTS).reshape(order, -1).T)
 
 
 def approximate(source, limit, optimise=True, max_pieces=200_000, tol=None):
