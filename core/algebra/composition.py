@@ -85,7 +85,7 @@ def compose(f, g, minimal=True):
     atol = _SNAP * widths[lev_axis] * wscale  # (L,)
     touch = (batch.min(axis=1) <= atol) & (batch.max(axis=1) >= -atol)
     pi, li = np.nonzero(touch)
-    owner, r = _bez.roots_split(batch[pi, :, li], atol[li])
+    owner, r = _bez.roots_split(batch[pi, :, li], atol[li], unique=False)
     # --- breaks: g's own breaks with its continuity, plus the crossings
     piece = pi[owner]
     t_r = gbreaks[piece] + r * (gbreaks[piece + 1] - gbreaks[piece])
@@ -181,14 +181,12 @@ def compose(f, g, minimal=True):
     mults = np.minimum(np.maximum(D - cont[1:-1], 1), D + 1)
     if not minimal:
         mults = np.maximum(mults, max(D, 1))
-    knots, index, mat, piece, Wr = _compose_reduction(breaks.tobytes(), order,
-                                                      mults.astype(int).tobytes())
-    if index is not None:
-        coefs = R.reshape(M * order, -1)[index]
-    elif mat is not None:
-        coefs = mat @ R.reshape(M * order, -1)
-    else:
-        coefs = np.einsum("nk,nkd->nd", Wr, R[piece])
+    knots, index, blend, blend_cols, blend_w = _compose_reduction(
+        breaks.tobytes(), order, mults.astype(int).tobytes())
+    Rf = R.reshape(M * order, -1)
+    coefs = Rf[index]  # the copy rows (every row, the blends overwritten below)
+    if blend.size:
+        coefs[blend] = np.matmul(blend_w[:, None, :], Rf[blend_cols])[:, 0]
     knots = knots.copy()
     return _make([knots], coefs, out_rational)
 
@@ -241,22 +239,20 @@ def _half_basis(go):
     return _frozen(_bez.bernstein(go, [0.5])[0])
 
 
-@lru_cache(maxsize=64)  # dense matrices up to _DENSE_LIMIT entries: <= 32 MB
+@lru_cache(maxsize=64)
 def _compose_reduction(breaks_b, order, mults_b):
     """Knot vector and dual-functional rows (``bezier.reduction_rows``) of a composed
     curve, cached by its breaks and multiplicities (a knot plan, as in the products):
-    (knots, index, matrix, piece, W): a gather ``index`` into the stacked pieces when
-    every row is a copy, else the dense matrix when small, else the rows."""
+    (knots, index, blend, blend_cols, blend_w): coefficient j is the stacked pieces' row
+    ``index[j]`` (a copy, the dual functional at a piece's ends), except for the rows
+    ``blend``, ``blend_w[b] @ rows[blend_cols[b]]`` (few: near knots of higher
+    continuity), so that applying it is one gather and one small product."""
     breaks = _arr(breaks_b)
     knots = _knot_vector(breaks, np.frombuffer(mults_b, dtype=int), order)
     piece, W = _bez.reduction_rows(breaks, knots, order)
-    n = W.shape[0]
     cols = piece[:, None] * order + np.arange(order)[None, :]
-    index = mat = None
-    if np.all((W == 0.0) | (W == 1.0)) and np.all(np.count_nonzero(W, axis=1) == 1):
-        index = _frozen(cols[np.arange(n), np.argmax(W, axis=1)])
-    elif n * (len(breaks) - 1) * order <= _DENSE_LIMIT:
-        mat = np.zeros((n, (len(breaks) - 1) * order))
-        np.put_along_axis(mat, cols, W, axis=1)
-        mat = _frozen(mat)
-    return _frozen(knots), index, mat, _frozen(piece), _frozen(W)
+    copy = (np.count_nonzero(W, axis=1) == 1) & (np.max(W, axis=1) == 1.0)
+    index = cols[np.arange(len(W)), np.argmax(W, axis=1)]
+    blend = np.flatnonzero(~copy)
+    return (_frozen(knots), _frozen(index), _frozen(blend), _frozen(cols[blend]),
+            _frozen(np.ascontiguousarray(W[blend])))

@@ -641,7 +641,8 @@ def roots(coefs, atol=0.0, max_depth=48):
     below 2^-max_depth are reported once at the midpoint of their last interval."""
     coefs = np.asarray(coefs, dtype=float)
     M, k = coefs.shape
-    tol_all = np.broadcast_to(np.asarray(atol, dtype=float), (M,))
+    tol_all = atol if getattr(atol, "shape", None) == (M,) else np.broadcast_to(
+        np.asarray(atol, dtype=float), (M,))
     # the first three bisection levels at once: coefficients on the 8 sub-intervals of
     # [0, 1] by one matrix product (exact: blossoms of each polynomial)
     split8 = _split_matrix(k, 8)
@@ -824,55 +825,61 @@ def composed_patch(U, V, P):
     return np.matmul(_product_tensor(Tu, Tv)[1], Y)  # (N, Tu + Tv - 1, E)
 
 
-def roots_split(coefs, atol=0.0, parts=32):
+def roots_split(coefs, atol=0.0, parts=32, unique=True):
     """``roots`` for batches where most polynomials have simple, well separated roots:
     every polynomial is cut into ``parts`` equal intervals at once (one matrix product);
     where each interval is either free of sign changes or isolates one (a single sign
     change with non-zero ends), the roots are the zero ends of the former and the Newton
     roots (``_newton_isolated``) of the latter; every other polynomial (multiple roots,
     tangencies, clusters, zero ends inside a crossing) goes through ``roots``. Same
-    output convention as ``roots``: (owner, t) sorted, duplicates removed."""
+    output convention as ``roots``: (owner, t) sorted, duplicates removed; with
+    ``unique=False`` unsorted, a zero at a division point once per interval it ends
+    (for callers that merge close values anyway: a few array operations fewer)."""
     coefs = np.asarray(coefs, dtype=float)
     M, k = coefs.shape
-    tol_all = np.asarray(atol, dtype=float)
-    if tol_all.shape != (M,):
-        tol_all = np.broadcast_to(tol_all, (M,))
     if M == 0:
         return np.zeros(0, dtype=int), np.zeros(0)
+    tol_all = atol if getattr(atol, "shape", None) == (M,) else np.broadcast_to(
+        np.asarray(atol, dtype=float), (M,))
     # coefficients on the sub-intervals, laid out (k, parts, M): reductions over the
     # coefficient index are then element-wise operations on contiguous rows
     c = (_split_matrix_t(k, parts) @ coefs.T).reshape(k, parts, M)
     c[0, 1:] = c[-1, :-1]  # shared ends bitwise equal (the value at the division point)
-    # signs beyond the tolerance; an interval isolates one root when its signs are
-    # monotone between non-zero ends of opposite sign (every positive coefficient on one
-    # side of every negative one: one sign change); other crossings are left to roots
+    # signs beyond the tolerance; an interval isolates one root when its sign sequence
+    # runs monotonically from one non-zero end to the other of opposite sign (total
+    # variation 2 = max - min: Descartes' one change); other crossings are left to roots
     sg = (c > tol_all).view(np.int8) - (c < -tol_all).view(np.int8)
-    lo_s, hi_s = sg.min(axis=0), sg.max(axis=0)
+    lo_s = np.minimum.reduce(sg, axis=0)
+    hi_s = np.maximum.reduce(sg, axis=0)
     crossing = (hi_s - lo_s) == 2
     if k > 2:
-        step = sg[1:] - sg[:-1]
-        monotone = (step.min(axis=0) >= 0) | (step.max(axis=0) <= 0)
+        variation = np.add.reduce(np.abs(sg[1:] - sg[:-1]), axis=0, dtype=np.int16)
+        single = crossing & (variation == 2)
+        hard = np.logical_or.reduce(crossing ^ single, axis=0)  # (M,)
     else:
-        monotone = True
-    single = (sg[0] * sg[-1] < 0) & monotone
-    hard = (crossing & ~single).any(axis=0)  # (M,)
-    easy = ~hard
-    behind = (hi_s != lo_s) & ~crossing & easy  # one sign, not all zero
+        single = crossing
+        hard = np.zeros(M, dtype=bool)
+    # intervals of one sign touching zero at an end: the zero ends are roots
+    behind = (hi_s != lo_s) ^ crossing
+    any_hard = bool(hard.any())
+    if any_hard:
+        behind &= ~hard
+        single &= ~hard
     p_lo, o_lo = np.nonzero(behind & (sg[0] == 0))
     p_hi, o_hi = np.nonzero(behind & (sg[-1] == 0))
-    p_s, o_s = np.nonzero(single & easy)
+    p_s, o_s = np.nonzero(single)
     found_o = [o_lo, o_hi, o_s]
     found_t = [p_lo / parts, (p_hi + 1) / parts]
     found_t.append((p_s + _newton_isolated(c[:, p_s, o_s].T)) / parts if o_s.size
                    else np.zeros(0))
-    if np.any(hard):
+    if any_hard:
         rows = np.flatnonzero(hard)
         o_h, t_h = roots(coefs[rows], tol_all[rows])
         found_o.append(rows[o_h])
         found_t.append(t_h)
     o = np.concatenate(found_o)
     t = np.concatenate(found_t).astype(float)
-    if o.size == 0:
+    if o.size == 0 or not unique:
         return o.astype(int), t
     order = np.lexsort((t, o))
     o, t = o[order], t[order]
@@ -919,33 +926,49 @@ def _pascal(k):
     return table
 
 
+@lru_cache(maxsize=16)
+def _power_pair_matrix(k):
+    """Matrix (k, 2k): Bernstein coefficients of order k to the power coefficients of f
+    and f' interleaved, (a_0, a_1, a_1, 2 a_2, ..., a_{k-1}, 0) (``_power_matrix``)."""
+    P = _power_matrix(k)
+    pair = np.zeros((k, k, 2))
+    pair[:, :, 0] = P
+    pair[:, :-1, 1] = P[:, 1:] * _exponents(k)[1]
+    return _frozen(pair.reshape(k, 2 * k))
+
+
 def _newton_isolated(c, max_power=6):
     """The single root in [0, 1] of each row of c (M, d+1) whose coefficients change sign
     once between non-zero end values: Newton from the secant point of the end values on
-    the power form (few operations per step; low degrees only), polished by one Newton
-    step on the Bernstein form (de Casteljau); rows that do not converge inside [0, 1]
-    go through the safeguarded ``_newton_bracketed``."""
+    the power form (f and f' from one batched product per step; low degrees only),
+    polished by one Newton step on the Bernstein form (de Casteljau); rows that do not
+    converge inside [0, 1] go through the safeguarded ``_newton_bracketed``."""
     M, k = c.shape
     if k > max_power or k < 2:
         return _newton_bracketed(c)
     f0 = c[:, 0]
     t = f0 / (f0 - c[:, -1])
-    e, e1 = _exponents(k)
-    # power coefficients of f and f' side by side: (f, f') = (1, t, t^2, ..) @ A
-    A = np.zeros((M, k, 2))
-    A[:, :, 0] = c @ _power_matrix(k)
-    A[:, :-1, 1] = A[:, 1:, 0] * e1
-    for _ in range(10):
-        fd = np.matmul((t[:, None] ** e)[:, None, :], A)[:, 0]  # (M, 2)
-        df = fd[:, 1]
-        step = np.divide(fd[:, 0], df, out=np.full(M, np.inf), where=df != 0)
-        t = np.minimum(np.maximum(t - step, 0.0), 1.0)  # bounded (no overflow)
-        if np.abs(step).max() <= 1e-6:  # quadratic: the polishing step below ends it
-            break
-    f, df = evaluate(c, t, derivative=True)
-    new = t - np.divide(f, df, out=np.full(M, np.inf), where=df != 0)
-    bad = ~((np.abs(new - t) <= 1e-6) & (new >= 0.0) & (new <= 1.0))
-    if np.any(bad):
+    e = _exponents(k)[0]
+    A = (c @ _power_pair_matrix(k)).reshape(M, k, 2)  # (f, f') = (1, t, t^2, ..) @ A
+    with np.errstate(all="ignore"):
+        # a zero derivative gives an infinite or undefined step, a diverging row
+        # overflows: such rows end outside [0, 1] or undefined, caught by the check below
+        for _ in range(10):
+            fd = np.matmul((t[:, None] ** e)[:, None, :], A)  # (M, 1, 2)
+            step = fd[:, 0, 0] / fd[:, 0, 1]
+            t = t - step
+            if np.maximum.reduce(np.abs(step)) <= 1e-6:  # quadratic: the polishing
+                break  # step below ends it
+        # the polishing step on the Bernstein form (``evaluate``'s de Casteljau, inline)
+        w = c
+        tc = t[:, None]
+        for _ in range(k - 2):
+            w = w[:, :-1] + tc * (w[:, 1:] - w[:, :-1])
+        diff = w[:, 1] - w[:, 0]
+        new = t - (w[:, 0] + t * diff) / ((k - 1) * diff)
+    ok = (np.abs(new - t) <= 1e-6) & (np.abs(new - 0.5) <= 0.5)
+    if not ok.all():
+        bad = ~ok
         new[bad] = _newton_bracketed(c[bad])
     return new
 
