@@ -14,14 +14,13 @@ Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous wit
 weight last when rational) and ``core.spline.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
 ``compose`` is re-exported by ``core.algebra`` and ``core``.
 """
-from functools import lru_cache
-
 import numpy as np
 
 from ..spline import bezier as _bez
 from .checks import _check_weights, _make, _require_spline
-from .plans import (_DENSE_LIMIT, _NO_KNOT, _SNAP, _arr, _continuity, _extraction,
-                            _frozen, _kb, _knot_vector, _structure)
+from .composition_plans import (_compose_inner, _compose_outer, _compose_reduction,
+                                _half_basis)
+from .plans import _SNAP, _kb
 from .products import _pieces_of
 
 
@@ -189,70 +188,3 @@ def compose(f, g, minimal=True):
         coefs[blend] = np.matmul(blend_w[:, None, :], Rf[blend_cols])[:, 0]
     knots = knots.copy()
     return _make([knots], coefs, out_rational)
-
-
-@lru_cache(maxsize=256)
-def _compose_inner(kb, order):
-    """Plan of an inner curve's knots for ``compose``: its breaks, the Bezier extraction
-    map, the continuity at each break (domain ends unlimited), the break merging
-    tolerance."""
-    lo, hi, vals, mults = _structure(kb, order)
-    breaks = np.concatenate([[lo], vals, [hi]])
-    cont = np.concatenate([[_NO_KNOT], _continuity(order, mults), [_NO_KNOT]])
-    return (_frozen(breaks), _extraction(kb, order, breaks.tobytes()), _frozen(cont),
-            _SNAP * (hi - lo))
-
-
-@lru_cache(maxsize=256)
-def _compose_outer(kbs, orders):
-    """Plan of an outer spline's knots for ``compose``: per axis its levels (domain ends
-    and interior knot values), then all levels concatenated with their continuity and
-    axis, the offsets of each axis in them, the domain ends, and the Bezier extraction
-    maps per axis."""
-    levels, conts, axes = [], [], []
-    for a, (kb, o) in enumerate(zip(kbs, orders)):
-        lo, hi, vals, mults = _structure(kb, o)
-        levels.append(_frozen(np.concatenate([[lo], vals, [hi]])))
-        conts.append(np.concatenate([[_NO_KNOT], _continuity(o, mults), [_NO_KNOT]]))
-        axes.append(np.full(len(vals) + 2, a))
-    offs = np.concatenate([[0], np.cumsum([len(x) for x in levels])])
-    dlo = np.array([x[0] for x in levels])
-    dhi = np.array([x[-1] for x in levels])
-    fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
-    # the same maps as dense blocks (spans, order, n) when small, to extract only the
-    # patches a composition needs
-    blocks = []
-    for m, o, x in zip(fpl, orders, levels):
-        if m.m * m.n > _DENSE_LIMIT:
-            blocks = None
-            break
-        dense = m.dense if m.dense is not None else m.apply(np.eye(m.n), 0)
-        blocks.append(_frozen(np.ascontiguousarray(dense).reshape(len(x) - 1, o, m.n)))
-    return (tuple(levels), _frozen(np.concatenate(levels)), _frozen(np.concatenate(conts)),
-            _frozen(np.concatenate(axes)), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
-            None if blocks is None else tuple(blocks))
-
-
-@lru_cache(maxsize=16)
-def _half_basis(go):
-    """Bernstein basis of order go at 1/2."""
-    return _frozen(_bez.bernstein(go, [0.5])[0])
-
-
-@lru_cache(maxsize=64)
-def _compose_reduction(breaks_b, order, mults_b):
-    """Knot vector and dual-functional rows (``bezier.reduction_rows``) of a composed
-    curve, cached by its breaks and multiplicities (a knot plan, as in the products):
-    (knots, index, blend, blend_cols, blend_w): coefficient j is the stacked pieces' row
-    ``index[j]`` (a copy, the dual functional at a piece's ends), except for the rows
-    ``blend``, ``blend_w[b] @ rows[blend_cols[b]]`` (few: near knots of higher
-    continuity), so that applying it is one gather and one small product."""
-    breaks = _arr(breaks_b)
-    knots = _knot_vector(breaks, np.frombuffer(mults_b, dtype=int), order)
-    piece, W = _bez.reduction_rows(breaks, knots, order)
-    cols = piece[:, None] * order + np.arange(order)[None, :]
-    copy = (np.count_nonzero(W, axis=1) == 1) & (np.max(W, axis=1) == 1.0)
-    index = cols[np.arange(len(W)), np.argmax(W, axis=1)]
-    blend = np.flatnonzero(~copy)
-    return (_frozen(knots), _frozen(index), _frozen(blend), _frozen(cols[blend]),
-            _frozen(np.ascontiguousarray(W[blend])))

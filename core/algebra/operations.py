@@ -25,7 +25,7 @@ import numpy as np
 
 from ..spline import Spline
 from ..spline import bezier as _bez
-from . import composition as _compose_module
+from . import composition_plans as _compose_plans
 from . import plans as _plans
 from . import products as _products
 from .checks import (_as_constant, _check_axis, _check_pair, _check_weights, _is_constant,
@@ -315,7 +315,7 @@ def product_knots(knots_s, order_s, knots_t, order_t, minimal=True):
 
 def clear_caches():
     """Drop every cached knot plan and matrix (for cold-start timings and tests)."""
-    for module in (vars(_plans), vars(_products), vars(_compose_module), vars(_bez)):
+    for module in (vars(_plans), vars(_products), vars(_compose_plans), vars(_bez)):
         for obj in list(module.values()):
             if hasattr(obj, "cache_clear") and obj is not _bez.binomials:
                 obj.cache_clear()

@@ -102,20 +102,20 @@ def refinement_band(old_knots, order, new_knots):
     budget.check(8.0 * 3 * n_new * order,
                  f"a knot refinement of {n_new:,} coefficients (order {order})",
                  "raise the tolerance or the work budget")
-    j = np.arange(n_new)
-    mu = find_spans(tau, order, t[j])
+    mu = find_spans(tau, order, t[:n_new])
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
     alpha = np.ones((n_new, 1))
+    span = mu[:, None] + np.arange(1, p + 1)[None, :]  # mu + i, i = 1..p
     for r in range(1, p + 1):
-        x = t[j + r][:, None]
-        i = np.arange(1, r + 1)[None, :]
-        hi = tau[mu[:, None] + i]
-        lo = tau[mu[:, None] + i - r]
+        x = t[r:r + n_new, None]
+        hi = tau[span[:, :r]]
+        lo = tau[span[:, :r] - r]
         d = hi - lo
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where(d > 0, (x - lo) / np.where(d > 0, d, 1.0), 0.0)
-        new = np.zeros((n_new, r + 1))
-        new[:, :r] += alpha * (1.0 - w)
+        positive = d > 0  # zero-length knot spans weigh nothing (no division by 0)
+        w = np.where(positive, (x - lo) / np.where(positive, d, 1.0), 0.0)
+        new = np.empty((n_new, r + 1))
+        new[:, :r] = alpha * (1.0 - w)
+        new[:, r] = 0.0
         new[:, 1:] += alpha * w
         alpha = new
     return mu - p, alpha
