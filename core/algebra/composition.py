@@ -63,13 +63,7 @@ def compose(f, g, minimal=True):
     outer = _compose_outer(tuple(_kb(x) for x in f.knots), f.orders)
     levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl = outer[:8]
     widths = dhi - dlo
-    if ext.dense is not None:
-        G = ext.dense @ g.coefs
-    elif ext.index is not None:
-        G = g.coefs[ext.index]
-    else:
-        G = ext.apply(g.coefs, 0)
-    G = G.reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
+    G = ext.apply(g.coefs).reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
     S = G.shape[0]
     # --- crossings of g_a(t) with the knot lines (and domain ends) of f, all axes and
     # pieces at once: batch (piece, level) of the coefficients of g_a - level * w

@@ -17,20 +17,77 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..spline import basis as _basis
 from ..spline import bezier as _bez
 from .plans import (_DENSE_LIMIT, _NO_KNOT, _SNAP, _arr, _continuity, _extraction,
                     _frozen, _knot_vector, _structure)
 
 
+class _Extraction:
+    """Bezier extraction of one knot vector on its own breaks for ``compose``: the dense
+    matrix (S * order, n) when small, a gather ``index`` when the knots are in Bezier
+    form already, else the banded map (``plans._Map``)."""
+    __slots__ = ("dense", "index", "map", "n")
+
+    def __init__(self, n, dense=None, index=None, map_=None):
+        self.n, self.dense, self.index, self.map = n, dense, index, map_
+
+    def apply(self, coefs):
+        if self.dense is not None:
+            return self.dense @ coefs
+        if self.index is not None:
+            return coefs[self.index]
+        return self.map.apply(coefs, 0)
+
+    def blocks(self, spans, order):
+        """The dense matrix as blocks (spans, order, n): None when it is not small."""
+        if self.dense is None and self.index is None:
+            return None
+        dense = self.dense
+        if dense is None:
+            dense = np.zeros((len(self.index), self.n))
+            dense[np.arange(len(self.index)), self.index] = 1.0
+        return _frozen(np.ascontiguousarray(dense).reshape(spans, order, self.n))
+
+
+@lru_cache(maxsize=256)
+def _own_extraction(kb, order):
+    """``plans._extraction(kb, order, breaks)`` for ``breaks``, the knots' own domain
+    ends and interior values: the same matrix, built without the map's bookkeeping (the
+    knots need no snapping onto their own values when those are further apart than the
+    snapping tolerance; otherwise, and for large matrices, ``_extraction`` itself)."""
+    knots = _arr(kb)
+    n = len(knots) - order
+    lo, hi, vals, counts = _structure(kb, order)
+    breaks = np.concatenate([[lo], vals, [hi]])
+    S = len(breaks) - 1
+    tol = _SNAP * (breaks[-1] - breaks[0])
+    if S * order * n > _DENSE_LIMIT or np.min(breaks[1:] - breaks[:-1]) <= tol:
+        m = _extraction(kb, order, breaks.tobytes())
+        if m.m * m.n > _DENSE_LIMIT:
+            return _Extraction(n, map_=m)
+        return _Extraction(n, dense=_frozen(m.dense if m.dense is not None
+                                         else m.apply(np.eye(m.n), 0)))
+    if np.all(counts >= order - 1) and _basis.is_clamped(knots, order):
+        # Bezier form: the coefficients of each span are its Bezier coefficients
+        mu = np.searchsorted(knots, breaks[:-1], side="right") - 1
+        index = ((mu - (order - 1))[:, None] + np.arange(order)[None, :]).ravel()
+        return _Extraction(n, index=_frozen(index))
+    start, W = _basis.refinement_band(knots, order, np.repeat(breaks, order))
+    dense = np.zeros((S * order, n))
+    dense[np.arange(S * order)[:, None], start[:, None] + np.arange(order)[None, :]] = W
+    return _Extraction(n, dense=_frozen(dense))
+
+
 @lru_cache(maxsize=256)
 def _compose_inner(kb, order):
     """Plan of an inner curve's knots for ``compose``: its breaks, the Bezier extraction
-    map, the continuity at each break (domain ends unlimited), the break merging
-    tolerance."""
+    (``_Extraction``), the continuity at each break (domain ends unlimited), the break
+    merging tolerance."""
     lo, hi, vals, mults = _structure(kb, order)
     breaks = np.concatenate([[lo], vals, [hi]])
     cont = np.concatenate([[_NO_KNOT], _continuity(order, mults), [_NO_KNOT]])
-    return (_frozen(breaks), _extraction(kb, order, breaks.tobytes()), _frozen(cont),
+    return (_frozen(breaks), _own_extraction(kb, order), _frozen(cont),
             _SNAP * (hi - lo))
 
 
@@ -38,8 +95,9 @@ def _compose_inner(kb, order):
 def _compose_outer(kbs, orders):
     """Plan of an outer spline's knots for ``compose``: per axis its levels (domain ends
     and interior knot values), then all levels concatenated with their continuity and
-    axis, the offsets of each axis in them, the domain ends, and the Bezier extraction
-    maps per axis."""
+    axis, the offsets of each axis in them, the domain ends, the Bezier extraction maps
+    per axis (``plans._extraction``, for large splines) and the same as dense blocks
+    (spans, order, n) when small, to extract only the patches a composition needs."""
     levels, conts, axes = [], [], []
     for a, (kb, o) in enumerate(zip(kbs, orders)):
         lo, hi, vals, mults = _structure(kb, o)
@@ -49,16 +107,16 @@ def _compose_outer(kbs, orders):
     offs = np.concatenate([[0], np.cumsum([len(x) for x in levels])])
     dlo = np.array([x[0] for x in levels])
     dhi = np.array([x[-1] for x in levels])
-    fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
-    # the same maps as dense blocks (spans, order, n) when small, to extract only the
-    # patches a composition needs
     blocks = []
-    for m, o, x in zip(fpl, orders, levels):
-        if m.m * m.n > _DENSE_LIMIT:
+    for kb, o, x in zip(kbs, orders, levels):
+        block = _own_extraction(kb, o).blocks(len(x) - 1, o)
+        if block is None:
             blocks = None
             break
-        dense = m.dense if m.dense is not None else m.apply(np.eye(m.n), 0)
-        blocks.append(_frozen(np.ascontiguousarray(dense).reshape(len(x) - 1, o, m.n)))
+        blocks.append(block)
+    fpl = None
+    if blocks is None:
+        fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
     return (tuple(levels), _frozen(np.concatenate(levels)), _frozen(np.concatenate(conts)),
             _frozen(np.concatenate(axes)), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
             None if blocks is None else tuple(blocks))

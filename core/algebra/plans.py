@@ -79,10 +79,18 @@ def _snap(knots, values, tol):
     onto it (so that knot vectors merged up to rounding refine exactly)."""
     if values.size == 0:
         return knots
-    pos = np.clip(np.searchsorted(values, knots), 1, len(values)) - 1
+    found = np.searchsorted(values, knots)
+    # the common case, every knot one of the values and those further apart than tol:
+    # nothing moves (the loop below would leave every knot as it is)
+    hit = values[np.minimum(found, len(values) - 1)] == knots
+    if hit.all() and (values.size == 1 or np.min(values[1:] - values[:-1]) > tol):
+        return knots
+    # np.minimum/np.maximum rather than np.clip: the same integers, a fraction of the
+    # call overhead (knot plans are built on cold calls)
+    pos = np.minimum(np.maximum(found, 1), len(values)) - 1
     out = knots
     for shift in (0, 1):
-        cand = np.clip(pos + shift, 0, len(values) - 1)
+        cand = np.minimum(pos + shift, len(values) - 1)
         close = (np.abs(values[cand] - out) <= tol) & (values[cand] != out)
         if np.any(close):
             out = np.where(close, values[cand], out)

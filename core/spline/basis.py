@@ -25,7 +25,7 @@ def find_spans(knots, order, t):
     restricted to ``degree <= mu <= n-1`` so the domain end maps into the last span."""
     n = len(knots) - order
     mu = np.searchsorted(knots, t, side="right") - 1
-    return np.clip(mu, order - 1, n - 1)
+    return np.minimum(np.maximum(mu, order - 1), n - 1)  # np.clip, less call overhead
 
 
 def local_basis(knots, order, t, spans=None):

@@ -892,9 +892,20 @@ def roots_split(coefs, atol=0.0, parts=32, unique=True):
 @lru_cache(maxsize=64)
 def _split_matrix_t(k, parts):
     """``_split_matrix`` transposed with its columns in (coefficient, part) order:
-    (k * parts, k), for sub-interval coefficients laid out (k, parts, M)."""
-    S = _split_matrix(k, parts).reshape(k, parts, k).transpose(2, 1, 0)
-    return _frozen(np.ascontiguousarray(S.reshape(k * parts, k)))
+    (k * parts, k), for sub-interval coefficients laid out (k, parts, M). Built in that
+    order directly: with three parts or more some row's blossom arguments all lie inside
+    (0, 1), so ``blossom_weights`` on [0, 1] is plain de Casteljau on the arguments,
+    row by row (the same weights bit for bit, without its bookkeeping)."""
+    if parts < 3:
+        S = _split_matrix(k, parts).reshape(k, parts, k).transpose(2, 1, 0)
+        return _frozen(np.ascontiguousarray(S.reshape(k * parts, k)))
+    d = k - 1
+    lo = np.arange(parts) / parts
+    hi = lo + 1.0 / parts
+    r = np.arange(k)[:, None, None]
+    args = np.where(np.arange(d)[None, None, :] < d - r, lo[None, :, None],
+                    hi[None, :, None])  # (k, parts, d): d - r at lo, r at hi
+    return _frozen(_casteljau_weights(args.reshape(k * parts, d)))
 
 
 @lru_cache(maxsize=16)
