@@ -76,7 +76,8 @@ def compose(f, g, minimal=True):
         batch = ga - lev
         wscale = 1.0
     atol = _SNAP * widths[lev_axis] * wscale  # (L,)
-    touch = (batch.min(axis=1) <= atol) & (batch.max(axis=1) >= -atol)
+    touch = (np.minimum.reduce(batch, axis=1) <= atol) & (
+        np.maximum.reduce(batch, axis=1) >= -atol)
     pi, li = np.nonzero(touch)
     owner, r = _bez.roots_split(batch[pi, :, li], atol[li], unique=False)
     # --- breaks: g's own breaks with its continuity, plus the crossings
@@ -152,13 +153,16 @@ def compose(f, g, minimal=True):
     # homogeneous); axes of equal order share the batch
     idx = offs[:k, None] + spans
     lo, hi = lev[idx].T, lev[idx + 1].T  # (M, k)
+    XY = np.empty((k, M, go, 2))  # (w - c, c) per axis and sub-piece
     if g.rational:
         Wk = Ws[:, :, None]
         cbar = (Gs[:, :, :k] - lo[:, None, :] * Wk) / (hi - lo)[:, None, :]  # (M, go, k)
+        XY[..., 1] = cbar.transpose(2, 0, 1)
+        np.subtract(Ws[None], XY[..., 1], out=XY[..., 0])
     else:
-        Wk = 1.0
         cbar = (Gs[:, :, :k] - lo[:, None, :]) / (hi - lo)[:, None, :]
-    XY = np.stack([Wk - cbar, cbar], axis=-1).transpose(2, 0, 1, 3)  # (k, M, go, 2)
+        XY[..., 1] = cbar.transpose(2, 0, 1)
+        np.subtract(1.0, XY[..., 1], out=XY[..., 0])
     if k == 1 or f.orders[0] == f.orders[1]:
         B = _bez.composed_bases(XY.reshape(k * M, go, 2), f.orders[0])
         bases = [B[a * M:(a + 1) * M] for a in range(k)]

@@ -822,7 +822,11 @@ def composed_patch(U, V, P):
     E = P.shape[-1]
     Z = np.matmul(V[:, None], P)  # (N, k0, Tv, E): sum_j V_bj P_ij
     Y = np.matmul(U, Z.reshape(N, k0, Tv * E)).reshape(N, Tu * Tv, E)
-    return np.matmul(_product_tensor(Tu, Tv)[1], Y)  # (N, Tu + Tv - 1, E)
+    # the weights of eq. 2.12 as one matrix product over all pieces and components
+    # (a broadcast product would run one small product per piece)
+    Yt = Y.transpose(1, 0, 2).reshape(Tu * Tv, N * E)
+    R = _product_tensor(Tu, Tv)[1] @ Yt  # (Tu + Tv - 1, N * E)
+    return R.reshape(-1, N, E).transpose(1, 0, 2)  # (N, Tu + Tv - 1, E)
 
 
 def roots_split(coefs, atol=0.0, parts=32, unique=True):
