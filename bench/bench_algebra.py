@@ -11,7 +11,11 @@ property is timed from the surface S itself (derivatives, n^, ... included):
     composition S(u(t), v(t)) of a cubic 6-point uv-curve crossing the knot lines.
 
 "warm" = knot plans cached (repeated structure, like IRIT's cached alpha matrices);
-"cold" = every cache cleared before each run. ``minimal`` = minimal knot vectors (2.1.3),
+"cold" = ``core.algebra.clear_caches()`` before each timed call (untimed): every cached
+knot plan of core.algebra (products, sums, elevation, composition: knot structure,
+extraction, reduction) and every degree table of core.spline.bezier (split, power,
+product and composition matrices) dropped, only the binomial rows kept; the first call
+after it builds them all again. ``minimal`` = minimal knot vectors (2.1.3),
 ``bezier`` = ``minimal=False`` (C0 Bezier-form results, what IRIT's fast path returns).
 Also: products by interpolation at Greville nodes (the alternative of 2.1.3, for the
 method choice) and bspy (pure-Python peer, polynomial only) when it is installed.
@@ -216,17 +220,20 @@ def main():
         "compose cubic uv-curve": lambda m: compose(S, C, m),
     }
     print(f"  {'property':<24}{'minimal':>9}{'bezier':>9}{'cold min.':>10}{'cold bez.':>10}"
-          f"{'target':>8}{'ratio':>7}")
+          f"{'target':>8}{'ratio':>7}  verdict")
     for name, fn in cases.items():
         warm_min = median_ms(lambda: fn(True), args.repeat)
         warm_bez = median_ms(lambda: fn(False), args.repeat)
         cold_min = median_ms(lambda: fn(True), max(5, args.repeat // 3), cold=True)
         cold_bez = median_ms(lambda: fn(False), max(5, args.repeat // 3), cold=True)
         target = TARGETS_MS.get(name)
-        tgt = f"{target:8.2f}{warm_bez / target:7.2f}" if target else ""
+        tgt = (f"{target:8.2f}{warm_bez / target:7.2f}  "
+               f"{'met' if warm_bez < target else 'missed'}") if target else ""
         print(f"  {name:<24}{warm_min:9.2f}{warm_bez:9.2f}{cold_min:10.2f}{cold_bez:10.2f}{tgt}")
-    print("  (ratio = bezier / target; warm = knot plans cached, cold = caches cleared)")
+    print("  (ratio = bezier / target, verdict: bezier < target; warm = knot plans cached, "
+          "cold = clear_caches() before each call)")
     # issue 15: composition at the C library's pace (0.18 ms), warm < 0.18 ms, cold < 0.5
+    # (minimal knots; cold: clear_caches() before each of the >= 30 timed calls)
     warm = median_ms(lambda: compose(S, C, True), max(30, args.repeat))
     cold = median_ms(lambda: compose(S, C, True), max(30, args.repeat), cold=True)
     versus("compose cubic uv-curve, warm (issue 15)", warm, 0.18, 0.18)

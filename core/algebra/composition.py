@@ -5,10 +5,13 @@ knot lines (one batched Bernstein root isolation over all (curve piece, knot lin
 of both directions, ``bezier.roots_split``) and composes the Bernstein bases of each
 patch with each curve piece (``bezier.composed_bases``: one matrix product per degree),
 contracted with the patches in two batched matrix products (``bezier.composed_patch``),
-all sub-pieces at once; the knot-dependent parts (levels, extraction blocks, reduction
-rows) are cached plans. Cubic uv-curve on the bicubic 8x8: 0.28-0.35 ms warm (was
-0.8-1.1 ms with per-step Bernstein products and ``bezier.roots``), order 19, exact to
-6e-16; cold ~1.2-1.6 ms, mostly the extraction and reduction plans.
+all sub-pieces at once, and reduced to the minimal knot vector by one gather and one
+small product (copies and the few blended dual functionals); the knot-dependent parts
+(levels, extraction blocks, reduction rows) are cached plans (``composition_plans``).
+Cubic uv-curve on the bicubic 8x8 (bench_algebra, busy machine): ~0.28 ms warm (0.35
+before issue 15's pass; 0.8-1.1 ms with per-step Bernstein products and
+``bezier.roots``), order 19, exact to 6e-16; cold ~0.95 ms (1.4-1.6 before), the plans
+and degree tables built again.
 
 Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
 weight last when rational) and ``core.spline.bezier`` (piece batches ``(N, k_0[, k_1], C)``).

@@ -6,8 +6,8 @@ reduction of the composed Bezier pieces to the minimal knot vector.
 The reduction uses the dual functionals of ``bezier.reduction_rows`` (coefficient j is
 the blossom of one piece under the support of B_j at the knots t_{j+1..j+p}). A composed
 curve's knot vector has few distinct values per window of p knots (its interior
-multiplicities are p minus the small continuity at each break), so ``_window_rows``
-builds the same rows from the knot groups directly: a copy where the window's knots are
+multiplicities are p minus the small continuity at each break), so
+``window_reduction_rows`` builds the same rows from the knot groups directly: a copy where the window's knots are
 the two ends of one piece, else (three groups) the blossom with one repeated argument,
 the de Casteljau weights of ``reduction_rows`` (same piece choice: least rounding
 amplification, the left piece on ties), in a few array operations instead of a search
@@ -139,7 +139,7 @@ def _compose_reduction(breaks_b, order, mults_b):
     breaks = _arr(breaks_b)
     mults = np.frombuffer(mults_b, dtype=int)
     knots = _knot_vector(breaks, mults, order)
-    rows = _window_rows(breaks, mults, order)
+    rows = window_reduction_rows(breaks, mults, order)
     if rows is None:
         piece, W = _bez.reduction_rows(breaks, knots, order)
         cols = piece[:, None] * order + np.arange(order)[None, :]
@@ -150,7 +150,7 @@ def _compose_reduction(breaks_b, order, mults_b):
     return (_frozen(knots),) + tuple(_frozen(x) for x in rows)
 
 
-def _window_rows(breaks, mults, order):
+def window_reduction_rows(breaks, mults, order):
     """The rows of ``bezier.reduction_rows(breaks, knots, order)`` as (index, blend,
     blend_cols, blend_w) (``_compose_reduction``) for the clamped knot vector with
     interior multiplicities ``mults`` (each <= the degree p), from the knot groups of

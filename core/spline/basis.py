@@ -105,11 +105,13 @@ def refinement_band(old_knots, order, new_knots):
     mu = find_spans(tau, order, t[:n_new])
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
     alpha = np.ones((n_new, 1))
-    span = mu[:, None] + np.arange(1, p + 1)[None, :]  # mu + i, i = 1..p
+    # tau[mu + q] for q = 1 - p .. p, gathered once: level r uses q = i (hi) and i - r
+    # (lo) for i = 1..r
+    near = tau[mu[:, None] + np.arange(1 - p, p + 1)[None, :]] if p else None
     for r in range(1, p + 1):
         x = t[r:r + n_new, None]
-        hi = tau[span[:, :r]]
-        lo = tau[span[:, :r] - r]
+        hi = near[:, p:p + r]
+        lo = near[:, p - r:p]
         d = hi - lo
         positive = d > 0  # zero-length knot spans weigh nothing (no division by 0)
         w = np.where(positive, (x - lo) / np.where(positive, d, 1.0), 0.0)

@@ -285,8 +285,8 @@ def test_composed_bases_and_patch_match_pointwise_evaluation():
 
 @pytest.mark.parametrize("rational", [False, True])
 def test_large_surface_and_many_crossings(rational):
-    """Sizes past the dense fast paths: patch extraction by the banded maps and the
-    reduction by rows (hundreds of sub-pieces)."""
+    """Sizes past the dense fast paths: patch extraction by the banded maps, and the
+    reduction of hundreds of sub-pieces."""
     rng = np.random.default_rng(31 + rational)
     nu, nv = 300, 6
     ku = basis.uniform_knots(0.0, 1.0, 4, nu)
@@ -303,3 +303,34 @@ def test_large_surface_and_many_crossings(rational):
         R = compose(S, C, minimal)
         close(R(t), direct(S, C, t))
         assert R.orders == (3 * (3 + 2) + 1,)
+
+
+def test_window_reduction_rows_equal_the_dual_functional_rows():
+    """The reduction rows of a composed curve built from the knot groups of each window
+    (``composition_plans.window_reduction_rows``) are ``bezier.reduction_rows``' rows
+    bit for bit (copies, blend rows, their pieces and weights) wherever they apply."""
+    from core.algebra import composition_plans
+    rng = np.random.default_rng(77)
+    applied = 0
+    for case in range(600):
+        order = int(rng.integers(2, 20))
+        p = order - 1
+        S = int(rng.integers(1, 10))
+        breaks = (np.linspace(0.0, 1.0, S + 1) if case % 3 == 0 else
+                  np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0.0, 1.0, S - 1)])))
+        cont = rng.integers(0, max(1, min(p, 4)), S - 1)
+        mults = np.minimum(np.maximum(p - cont, 1), p).astype(int)
+        rows = composition_plans.window_reduction_rows(breaks, mults, order)
+        if rows is None:
+            continue
+        applied += 1
+        index, blend, blend_cols, blend_w = rows
+        knots = np.concatenate([np.zeros(order), np.repeat(breaks[1:-1], mults), np.ones(order)])
+        piece, W = bezier.reduction_rows(breaks, knots, order)
+        copy = np.setdiff1d(np.arange(len(W)), blend)
+        assert np.all(np.count_nonzero(W[copy], axis=1) == 1)
+        assert np.all(W[copy].max(axis=1) == 1.0)
+        assert np.array_equal(index[copy], piece[copy] * order + np.argmax(W[copy], axis=1))
+        assert np.array_equal(blend_cols, piece[blend][:, None] * order + np.arange(order))
+        assert np.array_equal(blend_w, W[blend])
+    assert applied > 400
