@@ -23,7 +23,7 @@ from ..spline import bezier as _bez
 from .checks import _check_weights, _make, _require_spline
 from .composition_plans import (_compose_inner, _compose_outer, _compose_reduction,
                                 _half_basis)
-from .plans import _SNAP, _kb
+from .plans import _kb
 from .products import _pieces_of
 
 
@@ -64,8 +64,8 @@ def compose(f, g, minimal=True):
     gbreaks, ext, c_g, tol_t = _compose_inner(_kb(g.knots[0]), go)
     ghi = gbreaks[-1]
     outer = _compose_outer(tuple(_kb(x) for x in f.knots), f.orders)
-    levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl = outer[:8]
-    widths = dhi - dlo
+    levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl, blocks = outer[:9]
+    lev_atol, lo_limit, hi_limit, last_span = outer[9:]
     G = ext.apply(g.coefs).reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
     S = G.shape[0]
     # --- crossings of g_a(t) with the knot lines (and domain ends) of f, all axes and
@@ -74,11 +74,10 @@ def compose(f, g, minimal=True):
     if g.rational:
         W = G[..., -1]
         batch = ga - lev * W[:, :, None]
-        wscale = np.max(np.abs(W))
+        atol = lev_atol * np.max(np.abs(W))  # (L,)
     else:
         batch = ga - lev
-        wscale = 1.0
-    atol = _SNAP * widths[lev_axis] * wscale  # (L,)
+        atol = lev_atol
     touch = (np.minimum.reduce(batch, axis=1) <= atol) & (
         np.maximum.reduce(batch, axis=1) >= -atol)
     pi, li = np.nonzero(touch)
@@ -119,8 +118,7 @@ def compose(f, g, minimal=True):
     if g.rational:
         Ws = Gs[..., -1]
         mid = mid[:, :k] / mid[:, -1:]
-    tol = 1e-9 * widths
-    bad = (mid < dlo - tol) | (mid > dhi + tol)
+    bad = (mid < lo_limit) | (mid > hi_limit)
     if bad.any():
         a = int(np.argmax(bad.any(axis=0)))
         i = int(np.argmax(bad[:, a]))
@@ -131,8 +129,7 @@ def compose(f, g, minimal=True):
     for a in range(k):
         np.subtract(np.searchsorted(levels[a], mid[:, a], side="right"), 1, out=spans[a])
     np.maximum(spans, 0, out=spans)
-    np.minimum(spans, (offs[1:] - offs[:-1] - 2)[:, None], out=spans)
-    blocks = outer[8]
+    np.minimum(spans, last_span, out=spans)
     if blocks is not None:
         # only the patches under the sub-pieces: E_u[span_u] C E_v[span_v]^T
         Df = f.coefs.shape[-1]

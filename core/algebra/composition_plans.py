@@ -97,7 +97,9 @@ def _compose_outer(kbs, orders):
     and interior knot values), then all levels concatenated with their continuity and
     axis, the offsets of each axis in them, the domain ends, the Bezier extraction maps
     per axis (``plans._extraction``, for large splines) and the same as dense blocks
-    (spans, order, n) when small, to extract only the patches a composition needs."""
+    (spans, order, n) when small, to extract only the patches a composition needs; then
+    the zero tolerance of each level, the domain bounds with a margin of 1e-9 widths and
+    the last span index of each axis."""
     levels, conts, axes = [], [], []
     for a, (kb, o) in enumerate(zip(kbs, orders)):
         lo, hi, vals, mults = _structure(kb, o)
@@ -117,9 +119,16 @@ def _compose_outer(kbs, orders):
     fpl = None
     if blocks is None:
         fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
+    widths = dhi - dlo
+    axis = np.concatenate(axes)
+    inside = 1e-9 * widths  # a sub-piece's middle this far outside is still inside
     return (tuple(levels), _frozen(np.concatenate(levels)), _frozen(np.concatenate(conts)),
-            _frozen(np.concatenate(axes)), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
-            None if blocks is None else tuple(blocks))
+            _frozen(axis), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
+            None if blocks is None else tuple(blocks),
+            # derived once: the zero tolerance per level, the domain with its margin,
+            # the last span index per axis
+            _frozen(_SNAP * widths[axis]), _frozen(dlo - inside), _frozen(dhi + inside),
+            _frozen((offs[1:] - offs[:-1] - 2)[:, None]))
 
 
 @lru_cache(maxsize=16)

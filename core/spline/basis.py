@@ -105,22 +105,38 @@ def refinement_band(old_knots, order, new_knots):
     mu = find_spans(tau, order, t[:n_new])
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
     alpha = np.ones((n_new, 1))
-    # tau[mu + q] for q = 1 - p .. p, gathered once: level r uses q = i (hi) and i - r
-    # (lo) for i = 1..r
-    near = tau[mu[:, None] + np.arange(1 - p, p + 1)[None, :]] if p else None
+    if p == 0:
+        return mu, alpha
+    # the weights of every level at once: level r, column i = 1..r blends with
+    # w = (t_{j+r} - tau_{mu+i-r}) / (tau_{mu+i} - tau_{mu+i-r}), from the knots near mu
+    # gathered once (tau[mu + q], q = 1 - p .. p); the levels then only combine
+    level, hi_col, lo_col, start = _oslo_pairs(p)
+    near = tau[mu[:, None] + np.arange(1 - p, p + 1)[None, :]]
+    x = t[np.arange(n_new)[:, None] + level[None, :]]
+    hi = near[:, hi_col]
+    lo = near[:, lo_col]
+    d = hi - lo
+    positive = d > 0  # zero-length knot spans weigh nothing (no division by 0)
+    w_all = np.where(positive, (x - lo) / np.where(positive, d, 1.0), 0.0)
+    keep_all = 1.0 - w_all
     for r in range(1, p + 1):
-        x = t[r:r + n_new, None]
-        hi = near[:, p:p + r]
-        lo = near[:, p - r:p]
-        d = hi - lo
-        positive = d > 0  # zero-length knot spans weigh nothing (no division by 0)
-        w = np.where(positive, (x - lo) / np.where(positive, d, 1.0), 0.0)
+        w = w_all[:, start[r - 1]:start[r]]
         new = np.empty((n_new, r + 1))
-        new[:, :r] = alpha * (1.0 - w)
+        new[:, :r] = alpha * keep_all[:, start[r - 1]:start[r]]
         new[:, r] = 0.0
         new[:, 1:] += alpha * w
         alpha = new
     return mu - p, alpha
+
+
+def _oslo_pairs(p):
+    """Index tables of ``refinement_band``'s weights for degree p: per (level r, column
+    i <= r) pair, r, the columns of tau[mu + i] and tau[mu + i - r] among the gathered
+    knots tau[mu + 1 - p .. mu + p], and where each level's pairs start."""
+    level = np.repeat(np.arange(1, p + 1), np.arange(1, p + 1))
+    start = np.concatenate([[0], np.cumsum(np.arange(1, p + 1))])
+    i = np.arange(len(level)) - start[level - 1] + 1
+    return level, i + p - 1, i - level + p - 1, start
 
 
 def apply_band(start, alpha, coefs, axis=0):
