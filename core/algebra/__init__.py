@@ -3,8 +3,8 @@
 Public face: the operators below; ``product_knots`` (the minimal knot vector of a
 product along one axis) and ``clear_caches`` (cold-start timings). Modules: ``operations``
 (the operators), ``checks`` (operand validation), ``plans`` (knot plans, cached linear
-maps), ``products`` (Bernstein products), ``composition`` (6.2). Depends on
-``core.spline`` only.
+maps), ``products`` (Bernstein products), ``composition`` (6.2) and
+``composition_plans`` (its knot plans). Depends on ``core.spline`` only.
 """
 from .operations import (add, clear_caches, component, compose, cross, derivative, divide,
                          dot, elevate, multiply, normal, product_knots, rational, scale,

@@ -178,23 +178,22 @@ def window_reduction_rows(breaks, mults, order):
     start = np.concatenate([[0], np.cumsum(mu)])  # first knot index of each group
     n = int(start[-1]) - order
     group = np.repeat(np.arange(S + 1), mu)
-    j = np.arange(n)
-    g0 = group[j + 1]
-    spread = group[j + p] - g0
+    g0 = group[1:n + 1]  # the groups of each row's first and last argument
+    spread = group[p:p + n] - g0
     if spread.max() > 2:
         return None
-    # one group g: piece 0 at the left end, else the piece ending at g (args at its end)
-    one = spread == 0
-    piece = np.where(one, np.maximum(g0 - 1, 0), g0)
-    index = np.where(one, np.where(g0 == 0, 0, p), j + p + 1 - start[np.minimum(g0 + 1, S)])
-    index = piece * order + index
+    # two groups g0, g0 + 1: coefficient (arguments at g0 + 1) of piece g0; one group g:
+    # piece 0's first coefficient at the left end, else the last one of the piece ending
+    # at g, (g - 1) * order + p
+    index = g0 * order + (np.arange(p + 1, n + p + 1) - start[g0 + 1])
+    index = np.where(spread == 0, np.maximum(g0 * order - 1, 0), index)
     three = np.flatnonzero(spread == 2)
     if three.size == 0:
         return index, three, np.zeros((0, order), dtype=int), np.zeros((0, order))
     g = g0[three] + 1
     x = start[g] - (three + 1)
-    z = three + p + 1 - start[g + 1]
-    if np.any(x >= mu[g - 1]) or np.any(z >= mu[g + 1]):
+    z = three + (p + 1) - start[g + 1]
+    if ((x >= mu[g - 1]) | (z >= mu[g + 1])).any():
         return None
     lo, mid, hi = breaks[g - 1], breaks[g], breaks[g + 1]
     sigma = (hi - lo) / (mid - lo)  # the right knot on the left piece
