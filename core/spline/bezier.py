@@ -641,8 +641,7 @@ def roots(coefs, atol=0.0, max_depth=48):
     below 2^-max_depth are reported once at the midpoint of their last interval."""
     coefs = np.asarray(coefs, dtype=float)
     M, k = coefs.shape
-    tol_all = atol if getattr(atol, "shape", None) == (M,) else np.broadcast_to(
-        np.asarray(atol, dtype=float), (M,))
+    tol_all = np.broadcast_to(np.asarray(atol, dtype=float), (M,))
     # the first three bisection levels at once: coefficients on the 8 sub-intervals of
     # [0, 1] by one matrix product (exact: blossoms of each polynomial)
     split8 = _split_matrix(k, 8)
@@ -981,7 +980,7 @@ def _newton_isolated(c, max_power=6):
             w = w[:, :-1] + tc * (w[:, 1:] - w[:, :-1])
         diff = w[:, 1] - w[:, 0]
         new = t - (w[:, 0] + t * diff) / ((k - 1) * diff)
-    ok = (np.abs(new - t) <= 1e-6) & (np.abs(new - 0.5) <= 0.5)
+    ok = (np.abs(new - t) <= 1e-6) & (new >= 0.0) & (new <= 1.0)
     if not ok.all():
         bad = ~ok
         new[bad] = _newton_bracketed(c[bad])
