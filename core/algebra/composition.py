@@ -8,10 +8,11 @@ contracted with the patches in two batched matrix products (``bezier.composed_pa
 all sub-pieces at once, and reduced to the minimal knot vector by one gather and one
 small product (copies and the few blended dual functionals); the knot-dependent parts
 (levels, extraction blocks, reduction rows) are cached plans (``composition_plans``).
-Cubic uv-curve on the bicubic 8x8 (bench_algebra, busy machine): ~0.28 ms warm (0.35
-before issue 15's pass; 0.8-1.1 ms with per-step Bernstein products and
-``bezier.roots``), order 19, exact to 6e-16; cold ~0.95 ms (1.4-1.6 before), the plans
-and degree tables built again.
+Cubic uv-curve on the bicubic 8x8 (bench_algebra; interleaved medians on a busy
+machine, numpy 1.26): 0.29 ms warm (0.38 before issue 15's pass; 0.8-1.1 ms with
+per-step Bernstein products and ``bezier.roots``), order 19, exact to 6e-16; 0.53 ms
+for a new curve each call (its reduction plan built; 0.92 before); cold 1.19 ms (1.92
+before), every plan and degree table built again.
 
 Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
 weight last when rational) and ``core.spline.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
