@@ -5,23 +5,26 @@ knot lines (one batched Bernstein root isolation over all (curve piece, knot lin
 of both directions, ``bezier.roots_split``) and composes the Bernstein bases of each
 patch with each curve piece (``bezier.composed_bases``: one matrix product per degree),
 contracted with the patches in two batched matrix products (``bezier.composed_patch``),
-all sub-pieces at once; the knot-dependent parts (levels, extraction blocks, reduction
-rows) are cached plans. Cubic uv-curve on the bicubic 8x8: 0.28-0.35 ms warm (was
-0.8-1.1 ms with per-step Bernstein products and ``bezier.roots``), order 19, exact to
-6e-16; cold ~1.2-1.6 ms, mostly the extraction and reduction plans.
+all sub-pieces at once, and reduced to the minimal knot vector by one gather and one
+small product (copies and the few blended dual functionals); the knot-dependent parts
+(levels, extraction blocks, reduction rows) are cached plans (``composition_plans``).
+Cubic uv-curve on the bicubic 8x8 (bench_algebra; interleaved medians on a busy
+machine, numpy 1.26): 0.29 ms warm (0.38 before issue 15's pass; 0.8-1.1 ms with
+per-step Bernstein products and ``bezier.roots``), order 19, exact to 6e-16; 0.53 ms
+for a new curve each call (its reduction plan built; 0.92 before); cold 1.19 ms (1.92
+before), every plan and degree table built again.
 
 Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
 weight last when rational) and ``core.spline.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
 ``compose`` is re-exported by ``core.algebra`` and ``core``.
 """
-from functools import lru_cache
-
 import numpy as np
 
 from ..spline import bezier as _bez
 from .checks import _check_weights, _make, _require_spline
-from .plans import (_DENSE_LIMIT, _NO_KNOT, _SNAP, _arr, _continuity, _extraction,
-                            _frozen, _kb, _knot_vector, _structure)
+from .composition_plans import (_compose_inner, _compose_outer, _compose_reduction,
+                                _half_basis)
+from .plans import _kb
 from .products import _pieces_of
 
 
@@ -62,15 +65,9 @@ def compose(f, g, minimal=True):
     gbreaks, ext, c_g, tol_t = _compose_inner(_kb(g.knots[0]), go)
     ghi = gbreaks[-1]
     outer = _compose_outer(tuple(_kb(x) for x in f.knots), f.orders)
-    levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl = outer[:8]
-    widths = dhi - dlo
-    if ext.dense is not None:
-        G = ext.dense @ g.coefs
-    elif ext.index is not None:
-        G = g.coefs[ext.index]
-    else:
-        G = ext.apply(g.coefs, 0)
-    G = G.reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
+    levels, lev, lev_cont, lev_axis, offs, dlo, dhi, fpl, blocks = outer[:9]
+    lev_atol, lo_limit, hi_limit, last_span = outer[9:]
+    G = ext.apply(g.coefs).reshape(-1, go, g.coefs.shape[-1])  # (S, go, Dg)
     S = G.shape[0]
     # --- crossings of g_a(t) with the knot lines (and domain ends) of f, all axes and
     # pieces at once: batch (piece, level) of the coefficients of g_a - level * w
@@ -78,14 +75,14 @@ def compose(f, g, minimal=True):
     if g.rational:
         W = G[..., -1]
         batch = ga - lev * W[:, :, None]
-        wscale = np.max(np.abs(W))
+        atol = lev_atol * np.max(np.abs(W))  # (L,)
     else:
         batch = ga - lev
-        wscale = 1.0
-    atol = _SNAP * widths[lev_axis] * wscale  # (L,)
-    touch = (batch.min(axis=1) <= atol) & (batch.max(axis=1) >= -atol)
+        atol = lev_atol
+    touch = (np.minimum.reduce(batch, axis=1) <= atol) & (
+        np.maximum.reduce(batch, axis=1) >= -atol)
     pi, li = np.nonzero(touch)
-    owner, r = _bez.roots_split(batch[pi, :, li], atol[li])
+    owner, r = _bez.roots_split(batch[pi, :, li], atol[li], unique=False)
     # --- breaks: g's own breaks with its continuity, plus the crossings
     piece = pi[owner]
     t_r = gbreaks[piece] + r * (gbreaks[piece + 1] - gbreaks[piece])
@@ -122,8 +119,7 @@ def compose(f, g, minimal=True):
     if g.rational:
         Ws = Gs[..., -1]
         mid = mid[:, :k] / mid[:, -1:]
-    tol = 1e-9 * widths
-    bad = (mid < dlo - tol) | (mid > dhi + tol)
+    bad = (mid < lo_limit) | (mid > hi_limit)
     if bad.any():
         a = int(np.argmax(bad.any(axis=0)))
         i = int(np.argmax(bad[:, a]))
@@ -134,8 +130,7 @@ def compose(f, g, minimal=True):
     for a in range(k):
         np.subtract(np.searchsorted(levels[a], mid[:, a], side="right"), 1, out=spans[a])
     np.maximum(spans, 0, out=spans)
-    np.minimum(spans, (offs[1:] - offs[:-1] - 2)[:, None], out=spans)
-    blocks = outer[8]
+    np.minimum(spans, last_span, out=spans)
     if blocks is not None:
         # only the patches under the sub-pieces: E_u[span_u] C E_v[span_v]^T
         Df = f.coefs.shape[-1]
@@ -159,13 +154,16 @@ def compose(f, g, minimal=True):
     # homogeneous); axes of equal order share the batch
     idx = offs[:k, None] + spans
     lo, hi = lev[idx].T, lev[idx + 1].T  # (M, k)
+    XY = np.empty((k, M, go, 2))  # (w - c, c) per axis and sub-piece
     if g.rational:
         Wk = Ws[:, :, None]
         cbar = (Gs[:, :, :k] - lo[:, None, :] * Wk) / (hi - lo)[:, None, :]  # (M, go, k)
+        XY[..., 1] = cbar.transpose(2, 0, 1)
+        np.subtract(Ws[None], XY[..., 1], out=XY[..., 0])
     else:
-        Wk = 1.0
         cbar = (Gs[:, :, :k] - lo[:, None, :]) / (hi - lo)[:, None, :]
-    XY = np.stack([Wk - cbar, cbar], axis=-1).transpose(2, 0, 1, 3)  # (k, M, go, 2)
+        XY[..., 1] = cbar.transpose(2, 0, 1)
+        np.subtract(1.0, XY[..., 1], out=XY[..., 0])
     if k == 1 or f.orders[0] == f.orders[1]:
         B = _bez.composed_bases(XY.reshape(k * M, go, 2), f.orders[0])
         bases = [B[a * M:(a + 1) * M] for a in range(k)]
@@ -181,82 +179,11 @@ def compose(f, g, minimal=True):
     mults = np.minimum(np.maximum(D - cont[1:-1], 1), D + 1)
     if not minimal:
         mults = np.maximum(mults, max(D, 1))
-    knots, index, mat, piece, Wr = _compose_reduction(breaks.tobytes(), order,
-                                                      mults.astype(int).tobytes())
-    if index is not None:
-        coefs = R.reshape(M * order, -1)[index]
-    elif mat is not None:
-        coefs = mat @ R.reshape(M * order, -1)
-    else:
-        coefs = np.einsum("nk,nkd->nd", Wr, R[piece])
+    knots, index, blend, blend_cols, blend_w = _compose_reduction(
+        breaks.tobytes(), order, mults.astype(int).tobytes())
+    Rf = R.reshape(M * order, -1)
+    coefs = Rf[index]  # the copy rows (every row, the blends overwritten below)
+    if blend.size:
+        coefs[blend] = np.matmul(blend_w[:, None, :], Rf[blend_cols])[:, 0]
     knots = knots.copy()
     return _make([knots], coefs, out_rational)
-
-
-@lru_cache(maxsize=256)
-def _compose_inner(kb, order):
-    """Plan of an inner curve's knots for ``compose``: its breaks, the Bezier extraction
-    map, the continuity at each break (domain ends unlimited), the break merging
-    tolerance."""
-    lo, hi, vals, mults = _structure(kb, order)
-    breaks = np.concatenate([[lo], vals, [hi]])
-    cont = np.concatenate([[_NO_KNOT], _continuity(order, mults), [_NO_KNOT]])
-    return (_frozen(breaks), _extraction(kb, order, breaks.tobytes()), _frozen(cont),
-            _SNAP * (hi - lo))
-
-
-@lru_cache(maxsize=256)
-def _compose_outer(kbs, orders):
-    """Plan of an outer spline's knots for ``compose``: per axis its levels (domain ends
-    and interior knot values), then all levels concatenated with their continuity and
-    axis, the offsets of each axis in them, the domain ends, and the Bezier extraction
-    maps per axis."""
-    levels, conts, axes = [], [], []
-    for a, (kb, o) in enumerate(zip(kbs, orders)):
-        lo, hi, vals, mults = _structure(kb, o)
-        levels.append(_frozen(np.concatenate([[lo], vals, [hi]])))
-        conts.append(np.concatenate([[_NO_KNOT], _continuity(o, mults), [_NO_KNOT]]))
-        axes.append(np.full(len(vals) + 2, a))
-    offs = np.concatenate([[0], np.cumsum([len(x) for x in levels])])
-    dlo = np.array([x[0] for x in levels])
-    dhi = np.array([x[-1] for x in levels])
-    fpl = tuple(_extraction(kb, o, x.tobytes()) for kb, o, x in zip(kbs, orders, levels))
-    # the same maps as dense blocks (spans, order, n) when small, to extract only the
-    # patches a composition needs
-    blocks = []
-    for m, o, x in zip(fpl, orders, levels):
-        if m.m * m.n > _DENSE_LIMIT:
-            blocks = None
-            break
-        dense = m.dense if m.dense is not None else m.apply(np.eye(m.n), 0)
-        blocks.append(_frozen(np.ascontiguousarray(dense).reshape(len(x) - 1, o, m.n)))
-    return (tuple(levels), _frozen(np.concatenate(levels)), _frozen(np.concatenate(conts)),
-            _frozen(np.concatenate(axes)), _frozen(offs), _frozen(dlo), _frozen(dhi), fpl,
-            None if blocks is None else tuple(blocks))
-
-
-@lru_cache(maxsize=16)
-def _half_basis(go):
-    """Bernstein basis of order go at 1/2."""
-    return _frozen(_bez.bernstein(go, [0.5])[0])
-
-
-@lru_cache(maxsize=64)  # dense matrices up to _DENSE_LIMIT entries: <= 32 MB
-def _compose_reduction(breaks_b, order, mults_b):
-    """Knot vector and dual-functional rows (``bezier.reduction_rows``) of a composed
-    curve, cached by its breaks and multiplicities (a knot plan, as in the products):
-    (knots, index, matrix, piece, W): a gather ``index`` into the stacked pieces when
-    every row is a copy, else the dense matrix when small, else the rows."""
-    breaks = _arr(breaks_b)
-    knots = _knot_vector(breaks, np.frombuffer(mults_b, dtype=int), order)
-    piece, W = _bez.reduction_rows(breaks, knots, order)
-    n = W.shape[0]
-    cols = piece[:, None] * order + np.arange(order)[None, :]
-    index = mat = None
-    if np.all((W == 0.0) | (W == 1.0)) and np.all(np.count_nonzero(W, axis=1) == 1):
-        index = _frozen(cols[np.arange(n), np.argmax(W, axis=1)])
-    elif n * (len(breaks) - 1) * order <= _DENSE_LIMIT:
-        mat = np.zeros((n, (len(breaks) - 1) * order))
-        np.put_along_axis(mat, cols, W, axis=1)
-        mat = _frozen(mat)
-    return _frozen(knots), index, mat, _frozen(piece), _frozen(W)

@@ -25,7 +25,7 @@ def find_spans(knots, order, t):
     restricted to ``degree <= mu <= n-1`` so the domain end maps into the last span."""
     n = len(knots) - order
     mu = np.searchsorted(knots, t, side="right") - 1
-    return np.clip(mu, order - 1, n - 1)
+    return np.minimum(np.maximum(mu, order - 1), n - 1)  # np.clip, less call overhead
 
 
 def local_basis(knots, order, t, spans=None):
@@ -102,23 +102,41 @@ def refinement_band(old_knots, order, new_knots):
     budget.check(8.0 * 3 * n_new * order,
                  f"a knot refinement of {n_new:,} coefficients (order {order})",
                  "raise the tolerance or the work budget")
-    j = np.arange(n_new)
-    mu = find_spans(tau, order, t[j])
+    mu = find_spans(tau, order, t[:n_new])
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
     alpha = np.ones((n_new, 1))
+    if p == 0:
+        return mu, alpha
+    # the weights of every level at once: level r, column i = 1..r blends with
+    # w = (t_{j+r} - tau_{mu+i-r}) / (tau_{mu+i} - tau_{mu+i-r}), from the knots near mu
+    # gathered once (tau[mu + q], q = 1 - p .. p); the levels then only combine
+    level, hi_col, lo_col, start = _oslo_pairs(p)
+    near = tau[mu[:, None] + np.arange(1 - p, p + 1)[None, :]]
+    x = t[np.arange(n_new)[:, None] + level[None, :]]
+    hi = near[:, hi_col]
+    lo = near[:, lo_col]
+    d = hi - lo
+    positive = d > 0  # zero-length knot spans weigh nothing (no division by 0)
+    w_all = np.where(positive, (x - lo) / np.where(positive, d, 1.0), 0.0)
+    keep_all = 1.0 - w_all
     for r in range(1, p + 1):
-        x = t[j + r][:, None]
-        i = np.arange(1, r + 1)[None, :]
-        hi = tau[mu[:, None] + i]
-        lo = tau[mu[:, None] + i - r]
-        d = hi - lo
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where(d > 0, (x - lo) / np.where(d > 0, d, 1.0), 0.0)
-        new = np.zeros((n_new, r + 1))
-        new[:, :r] += alpha * (1.0 - w)
+        w = w_all[:, start[r - 1]:start[r]]
+        new = np.empty((n_new, r + 1))
+        new[:, :r] = alpha * keep_all[:, start[r - 1]:start[r]]
+        new[:, r] = 0.0
         new[:, 1:] += alpha * w
         alpha = new
     return mu - p, alpha
+
+
+def _oslo_pairs(p):
+    """Index tables of ``refinement_band``'s weights for degree p: per (level r, column
+    i <= r) pair, r, the columns of tau[mu + i] and tau[mu + i - r] among the gathered
+    knots tau[mu + 1 - p .. mu + p], and where each level's pairs start."""
+    level = np.repeat(np.arange(1, p + 1), np.arange(1, p + 1))
+    start = np.concatenate([[0], np.cumsum(np.arange(1, p + 1))])
+    i = np.arange(len(level)) - start[level - 1] + 1
+    return level, i + p - 1, i - level + p - 1, start
 
 
 def apply_band(start, alpha, coefs, axis=0):
