@@ -4,8 +4,10 @@ CLI subcommand ``layout``.
 Reads the selected NURBS surfaces in world space, approximates them by ruled strips within
 the tolerance (Alg. 5.2, ``core.layout``), unrolls, tabs and packs them onto pages, and
 writes into the "Freeform" collection: one flat mesh per page beside the model (pieces as
-faces, the tab hinges marked as seams, tabs in their own material, labels as text objects
-parented to the page), and each strip in 3-D as its own mesh coloured by its twist |σ|
+flat facets between their fold lines, the folds marked on the edges as mountain or valley,
+the tab hinges marked as seams, tabs in their own material), beside it the page's fold
+lines as a mesh coloured mountain / valley (the lines the SVG and PDF draw), labels as
+text objects, and each strip in 3-D as its own mesh coloured by its twist |σ|
 (Lemma 5.1), so the user sees where the paper will crease most. Lengths on paper are mm;
 the sheets are drawn in the scene at the model's scale (mm / scale). The export operator
 and ``layout --pdf/--svg`` write true-scale files. Sources are never modified.
@@ -19,12 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
+import bmesh
 import bpy
 
 from mathutils import Matrix, Vector
 
 from ..core import colormap
 from ..core.layout import paper_layout_steps, sphere, write_pdf, write_svg
+from ..core.layout.folds import MOUNTAIN, TAB_FOLD, VALLEY, interior_edges
 from . import cli, convert, limits, results
 from .demo_scene import SAMPLES_COLLECTION
 from .progress import Progress
@@ -32,6 +36,7 @@ from .stepped import Plan, SteppedOperator, drain
 
 KIND_PAGE = "paper_page"
 KIND_STRIP = "paper_strip"
+KIND_FOLDS = "paper_folds"
 DIRECTIONS = (('V', "V", "Rulings along v: strips are v-intervals"),
               ('U', "U", "Rulings along u: strips are u-intervals"),
               ('AUTO', "Auto", "Per surface, the direction giving fewer strips"))
@@ -48,6 +53,10 @@ PIECE_SRGB = (0.98, 0.84, 0.58)
 TAB_SRGB = (0.55, 0.68, 0.94)
 SHEET_SRGB = (1.0, 1.0, 1.0)
 LABEL_SRGB = (0.08, 0.08, 0.10)
+MOUNTAIN_SRGB = (0.80, 0.16, 0.12)  # fold lines on the sheets, told apart by colour (the
+VALLEY_SRGB = (0.10, 0.34, 0.85)  # files tell them apart by dash pattern)
+FOLD_LINE_MM = 0.2  # width of the fold ribbons on the sheets: the files' stroke width
+FOLD_CODES = {MOUNTAIN: 1, VALLEY: -1}  # the sheets' ``fold`` edge attribute
 SINGULAR_SRGB = (1.0, 0.25, 0.85)  # strips whose ruling normal vanishes: twist unbounded
 # A twist below this fraction of the model's size is rounding: such strips show as
 # developable (colour 0) instead of stretching the ramp over noise.
@@ -146,17 +155,63 @@ def _material(name, srgb):
     return mat
 
 
+def _edge_keys(pairs, count):
+    """One integer per undirected vertex pair (k, 2) of a mesh with ``count`` vertices."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return pairs.min(axis=1) * count + pairs.max(axis=1)
+
+
+def _chain_pairs(chain, start):
+    chain = np.asarray(chain, dtype=np.int64) + start
+    return np.column_stack([chain[:-1], chain[1:]])
+
+
+def _merge_facets(me, dissolve):
+    """Dissolve the edges ``dissolve`` ((k, 2) vertex pairs, inner edges of the pieces'
+    triangulations): the triangles between two fold lines become one flat facet. The
+    vertices stay (and keep their indices)."""
+    if not len(dissolve):
+        return
+    count = len(me.vertices)
+    edges = np.zeros(2 * len(me.edges), dtype=np.int64)
+    me.edges.foreach_get("vertices", edges)
+    chosen = np.flatnonzero(np.isin(_edge_keys(edges, count), _edge_keys(dissolve, count)))
+    bm = bmesh.new()
+    bm.from_mesh(me)
+    bm.edges.ensure_lookup_table()
+    bmesh.ops.dissolve_edges(bm, edges=[bm.edges[i] for i in chosen], use_verts=False)
+    bm.to_mesh(me)
+    bm.free()
+
+
 def _page_mesh(name, page, unit, origin):
-    """Flat mesh of one page in scene units: piece faces (material 0), tab faces
-    (material 1), the sheet itself a little below them (material 2); the tab hinges
-    (fold edges) marked as seams."""
-    loops = [(p, 0) for p in page.pieces] + [(t, 1) for t in page.tabs]
-    verts, faces, mats = [], [], []
-    for loop, mat in loops:
+    """Flat mesh of one page in scene units: the pieces (material 0) as flat facets, their
+    unrolled triangles (``Page.sheets``) merged between fold lines so that the inner
+    edges of a piece are exactly its folds; tab faces (material 1); the sheet itself a
+    little below them (material 2). The edges carry the fold lines the SVG draws
+    (``Page.creases``): the edge attribute ``fold`` (+1 mountain, -1 valley, 0 none),
+    Freestyle edge marks on every fold (a Freestyle render draws them), and the tab
+    hinges (mountain folds) marked as seams."""
+    verts, faces, mats, folds, codes, hinges, inner = [], [], [], [], [], [], []
+    for points, triangles, bends, hinge_chains in page.sheets:
+        start = len(verts)
+        verts += [tuple(v) for v in points]
+        faces += (np.asarray(triangles) + start).tolist()
+        mats += [0] * len(triangles)
+        inner.append(interior_edges(triangles)[0] + start)
+        for pair, style in bends:
+            folds.append(_chain_pairs(pair, start))
+            codes.append([FOLD_CODES[style]])
+        for chain in hinge_chains:
+            pairs = _chain_pairs(chain, start)
+            folds.append(pairs), hinges.append(pairs)
+            codes.append([FOLD_CODES[TAB_FOLD]] * len(pairs))
+    pieces_end = len(verts)
+    for loop in page.tabs:
         start = len(verts)
         verts += [tuple(v) for v in loop]
         faces.append(list(range(start, start + len(loop))))
-        mats.append(mat)
+        mats.append(1)
     start = len(verts)
     verts += [(0, 0), (page.width, 0), (page.width, page.height), (0, page.height)]
     faces.append(list(range(start, start + 4)))
@@ -169,24 +224,83 @@ def _page_mesh(name, page, unit, origin):
     me.from_pydata(co.tolist(), [], faces)
     me.update(calc_edges=True)
     me.polygons.foreach_set("material_index", np.array(mats, dtype=np.int32))
-    # the same colours as a point attribute, for vertex-colour views (faces share no vertex)
-    point_mat = np.repeat(np.array(mats), [len(f) for f in faces])
+    # the same colours as a point attribute, for vertex-colour views (pieces, tabs and
+    # the sheet share no vertex)
+    point_mat = np.zeros(len(verts), dtype=np.int64)
+    point_mat[pieces_end:start], point_mat[start:] = 1, 2
+    me.materials.append(_material("Freeform Paper", PIECE_SRGB))
+    me.materials.append(_material("Freeform Paper Tab", TAB_SRGB))
+    me.materials.append(_material("Freeform Paper Sheet", SHEET_SRGB))
+    count = len(verts)
+    folds = np.concatenate(folds) if folds else np.zeros((0, 2), dtype=np.int64)
+    codes = np.concatenate(codes).astype(np.int8) if codes else np.zeros(0, dtype=np.int8)
+    inner = np.concatenate(inner) if inner else np.zeros((0, 2), dtype=np.int64)
+    _merge_facets(me, inner[~np.isin(_edge_keys(inner, count), _edge_keys(folds, count))])
     rgb = colormap.srgb_to_linear(np.array([PIECE_SRGB, TAB_SRGB, SHEET_SRGB]))
     rgba = np.column_stack([rgb, np.ones(3)])[point_mat]
     attr = me.color_attributes.new("paper", 'FLOAT_COLOR', 'POINT')
     attr.data.foreach_set("color", rgba.astype(np.float32).ravel())
     me.color_attributes.active_color = attr
     me.color_attributes.render_color_index = me.color_attributes.find("paper")
-    me.materials.append(_material("Freeform Paper", PIECE_SRGB))
-    me.materials.append(_material("Freeform Paper Tab", TAB_SRGB))
-    me.materials.append(_material("Freeform Paper Sheet", SHEET_SRGB))
-    hinge = {tuple(np.round(p, 6)) for fold in page.folds for p in fold}
-    seam = np.zeros(len(me.edges), dtype=bool)
-    rounded = [tuple(np.round(v, 6)) for v in verts]
-    for i, edge in enumerate(me.edges):
-        a, b = edge.vertices
-        seam[i] = a < start and b < start and rounded[a] in hinge and rounded[b] in hinge
-    me.edges.foreach_set("use_seam", seam)
+    edges = np.zeros(2 * len(me.edges), dtype=np.int64)
+    me.edges.foreach_get("vertices", edges)
+    keys = _edge_keys(edges, count)
+    order = np.argsort(keys)
+    # a fold is a triangle side inside a piece or on its outline, but for a zero-length
+    # outline edge where the rails meet (a pole), which no triangle has
+    wanted = _edge_keys(folds, count)
+    at = np.minimum(np.searchsorted(keys[order], wanted), len(keys) - 1)
+    found = keys[order][at] == wanted
+    code = np.zeros(len(keys), dtype=np.int8)
+    code[order[at[found]]] = codes[found]
+    me.attributes.new("fold", 'INT8', 'EDGE').data.foreach_set("value", code)
+    mark = me.attributes.get("freestyle_edge") or me.attributes.new("freestyle_edge",
+                                                                   'BOOLEAN', 'EDGE')
+    mark.data.foreach_set("value", code != 0)
+    hinges = np.concatenate(hinges) if hinges else np.zeros((0, 2), dtype=np.int64)
+    me.edges.foreach_set("use_seam", np.isin(keys, _edge_keys(hinges, count)))
+    return me
+
+
+def _fold_lines_mesh(name, page, unit, origin):
+    """The page's fold lines (``Page.creases``, exactly the lines the SVG and PDF draw) as
+    flat ribbons FOLD_LINE_MM wide just above the pieces, one per segment of positive
+    length, so that they show in the viewport and in renders: material 0 (and colour)
+    mountain, material 1 valley; None when the page has no fold line."""
+    segments, styles = [], []
+    for line, style in page.creases:
+        line = np.asarray(line, dtype=float)
+        segments.append(np.stack([line[:-1], line[1:]], axis=1))
+        styles.append(np.full(len(line) - 1, FOLD_CODES[style] < 0, dtype=np.int32))
+    if not segments:
+        return None
+    seg = np.concatenate(segments)  # (k, 2 ends, 2) page mm
+    style = np.concatenate(styles)
+    d = seg[:, 1] - seg[:, 0]
+    drawn = np.linalg.norm(d, axis=1) > 0  # not the zero-length edges where rails meet
+    if not drawn.any():
+        return None
+    seg, style, d = seg[drawn], style[drawn], d[drawn]
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(
+        np.linalg.norm(d, axis=1, keepdims=True), 1e-300) * (0.5 * FOLD_LINE_MM)
+    corners = np.stack([seg[:, 0] - normal, seg[:, 1] - normal, seg[:, 1] + normal,
+                        seg[:, 0] + normal], axis=1).reshape(-1, 2)
+    co = corners * unit + origin[None, :2]
+    # above the pieces, below the labels (at 1e-4 of the page height)
+    z = np.full(len(co), origin[2] + 5e-5 * page.height * unit)
+    me = bpy.data.meshes.new(name)
+    me.from_pydata(np.column_stack([co, z]).tolist(), [],
+                   np.arange(len(co)).reshape(-1, 4).tolist())
+    me.update(calc_edges=True)
+    me.polygons.foreach_set("material_index", style)
+    rgb = colormap.srgb_to_linear(np.array([MOUNTAIN_SRGB, VALLEY_SRGB]))
+    rgba = np.column_stack([rgb, np.ones(2)])[np.repeat(style, 4)]
+    attr = me.color_attributes.new("fold", 'FLOAT_COLOR', 'POINT')
+    attr.data.foreach_set("color", rgba.astype(np.float32).ravel())
+    me.color_attributes.active_color = attr
+    me.color_attributes.render_color_index = me.color_attributes.find("fold")
+    me.materials.append(_material("Freeform Paper Mountain Fold", MOUNTAIN_SRGB))
+    me.materials.append(_material("Freeform Paper Valley Fold", VALLEY_SRGB))
     return me
 
 
@@ -245,7 +359,7 @@ def write_layout(context, layout, names, label):
     ``label``); returns the page objects."""
     scene = context.scene
     collection = results.result_collection(scene)
-    for kind in (KIND_PAGE, KIND_STRIP):
+    for kind in (KIND_PAGE, KIND_STRIP, KIND_FOLDS):
         results.remove_results(scene, label, kind)
     unit = 1.0 / layout.scale  # scene units per mm
     lo = np.min([p.points3d.min(axis=0) for p in layout.pieces], axis=0)
@@ -259,6 +373,12 @@ def write_layout(context, layout, names, label):
         collection.objects.link(ob)
         ob["freeform_source"], ob["freeform_kind"] = label, f"{KIND_PAGE}_{page.number}"
         ob["freeform_scale_mm_per_unit"] = float(layout.scale)
+        folds = _fold_lines_mesh(f"{name} folds", page, unit, origin)
+        if folds is not None:
+            lines = bpy.data.objects.new(folds.name, folds)
+            collection.objects.link(lines)
+            lines["freeform_source"] = label
+            lines["freeform_kind"] = f"{KIND_FOLDS}_{page.number}"
         for i, text in enumerate(_label_objects(name, page, unit, origin, collection)):
             # one result per (source, kind): each label its own kind
             text["freeform_source"] = label
@@ -580,9 +700,13 @@ def _layout_step(run, name, objects, options, label):
     run.add_view(f"{name}_strips", strips, title=title, key=key)
     labels = [ob for ob in bpy.data.objects if ob.get("freeform_source") == label
               and "_label_" in str(ob.get("freeform_kind", ""))]
+    fold_lines = [ob for ob in bpy.data.objects if ob.get("freeform_source") == label
+                  and str(ob.get("freeform_kind", "")).startswith(KIND_FOLDS)]
     sheet_key = [("piece", PIECE_SRGB), ("glue tab", TAB_SRGB),
+                 ("mountain fold", MOUNTAIN_SRGB), ("valley fold", VALLEY_SRGB),
                  ("piece number, seam label", LABEL_SRGB)]
-    run.add_view(f"{name}_sheets", pages + labels, direction=TOP, after=write_files, flat=True,
+    run.add_view(f"{name}_sheets", pages + fold_lines + labels, direction=TOP,
+                 after=write_files, flat=True,
                  title=f"{len(layout.pages)} {options.page} sheet(s), "
                        f"{layout.scale:.3g} mm per unit", key=sheet_key)
     # a detail of sheet 1 around a piece number, where the 3 mm labels read
@@ -590,8 +714,8 @@ def _layout_step(run, name, objects, options, label):
     if first:
         half = DETAIL_MM / layout.scale  # scene units
         window = FrameBox(first[0].location, (half, 0.75 * half, 0.0))
-        run.add_view(f"{name}_sheet_detail", [pages[0]] + labels, direction=TOP, flat=True,
-                     frame=[window], key=sheet_key,
+        run.add_view(f"{name}_sheet_detail", [pages[0]] + fold_lines + labels,
+                     direction=TOP, flat=True, frame=[window], key=sheet_key,
                      title=f"sheet 1, {2 * DETAIL_MM:g} mm wide detail at piece "
                            f"{first[0].data.body}")
 

@@ -17,7 +17,8 @@ from .pack import Packer, page_size, rotate
 from .ruled import RULINGS, ruled_approximations, use_developable_rulings
 from .seams import assign_tabs, find_seams
 from .tabs import tab_section, trim
-from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
+from .unrolling import (FlatPiece, outline_vertex_of, triangle_areas, unroll,
+                        unroll_quads)
 
 DIRECTIONS = ("u", "v", "auto")
 MARKS_MARGIN = 3.0  # mm: room for the registration marks
@@ -31,7 +32,12 @@ class Page:
     with its tabs), ``pieces`` and ``tabs`` (loops), ``folds`` (tab hinge polylines),
     ``creases`` ((polyline, 'mountain' or 'valley') per fold line: the pieces' bends and
     the tab hinges), ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
-    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page), ``marks``
+    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page), ``sheets``
+    (per piece, in the order of ``pieces``: ``(points (n, 2) page mm, triangles (T, 3),
+    bends, hinges)``, the unrolled triangulation, whose boundary is the piece's outline,
+    with the lines of ``creases`` by vertex index: ``bends`` ((vertex pair, style) per
+    fold inside the piece) and ``hinges`` (vertex chains of its tab hinges, ``TAB_FOLD``),
+    for the Blender sheets), ``marks``
     (registration marks drawn), ``drawing_tol`` and, once fitted (``drawing.fit_page``),
     ``curves`` and ``drawing_bound`` (mm). Pieces stay inside the margins and above a
     footer of ``FOOTER`` mm (the calibration bar, the scale line, the legend)."""
@@ -40,7 +46,7 @@ class Page:
         self.number, self.width, self.height = number, width, height
         self.margin, self.scale = margin, scale
         self.cuts, self.pieces, self.tabs, self.folds, self.labels = [], [], [], [], []
-        self.creases, self.placed = [], []
+        self.creases, self.placed, self.sheets = [], [], []
         self.marks, self.drawing_tol = marks, drawing_tol
         self.curves, self.drawing_bound = None, None
 
@@ -168,6 +174,20 @@ def _label_point(piece2d, triangles):
     return piece2d[t].mean(axis=0)
 
 
+def _sheet(points, piece, bends, hinges):
+    """``(points, triangles, bends, hinges)`` of a piece for ``Page.sheets``: its vertices
+    welded onto its outline (the repeats of a collapsed rail dropped, with the triangles
+    they made degenerate), so that every outline edge, every tab hinge included, is a
+    side of a triangle; ``hinges`` are (vertex chain, hinge polyline) pairs."""
+    rep = outline_vertex_of(piece.points2d, piece.count)
+    used, index = np.unique(rep, return_inverse=True)
+    tri = index[piece.triangles]
+    solid = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
+    bends = [(index[e], style) for e, style in bends if index[e[0]] != index[e[1]]]
+    return (points[used], tri[solid], bends,
+            [(index[np.asarray(v)], h) for v, h in hinges])
+
+
 def paper_layout(*args, **options):
     """Lay ``surfaces`` out as paper pieces on pages: :func:`paper_layout_steps` run to
     its end. Returns a :class:`PaperLayout`."""
@@ -271,15 +291,16 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         flat = piece.points2d * scale
         loop = flat[piece.outline]
         section = _section(loop)
-        tab_list, folds = [], []
+        tab_list, folds, hinge_vertices = [], [], []
         if tabs and tab_width > 0:
             for side in by_piece.get(p, []):
                 if side.tab:
                     chain = flat[side.vertices]
                     tab_list.append(tab_section(chain, tab_width, section))
                     folds.append(chain)
+                    hinge_vertices.append(side.vertices)
         unit = planar.union([section] + tab_list)
-        units.append((p, flat, loop, section, tab_list, folds, unit))
+        units.append((p, flat, loop, section, tab_list, folds, unit, hinge_vertices))
 
     pages = []
     order = sorted(range(len(units)), key=lambda i: -units[i][6].area())
@@ -302,7 +323,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     page_tabs = {n: [] for n in range(len(pages))}
     page_hinges = {n: [] for n in range(len(pages))}  # parallel to page_tabs
     for i in range(len(units)):
-        p, flat, loop, section, tab_list, folds, unit = units[i]
+        p, flat, loop, section, tab_list, folds, unit, hinge_vertices = units[i]
         n, angle, offset = placement[i]
         sheet = pages[n]
         sheet.placed.append((p + 1, angle, offset))
@@ -310,9 +331,13 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         hinges = [move(c, angle, offset) for c in folds]
         page_hinges[n] += hinges
         sheet.folds += hinges
-        sheet.creases += [(move(flat[e], angle, offset), style)
-                          for e, style in creases(pieces[p], math.radians(fold_angle))]
+        bends = creases(pieces[p], math.radians(fold_angle))
+        sheet.creases += [(move(flat[e], angle, offset), style) for e, style in bends]
         sheet.creases += [(h, TAB_FOLD) for h in hinges]
+        # the same fold lines by vertex index; a hinge keeps its polyline (``id``) until
+        # the tabs are trimmed below, where a tab trimmed away drops it
+        sheet.sheets.append(_sheet(move(flat, angle, offset), pieces[p], bends,
+                                   list(zip(hinge_vertices, hinges))))
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
             (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs
@@ -340,6 +365,8 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         if gone:
             sheet.folds = [f for f in sheet.folds if id(f) not in gone]
             sheet.creases = [(c, style) for c, style in sheet.creases if id(c) not in gone]
+        sheet.sheets = [(points, triangles, bends, [v for v, h in hinges if id(h) not in gone])
+                        for points, triangles, bends, hinges in sheet.sheets]
         sheet.tabs = [canonical(loop) for t in trimmed for loop in planar.polygons(t)]
         sheet.cuts = [canonical(loop) for loop in planar.polygons(planar.union(sections + trimmed))]
 

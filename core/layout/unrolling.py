@@ -68,6 +68,19 @@ def outline_indices(points2d, m):
     return loop[keep]
 
 
+def outline_vertex_of(points2d, m):
+    """Per vertex of a flat piece (2m points), the vertex of its outline
+    (``outline_indices``) at its place: itself, or for a repeat of a collapsed rail (a
+    pole) the outline vertex it repeats, so the triangles can be welded onto the outline."""
+    loop = np.concatenate([np.arange(m), np.arange(2 * m - 1, m - 1, -1)])
+    keep = np.isin(loop, outline_indices(points2d, m))
+    last = np.maximum.accumulate(np.where(keep, np.arange(len(loop)), -1))
+    last[last < 0] = np.flatnonzero(keep)[-1]  # repeats before the first kept: cyclic
+    rep = np.empty(2 * m, dtype=np.int64)
+    rep[loop] = loop[last]
+    return rep
+
+
 def triangle_areas(points, triangles):
     a, b, c = (points[triangles[:, i]] for i in range(3))
     if points.shape[1] == 2:
