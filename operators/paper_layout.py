@@ -408,6 +408,12 @@ def summary_line(layout, tolerance):
     line += f", scale {layout.scale:.4g} mm per unit"
     developable = sum(kind == "developable" for kind in layout.rulings)
     line += f"; {developable} of {len(layout.rulings)} strips laid out on developable rulings"
+    if layout.moved_tabs:
+        line += (f"; {len(layout.moved_tabs)} tab(s) moved to the other side of their seam "
+                 "(blocked on the first)")
+    if layout.untabbed:
+        labels = ", ".join(f"S{seam}" for seam in layout.untabbed)
+        line += f"; no room for a tab on either side of seam(s) {labels}"
     return line
 
 

@@ -16,7 +16,7 @@ from .folds import TAB_FOLD, creases
 from .pack import Packer, page_size, rotate
 from .ruled import RULINGS, ruled_approximations, use_developable_rulings
 from .seams import assign_tabs, find_seams
-from .tabs import tab_section, trim
+from .tabs import GONE_AREA, place_tabs, trim
 from .unrolling import (FlatPiece, outline_vertex_of, triangle_areas, unroll,
                         unroll_quads)
 
@@ -57,7 +57,11 @@ class PaperLayout:
     figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
     |σ|), ``chord_bound``, ``edge_error``, ``drawing_bound`` (mm: drawn cubics against
     the laid-out lines), ``directions`` (per surface), ``rulings`` (per strip:
-    'developable' or 'isoparametric', the rulings it is laid out along)."""
+    'developable' or 'isoparametric', the rulings it is laid out along), ``moved_tabs``
+    (labels of the seams whose tab went to the other side, its first side being blocked:
+    ``tabs.place_tabs``) and ``untabbed`` (labels of the seams left without a tab to
+    glue: too narrow on both sides, below ``tabs.USEFUL_SHARE`` of its area, or trimmed
+    away on its page)."""
 
     def __init__(self, **fields):
         self.__dict__.update(fields)
@@ -286,21 +290,21 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     for side in seams:
         by_piece.setdefault(side.piece, []).append(side)
 
+    flats = [piece.points2d * scale for piece in pieces]
+    sections = [_section(flat[piece.outline]) for flat, piece in zip(flats, pieces)]
+    chains = [flats[side.piece][side.vertices] for side in seams]
+    tab_sides, moved, narrow = (place_tabs(seams, chains, sections, tab_width)
+                                if tabs and tab_width > 0 else ({}, [], []))
     units = []
     for p, piece in enumerate(pieces):
-        flat = piece.points2d * scale
-        loop = flat[piece.outline]
-        section = _section(loop)
-        tab_list, folds, hinge_vertices = [], [], []
-        if tabs and tab_width > 0:
-            for side in by_piece.get(p, []):
-                if side.tab:
-                    chain = flat[side.vertices]
-                    tab_list.append(tab_section(chain, tab_width, section))
-                    folds.append(chain)
-                    hinge_vertices.append(side.vertices)
+        flat = flats[p]
+        loop, section = flat[piece.outline], sections[p]
+        tab_list = [tab for _, tab in tab_sides.get(p, [])]
+        folds = [chains[i] for i, _ in tab_sides.get(p, [])]
+        hinge_vertices = [seams[i].vertices for i, _ in tab_sides.get(p, [])]
+        tab_seams = [seams[i].seam for i, _ in tab_sides.get(p, [])]
         unit = planar.union([section] + tab_list)
-        units.append((p, flat, loop, section, tab_list, folds, unit, hinge_vertices))
+        units.append((p, flat, loop, section, tab_list, folds, unit, hinge_vertices, tab_seams))
 
     pages = []
     order = sorted(range(len(units)), key=lambda i: -units[i][6].area())
@@ -322,8 +326,10 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
 
     page_tabs = {n: [] for n in range(len(pages))}
     page_hinges = {n: [] for n in range(len(pages))}  # parallel to page_tabs
+    page_tab_seams = {n: [] for n in range(len(pages))}  # the seam label of each tab
+    untabbed = []
     for i in range(len(units)):
-        p, flat, loop, section, tab_list, folds, unit, hinge_vertices = units[i]
+        p, flat, loop, section, tab_list, folds, unit, hinge_vertices, tab_seams = units[i]
         n, angle, offset = placement[i]
         sheet = pages[n]
         sheet.placed.append((p + 1, angle, offset))
@@ -341,6 +347,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
             (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs
+        page_tab_seams[n] += tab_seams
         number_at = move(_label_point(flat, pieces[p].triangles)[None], angle, offset)[0]
         sheet.labels.append((str(p + 1), float(number_at[0]), float(number_at[1]),
                              LABEL_SIZE, "piece"))
@@ -361,7 +368,8 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         sections = [_section(loop) for loop in sheet.pieces]
         trimmed = trim(sections, page_tabs[n])
         # a tab that trimming removed entirely leaves no hinge to fold
-        gone = {id(h) for t, h in zip(trimmed, page_hinges[n]) if t.area() <= 1e-6}
+        gone = {id(h) for t, h in zip(trimmed, page_hinges[n]) if t.area() <= GONE_AREA}
+        untabbed += [seam for t, seam in zip(trimmed, page_tab_seams[n]) if t.area() <= GONE_AREA]
         if gone:
             sheet.folds = [f for f in sheet.folds if id(f) not in gone]
             sheet.creases = [(c, style) for c, style in sheet.creases if id(c) not in gone]
@@ -374,6 +382,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     return PaperLayout(
         rulings=[s.ruling for s in all_strips],
         pages=pages, strips=strips, pieces=pieces, seams=seams, scale=scale,
+        moved_tabs=moved, untabbed=sorted(set(narrow) | set(untabbed)),
         directions=directions, bound=max(s.bound for s in all_strips),
         twist=max(s.twist for s in all_strips),
         chord_bound=max(p.chord_bound for p in pieces),

@@ -188,6 +188,10 @@ def test_sheets_show_mountain_and_valley_folds(freeform):
                         for line, s in page.creases if s == style)
             assert int(np.count_nonzero(mats == index)) == count
     assert styles_seen == {MOUNTAIN, VALLEY}  # the trough and the ridge bend both ways
+    # the pole caps' cuts have no room for a tab on either side: the info line says so
+    assert layout.untabbed
+    assert "no room for a tab on either side of seam(s) " + ", ".join(
+        f"S{seam}" for seam in layout.untabbed) in module.summary_line(layout, 0.02)
     # a rerun replaces the fold lines too
     count = len(bpy.data.objects)
     module.run_layout(bpy.context, sources, options)

@@ -314,3 +314,62 @@ def test_a_tab_trimmed_away_leaves_no_hinge(monkeypatch):
         assert all(np.array_equal(x, y) for x, y in zip(b.folds, a.folds[1:]))
         hinge_creases = [c for c, style in a.creases if any(c is f for f in a.folds)]
         assert len(b.creases) == len(a.creases) - 1 and len(hinge_creases) == len(a.folds)
+    # the seams left without a tab are reported: those of the pole caps (cones unrolled to
+    # nearly a full disc, the two sides of their cut face each other: too narrow on
+    # both), and now the seams of the tabs dropped (one per page; a cap's may be one)
+    assert len(whole.untabbed) == 2
+    lost = sum(bool(a.folds) for a in whole.pages)
+    assert set(whole.untabbed) < set(cut.untabbed)
+    assert len(cut.untabbed) <= len(whole.untabbed) + lost
+
+
+def _ring(sweep_degrees, count=24):
+    """A flat annular sector r in [1, 2], angles 0 .. ``sweep_degrees`` in z = 0 (u
+    around, v radial: one strip with radial rulings): nearly closed, its end ruling at
+    angle 0 faces the other end across a gap of 360° - sweep."""
+    theta = np.radians(np.linspace(0.0, sweep_degrees, count))
+    knots = np.concatenate([[0, 0, 0], np.linspace(0, 1, count - 2), [1, 1, 1]])
+    ctrl = np.zeros((count, 2, 3))
+    for j, r in enumerate((1.0, 2.0)):
+        ctrl[:, j, 0], ctrl[:, j, 1] = r * np.cos(theta), r * np.sin(theta)
+    return Spline([knots, np.array([0, 0, 1, 1.0])], ctrl)
+
+
+def _flap():
+    """A unit square hanging down from the segment x in [1, 2] of the x axis."""
+    ctrl = np.zeros((2, 2, 3))
+    ctrl[:, :, 0] = np.array([1.0, 2.0])[:, None]
+    ctrl[:, :, 2] = np.array([0.0, -1.0])[None]
+    k = np.array([0, 0, 1, 1.0])
+    return Spline([k, k], ctrl)
+
+
+def test_a_blocked_tab_moves_to_the_other_side_of_its_seam():
+    """The ring's end ruling at angle 0 is a seam with the flap. The tab goes first to
+    the ring's side (the later piece), but there the ring's other end, 2° away (0.7 mm
+    on paper for a 5 mm tab), trims away most of it; the flap's side is free, so the
+    tab moves there: the seam keeps exactly one tab, a whole one, on the flap, and
+    nothing overlaps on the page."""
+    from core.layout.seams import assign_tabs, find_seams
+    from core.layout.tabs import USEFUL_SHARE, tab_polygon
+
+    layout = paper_layout([_flap(), _ring(358.0)], 1e-3, direction="v", size=80.0)
+    _check_pages(layout)
+    assert len(layout.pieces) == 2
+    (seam,) = {side.seam for side in layout.seams}
+    first = assign_tabs(find_seams(layout.pieces, 4.0), layout.pieces)
+    assert [side.piece for side in first if side.tab] == [1]  # the ring's side first
+    assert layout.moved_tabs == [seam] and layout.untabbed == []
+    tabbed = [side for side in layout.seams if side.tab]
+    assert [side.piece for side in tabbed] == [0]  # now the flap's
+    (page,) = layout.pages
+    (tab,) = page.tabs
+    (hinge,) = page.folds
+    chain = layout.pieces[0].points2d[tabbed[0].vertices] * layout.scale
+    assert np.linalg.norm(np.diff(hinge, axis=0), axis=1).sum() == pytest.approx(
+        np.linalg.norm(np.diff(chain, axis=0), axis=1).sum(), rel=1e-9)
+    nominal = Polygon(tab_polygon(chain, 5.0)).area
+    assert Polygon(tab).area >= USEFUL_SHARE * nominal
+    # a gap wide enough for the tab (10°, 3.5 mm at the inner radius) keeps it on the ring
+    wide = paper_layout([_flap(), _ring(350.0)], 1e-3, direction="v", size=80.0)
+    assert wide.moved_tabs == [] and [s.piece for s in wide.seams if s.tab] == [1]
