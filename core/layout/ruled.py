@@ -101,9 +101,11 @@ class RuledStrip:
       ``core.layout.rulings.correspondence_bound``);
     iso_bound: the eq. 5.5 bound of the isoparametric strip R̂;
     rails: (C1, C2), the boundary isocurves S(·, v0), S(·, v1) as exact curves;
-    twist: max |σ| (Lemma 5.1) of the strip laid out: 0 for a developable isoparametric
-      strip, for a developable correspondence the estimate of
-      ``rulings.developable_twist`` (zero up to the contour tolerance); computed on first use;
+    twist: max |σ| (Lemma 5.1) of the strip laid out, a proven upper bound (the hull
+      maximum of the exact σ², ``twist.ruled_twist``): 0 for a developable isoparametric
+      strip; for a developable correspondence σ of the strip on its exact rails in t
+      (``rulings.developable_twist``), small (the contour's chord tolerance), not zero;
+      computed on first use;
     developable_rulings(): the ruling correspondence search of ``core.layout.rulings``;
     index: the position of the strip in its surface's sequence."""
 

@@ -31,7 +31,7 @@ import numpy as np
 from ..algebra import cross, derivative, dot, subtract
 from ..solve import contours
 from ..spline import Spline, basis, bezier
-from .twist import DEVELOPABLE_RTOL, isoparametric_developable
+from .twist import DEVELOPABLE_RTOL, isoparametric_developable, ruled_twist
 
 # Correspondence vertices closer than this fraction of the domain are merged.
 MERGE_RTOL = 1e-9
@@ -164,32 +164,44 @@ def correspondence_bound(rail1, rail2, uw):
     return float(np.max(np.maximum(half[:-1], half[1:]) * speed))
 
 
+def _along(rail, x, t):
+    """``rail`` over [x_0, x_-1] as an exact curve in t, mapped affinely from [x_k,
+    x_k+1] onto [t_k, t_k+1] (both increasing): its Bezier pieces cut at the x_k
+    (``bezier.split_weights``, all at once) with the breaks mapped piecewise linearly."""
+    pieces, (brk,) = rail.bezier_pieces()
+    brk = np.asarray(brk, dtype=float)
+    gap = MERGE_RTOL * (x[-1] - x[0])
+    inner = brk[(brk > x[0] + gap) & (brk < x[-1] - gap)]
+    inner = inner[np.min(np.abs(inner[:, None] - x[None, :]), axis=1) > gap]
+    y = np.union1d(x, inner)
+    lo, hi = y[:-1], y[1:]
+    piece = np.clip(np.searchsorted(brk, 0.5 * (lo + hi), side="right") - 1, 0, len(brk) - 2)
+    a, b = brk[piece], brk[piece + 1]
+    local = np.einsum("nrj,njd->nrd",
+                      bezier.split_weights((lo - a) / (b - a), (hi - a) / (b - a),
+                                           pieces.shape[1]), pieces[piece])
+    return Spline.from_bezier_pieces(local, [np.interp(y, x, t)], rail.rational)
+
+
+def reparametrised_rails(rail1, rail2, uw):
+    """The rails of the developable strip D over the correspondence ``uw`` as exact
+    curves in its parameter t = (u + w) / 2: A(t) = C1(a(t)) and B(t) = C2(b(t)), with
+    a, b linear on each segment [t_k, t_k+1] (module docstring), so piece by piece C1
+    over [u_k, u_k+1] and C2 over [w_k, w_k+1] mapped affinely onto it (exact up to the
+    rounding of the Bezier subdivision). D is then the ruled strip (1 - s) A(t) + s B(t)
+    of Lemma 5.1 in the (t, s) parameters the layout uses."""
+    t = 0.5 * (uw[:, 0] + uw[:, 1])
+    return _along(rail1, uw[:, 0], t), _along(rail2, uw[:, 1], t)
+
+
 def developable_twist(rail1, rail2, uw):
-    """|σ| of D (Lemma 5.1 with the reparametrised rails: σ = a' b' |F(a, b)| / ‖D_t ×
-    D_s‖, the numerator independent of s as in ``core.layout.twist``) at the vertices and
-    segment midpoints of the correspondence, s in {0, 1/2, 1}: zero at the vertices up to
-    the contour's rounding, and of the order of the contour's chord tolerance between
-    them; an estimate of how far D is from developable, not a bound."""
-    mid = 0.5 * (uw[:-1] + uw[1:])
-    points = np.concatenate([uw, mid])
-    slope = np.diff(uw, axis=0)
-    dt = 0.5 * (slope[:, 0] + slope[:, 1])
-    da, db = slope[:, 0] / dt, slope[:, 1] / dt  # a'(t), b'(t) per segment
-    da = np.concatenate([np.r_[da, da[-1:]], da])
-    db = np.concatenate([np.r_[db, db[-1:]], db])
-    u, w = points[:, 0], points[:, 1]
-    c1, c2 = rail1(u), rail2(w)
-    d1, d2 = derivative(rail1)(u), derivative(rail2)(w)
-    gap = c2 - c1
-    numerator = np.abs(da * db * np.einsum("nc,nc->n", np.cross(d1, d2), gap))
-    worst = 0.0
-    for s in (0.0, 0.5, 1.0):
-        tangent = (1 - s) * da[:, None] * d1 + s * db[:, None] * d2
-        norm = np.linalg.norm(np.cross(tangent, gap), axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            sigma = np.where(norm > 0, numerator / norm, np.where(numerator > 0, np.inf, 0.0))
-        worst = max(worst, float(sigma.max()))
-    return worst
+    """max |σ| over the developable strip D of the correspondence ``uw``: Lemma 5.1 on
+    its exact rails in t (:func:`reparametrised_rails`) by ``twist.ruled_twist`` (the
+    global maximum of the rational σ² by subdivision on the convex hull: a proven upper
+    bound, within ``twist.TWIST_RTOL``). D is developable at the vertices of ``uw`` (on
+    F = 0 to rounding) and off it between them by the contour's chord tolerance, so the
+    bound is small, not zero."""
+    return ruled_twist(*reparametrised_rails(rail1, rail2, uw))
 
 
 def correspondence_estimate(rail1, rail2, count=17):

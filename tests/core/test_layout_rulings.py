@@ -199,6 +199,41 @@ def test_monotone_correspondence_rejects_fans_and_snaps_corners():
                                    (0.0, 1.0)) is None
 
 
+def _sampled_developable_twist(strip, count):
+    """max |σ| of the developable strip D(t, s) = (1 - s) C1(a(t)) + s C2(b(t)) at
+    ``count`` random (t, s) and at the correspondence's segment midpoints, from the
+    rails and the piecewise-linear a, b (``strip.rail_parameters``), not from the
+    reparametrised rails the bound is computed on: σ = ⟨D_t × D_s, D_ts⟩ / ‖D_t × D_s‖
+    with D_t = (1 - s) a' C1'(a) + s b' C2'(b), D_s = C2(b) - C1(a), D_ts = b' C2'(b) -
+    a' C1'(a) (Lemma 5.1)."""
+    from core.algebra import derivative
+
+    uw = strip.correspondence
+    tk = 0.5 * (uw[:, 0] + uw[:, 1])
+    t = np.concatenate([RNG.uniform(tk[0], tk[-1], count), 0.5 * (tk[:-1] + tk[1:])])
+    s = np.concatenate([RNG.uniform(0.0, 1.0, count), np.full(len(tk) - 1, 0.5)])
+    k = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2)
+    da = (uw[k + 1, 0] - uw[k, 0]) / (tk[k + 1] - tk[k])
+    db = (uw[k + 1, 1] - uw[k, 1]) / (tk[k + 1] - tk[k])
+    a, b = strip.rail_parameters(t)
+    c1, c2 = strip.rails
+    d1, d2 = da[:, None] * derivative(c1)(a), db[:, None] * derivative(c2)(b)
+    normal = np.cross((1 - s)[:, None] * d1 + s[:, None] * d2, c2(b) - c1(a))
+    sigma = np.einsum("nc,nc->n", normal, d2 - d1) / np.linalg.norm(normal, axis=1)
+    return float(np.abs(sigma).max())
+
+
+@pytest.mark.parametrize("make", [_cylinder, _cone])
+def test_developable_strip_twist_is_a_proven_max(make):
+    """``.twist`` of a strip on a developable correspondence is the hull maximum of the
+    exact σ² of D (``rulings.developable_twist``): above σ sampled at 10⁵ points (and
+    at every segment midpoint, where D is furthest from F = 0), and tight."""
+    (strip,) = ruled_approximation(make(), 0.1, "v", rulings="auto")
+    assert strip.correspondence is not None
+    sampled = _sampled_developable_twist(strip, 100_000)
+    assert 0 < sampled <= strip.twist <= 1.01 * sampled
+
+
 def test_bad_rulings_option():
     with pytest.raises(ValueError, match="rulings"):
         ruled_approximation(_cylinder(), 0.1, rulings="best")
@@ -225,6 +260,8 @@ def test_teapot_with_developable_rulings_keeps_every_bound():
             assert _sampled_distance(surface, strip, per) <= strip.bound * (1 + 1e-9)
     for strip in used:  # the contour's chord error (CONTOUR_RTOL) sets the residual twist
         iso_twist = ruled_twist(*strip.rails)
+        # a proven max of |σ| over D (sampled below it)
+        assert _sampled_developable_twist(strip, 2_000) <= strip.twist * (1 + 1e-9)
         assert strip.twist <= iso_twist
         assert strip.twist < 0.3 * iso_twist or iso_twist < 1e-3
     pieces = [p for i, st in enumerate(strips) for p in unroll(st, tol, i)]
