@@ -160,6 +160,11 @@ def _segments_cross(loop):
                 - (e[:, 0] * p[:, 1] - e[:, 1] * p[:, 0])[:, None])
 
     d_start, d_end = side(p), side(q)  # edge i against the ends of edge j
+    # orientations at rounding level are zero (collinear, e.g. the straight rails of a
+    # flat strip): their signs are noise, and a touch is not a crossing
+    noise = 1e-12 * np.linalg.norm(e, axis=1)[:, None] * float(np.abs(loop).max() + np.ptp(loop))
+    d_start = np.where(np.abs(d_start) <= noise, 0.0, d_start)
+    d_end = np.where(np.abs(d_end) <= noise, 0.0, d_end)
     crossing = (d_start * d_end < 0) & (d_start.T * d_end.T < 0)
     i, j = np.triu_indices(n, 2)
     ok = (j - i) % n != n - 1  # adjacent through the closing edge
