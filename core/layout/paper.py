@@ -16,8 +16,9 @@ from .folds import TAB_FOLD, creases
 from .pack import Packer, page_size, rotate
 from .ruled import RULINGS, ruled_approximations, use_developable_rulings
 from .seams import assign_tabs, find_seams
-from .tabs import tab_section, trim
-from .unrolling import FlatPiece, triangle_areas, unroll, unroll_quads
+from .tabs import GONE_AREA, place_tabs, trim
+from .unrolling import (FlatPiece, outline_vertex_of, triangle_areas, unroll,
+                        unroll_quads)
 
 DIRECTIONS = ("u", "v", "auto")
 MARKS_MARGIN = 3.0  # mm: room for the registration marks
@@ -31,7 +32,12 @@ class Page:
     with its tabs), ``pieces`` and ``tabs`` (loops), ``folds`` (tab hinge polylines),
     ``creases`` ((polyline, 'mountain' or 'valley') per fold line: the pieces' bends and
     the tab hinges), ``labels`` ((text, x, y, size, kind) with kind 'piece' or 'seam'),
-    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page), ``marks``
+    ``placed`` ((piece number, angle, (dx, dy)) per piece on the page), ``sheets``
+    (per piece, in the order of ``pieces``: ``(points (n, 2) page mm, triangles (T, 3),
+    bends, hinges)``, the unrolled triangulation, whose boundary is the piece's outline,
+    with the lines of ``creases`` by vertex index: ``bends`` ((vertex pair, style) per
+    fold inside the piece) and ``hinges`` (vertex chains of its tab hinges, ``TAB_FOLD``),
+    for the Blender sheets), ``marks``
     (registration marks drawn), ``drawing_tol`` and, once fitted (``drawing.fit_page``),
     ``curves`` and ``drawing_bound`` (mm). Pieces stay inside the margins and above a
     footer of ``FOOTER`` mm (the calibration bar, the scale line, the legend)."""
@@ -40,7 +46,7 @@ class Page:
         self.number, self.width, self.height = number, width, height
         self.margin, self.scale = margin, scale
         self.cuts, self.pieces, self.tabs, self.folds, self.labels = [], [], [], [], []
-        self.creases, self.placed = [], []
+        self.creases, self.placed, self.sheets = [], [], []
         self.marks, self.drawing_tol = marks, drawing_tol
         self.curves, self.drawing_bound = None, None
 
@@ -51,7 +57,11 @@ class PaperLayout:
     figures the UI reports: ``bound`` (worst proven strip deviation), ``twist`` (worst
     |σ|), ``chord_bound``, ``edge_error``, ``drawing_bound`` (mm: drawn cubics against
     the laid-out lines), ``directions`` (per surface), ``rulings`` (per strip:
-    'developable' or 'isoparametric', the rulings it is laid out along)."""
+    'developable' or 'isoparametric', the rulings it is laid out along), ``moved_tabs``
+    (labels of the seams whose tab went to the other side, its first side being blocked:
+    ``tabs.place_tabs``) and ``untabbed`` (labels of the seams left without a tab to
+    glue: too narrow on both sides, below ``tabs.USEFUL_SHARE`` of its area, or trimmed
+    away on its page)."""
 
     def __init__(self, **fields):
         self.__dict__.update(fields)
@@ -168,6 +178,20 @@ def _label_point(piece2d, triangles):
     return piece2d[t].mean(axis=0)
 
 
+def _sheet(points, piece, bends, hinges):
+    """``(points, triangles, bends, hinges)`` of a piece for ``Page.sheets``: its vertices
+    welded onto its outline (the repeats of a collapsed rail dropped, with the triangles
+    they made degenerate), so that every outline edge, every tab hinge included, is a
+    side of a triangle; ``hinges`` are (vertex chain, hinge polyline) pairs."""
+    rep = outline_vertex_of(piece.points2d, piece.count)
+    used, index = np.unique(rep, return_inverse=True)
+    tri = index[piece.triangles]
+    solid = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
+    bends = [(index[e], style) for e, style in bends if index[e[0]] != index[e[1]]]
+    return (points[used], tri[solid], bends,
+            [(index[np.asarray(v)], h) for v, h in hinges])
+
+
 def paper_layout(*args, **options):
     """Lay ``surfaces`` out as paper pieces on pages: :func:`paper_layout_steps` run to
     its end. Returns a :class:`PaperLayout`."""
@@ -266,20 +290,21 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     for side in seams:
         by_piece.setdefault(side.piece, []).append(side)
 
+    flats = [piece.points2d * scale for piece in pieces]
+    sections = [_section(flat[piece.outline]) for flat, piece in zip(flats, pieces)]
+    chains = [flats[side.piece][side.vertices] for side in seams]
+    tab_sides, moved, narrow = (place_tabs(seams, chains, sections, tab_width)
+                                if tabs and tab_width > 0 else ({}, [], []))
     units = []
     for p, piece in enumerate(pieces):
-        flat = piece.points2d * scale
-        loop = flat[piece.outline]
-        section = _section(loop)
-        tab_list, folds = [], []
-        if tabs and tab_width > 0:
-            for side in by_piece.get(p, []):
-                if side.tab:
-                    chain = flat[side.vertices]
-                    tab_list.append(tab_section(chain, tab_width, section))
-                    folds.append(chain)
+        flat = flats[p]
+        loop, section = flat[piece.outline], sections[p]
+        tab_list = [tab for _, tab in tab_sides.get(p, [])]
+        folds = [chains[i] for i, _ in tab_sides.get(p, [])]
+        hinge_vertices = [seams[i].vertices for i, _ in tab_sides.get(p, [])]
+        tab_seams = [seams[i].seam for i, _ in tab_sides.get(p, [])]
         unit = planar.union([section] + tab_list)
-        units.append((p, flat, loop, section, tab_list, folds, unit))
+        units.append((p, flat, loop, section, tab_list, folds, unit, hinge_vertices, tab_seams))
 
     pages = []
     order = sorted(range(len(units)), key=lambda i: -units[i][6].area())
@@ -301,8 +326,10 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
 
     page_tabs = {n: [] for n in range(len(pages))}
     page_hinges = {n: [] for n in range(len(pages))}  # parallel to page_tabs
+    page_tab_seams = {n: [] for n in range(len(pages))}  # the seam label of each tab
+    untabbed = []
     for i in range(len(units)):
-        p, flat, loop, section, tab_list, folds, unit = units[i]
+        p, flat, loop, section, tab_list, folds, unit, hinge_vertices, tab_seams = units[i]
         n, angle, offset = placement[i]
         sheet = pages[n]
         sheet.placed.append((p + 1, angle, offset))
@@ -310,12 +337,17 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         hinges = [move(c, angle, offset) for c in folds]
         page_hinges[n] += hinges
         sheet.folds += hinges
-        sheet.creases += [(move(flat[e], angle, offset), style)
-                          for e, style in creases(pieces[p], math.radians(fold_angle))]
+        bends = creases(pieces[p], math.radians(fold_angle))
+        sheet.creases += [(move(flat[e], angle, offset), style) for e, style in bends]
         sheet.creases += [(h, TAB_FOLD) for h in hinges]
+        # the same fold lines by vertex index; a hinge keeps its polyline (``id``) until
+        # the tabs are trimmed below, where a tab trimmed away drops it
+        sheet.sheets.append(_sheet(move(flat, angle, offset), pieces[p], bends,
+                                   list(zip(hinge_vertices, hinges))))
         moved_tabs = [t.rotate(math.degrees(angle)).translate(
             (offset[0] + origin[0], offset[1] + origin[1])) for t in tab_list]
         page_tabs[n] += moved_tabs
+        page_tab_seams[n] += tab_seams
         number_at = move(_label_point(flat, pieces[p].triangles)[None], angle, offset)[0]
         sheet.labels.append((str(p + 1), float(number_at[0]), float(number_at[1]),
                              LABEL_SIZE, "piece"))
@@ -336,10 +368,13 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
         sections = [_section(loop) for loop in sheet.pieces]
         trimmed = trim(sections, page_tabs[n])
         # a tab that trimming removed entirely leaves no hinge to fold
-        gone = {id(h) for t, h in zip(trimmed, page_hinges[n]) if t.area() <= 1e-6}
+        gone = {id(h) for t, h in zip(trimmed, page_hinges[n]) if t.area() <= GONE_AREA}
+        untabbed += [seam for t, seam in zip(trimmed, page_tab_seams[n]) if t.area() <= GONE_AREA]
         if gone:
             sheet.folds = [f for f in sheet.folds if id(f) not in gone]
             sheet.creases = [(c, style) for c, style in sheet.creases if id(c) not in gone]
+        sheet.sheets = [(points, triangles, bends, [v for v, h in hinges if id(h) not in gone])
+                        for points, triangles, bends, hinges in sheet.sheets]
         sheet.tabs = [canonical(loop) for t in trimmed for loop in planar.polygons(t)]
         sheet.cuts = [canonical(loop) for loop in planar.polygons(planar.union(sections + trimmed))]
 
@@ -347,6 +382,7 @@ def paper_layout_steps(surfaces, tol, direction="v", scale=None, size=None, page
     return PaperLayout(
         rulings=[s.ruling for s in all_strips],
         pages=pages, strips=strips, pieces=pieces, seams=seams, scale=scale,
+        moved_tabs=moved, untabbed=sorted(set(narrow) | set(untabbed)),
         directions=directions, bound=max(s.bound for s in all_strips),
         twist=max(s.twist for s in all_strips),
         chord_bound=max(p.chord_bound for p in pieces),

@@ -68,6 +68,19 @@ def outline_indices(points2d, m):
     return loop[keep]
 
 
+def outline_vertex_of(points2d, m):
+    """Per vertex of a flat piece (2m points), the vertex of its outline
+    (``outline_indices``) at its place: itself, or for a repeat of a collapsed rail (a
+    pole) the outline vertex it repeats, so the triangles can be welded onto the outline."""
+    loop = np.concatenate([np.arange(m), np.arange(2 * m - 1, m - 1, -1)])
+    keep = np.isin(loop, outline_indices(points2d, m))
+    last = np.maximum.accumulate(np.where(keep, np.arange(len(loop)), -1))
+    last[last < 0] = np.flatnonzero(keep)[-1]  # repeats before the first kept: cyclic
+    rep = np.empty(2 * m, dtype=np.int64)
+    rep[loop] = loop[last]
+    return rep
+
+
 def triangle_areas(points, triangles):
     a, b, c = (points[triangles[:, i]] for i in range(3))
     if points.shape[1] == 2:
@@ -147,6 +160,11 @@ def _segments_cross(loop):
                 - (e[:, 0] * p[:, 1] - e[:, 1] * p[:, 0])[:, None])
 
     d_start, d_end = side(p), side(q)  # edge i against the ends of edge j
+    # orientations at rounding level are zero (collinear, e.g. the straight rails of a
+    # flat strip): their signs are noise, and a touch is not a crossing
+    noise = 1e-12 * np.linalg.norm(e, axis=1)[:, None] * float(np.abs(loop).max() + np.ptp(loop))
+    d_start = np.where(np.abs(d_start) <= noise, 0.0, d_start)
+    d_end = np.where(np.abs(d_end) <= noise, 0.0, d_end)
     crossing = (d_start * d_end < 0) & (d_start.T * d_end.T < 0)
     i, j = np.triu_indices(n, 2)
     ok = (j - i) % n != n - 1  # adjacent through the closing edge
