@@ -253,6 +253,13 @@ def test_bound_is_proven_and_sharp_on_random_curves(order, rational, dim):
     tol = size(curve) * 10 ** rng.uniform(-3.5, -2.0)
     result = cubic_approximation(curve, tol)
     assert isinstance(result, CubicApproximation)
+    check_proven_and_sharp(curve, result, tol, dim)
+
+
+def check_proven_and_sharp(curve, result, tol, dim):
+    """The issue's proof on one result: shape, bound ≤ tol, sampled distances both ways ≤
+    bound, bound ≤ 4× the sampled maximum (where that exceeds 5 % of tol), the curve's end
+    points interpolated, C¹ joins."""
     assert np.asarray(result).shape == (len(result), 4, dim)
     assert 0 <= result.bound <= tol
     forward, backward = sampled_distances(curve, result)
@@ -288,17 +295,8 @@ def test_fast_method_is_proven_and_sharp_on_random_polynomial_curves(order, dim)
     curve = random_curve(rng, order, int(rng.integers(1, 4)), dim, False)
     tol = size(curve) * 10 ** rng.uniform(-3.5, -2.0)
     result = cubic_approximation(curve, tol, method="fast")
-    assert np.asarray(result).shape == (len(result), 4, dim)
-    assert 0 <= result.bound <= tol
-    forward, backward = sampled_distances(curve, result)
+    check_proven_and_sharp(curve, result, tol, dim)
     slack = 1e-7 * size(curve)
-    assert forward <= result.bound + slack and backward <= result.bound + slack
-    worst = max(forward, backward)
-    if worst > 0.05 * tol:
-        assert result.bound <= 4 * worst, (result.bound, worst)
-    np.testing.assert_allclose(result[0][0], curve(np.array([0.0]))[0], atol=1e-12 * size(curve))
-    np.testing.assert_allclose(result[-1][-1], curve(np.array([1.0]))[0], atol=1e-12 * size(curve))
-    check_joins(result, curve)
     source_speeds = cubic_approximation(curve, tol, method="fast", speeds="source")
     np.testing.assert_array_equal(source_speeds.speeds, 1.0)
     assert max(sampled_distances(curve, source_speeds)) <= source_speeds.bound + slack
