@@ -102,6 +102,10 @@ class FREEFORM_OT_toolpath(SteppedOperator, bpy.types.Operator):
         name="Offset Tolerance", default=0.0, min=0.0, precision=6, subtype='DISTANCE',
         unit='LENGTH', description="Offset approximation tolerance (0: tool radius / 1000); "
                                    "its proven bound is reported")
+    extend: bpy.props.BoolProperty(
+        name="Extend Open Edges", default=True,
+        description="Extend open surface edges near another surface along their "
+                    "cross-boundary tangents, so the passes run on into the corner (5.2.2)")
     roughing: bpy.props.BoolProperty(
         name="Roughing", default=False,
         description="Also rough the stock in layers with a flat end mill (5.2.3)")
@@ -137,7 +141,8 @@ class FREEFORM_OT_toolpath(SteppedOperator, bpy.types.Operator):
                        flip=self.flip, feed=self.feed, plunge_feed=self.plunge_feed,
                        safe_height=None if self.auto_safe_height else self.safe_height,
                        chord_tol=self.chord_tolerance,
-                       offset_tol=self.offset_tolerance or None, simulate=self.simulate,
+                       offset_tol=self.offset_tolerance or None, extend=self.extend,
+                       simulate=self.simulate,
                        sim_cell=self.sim_cell or None, roughing=self.roughing,
                        stepdown=self.stepdown, allowance=self.allowance,
                        rough_radius=self.rough_radius or None)
@@ -229,6 +234,9 @@ def _arguments(parser):
                         help="chord tolerance of the cut lines (default radius / 1000)")
     parser.add_argument("--offset-tolerance", type=float, default=None,
                         help="offset approximation tolerance (default radius / 1000)")
+    parser.add_argument("--no-extension", dest="extend", action="store_false",
+                        help="do not extend open edges near another surface along their "
+                             "cross-boundary tangents (on by default)")
     parser.add_argument("--dialect", type=str.lower, choices=list(DIALECTS),
                         default="linuxcnc")
     parser.add_argument("--units", type=str.lower, choices=["mm", "inch"], default="mm")
@@ -294,7 +302,7 @@ def _command(args):
                       direction=args.direction, side=args.side, flip=args.flip,
                       feed=args.feed, plunge_feed=args.plunge_feed,
                       safe_height=args.safe_height, chord_tol=_line_tolerance(args),
-                      offset_tol=args.offset_tolerance,
+                      offset_tol=args.offset_tolerance, extend=args.extend,
                       simulate=args.simulate, sim_cell=args.sim_cell,
                       roughing=args.roughing, stepdown=args.stepdown,
                       allowance=args.allowance, rough_radius=args.rough_radius)

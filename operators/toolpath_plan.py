@@ -47,6 +47,7 @@ class Options:
     safe_height: float = None
     chord_tol: float = None
     offset_tol: float = None
+    extend: bool = True         # open edges near another surface extended (5.2.2)
     simulate: bool = False
     sim_cell: float = None
     roughing: bool = False
@@ -172,6 +173,7 @@ def toolpath_steps(model, options, progress):
             surfaces, options.radius, spacing=options.spacing, scallop=options.scallop,
             direction=options.direction, side=options.side, flip=options.flip,
             chord_tol=options.chord_tol, offset_tol=options.offset_tol,
+            extend=options.extend,
             on_surface=lambda i: progress.step(f"surface {i + 1}/{len(surfaces)}"))
         if not passes:
             raise ToolpathError("no milling pass on the model")

@@ -4,6 +4,8 @@
   the uniform complete isocurves with the same guarantee (``spacing``: the batched Δ²);
 - ``scallop``: pass spacing from a scallop height with the curvature bound (5.2.1);
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
+- ``extension``: open edges extended along their cross-boundary tangents where their
+  offsets must meet another surface's (5.2.2), exact C¹ extension and the keep rule;
 - ``clearance``: the manufacturing offset Ô of a many-surface model (eq. 5.2) and the
   3-axis shaft check, certified on a mesh with a proven chord bound, and the unreachable
   area share; ``dropcutter``: the vectorised ball drop-cutter on triangles it uses;
@@ -20,6 +22,7 @@ Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysi
 from .arcs import Blocks, fit_blocks
 from .clearance import ModelClearance, trim_passes, unreachable_share
 from .dropcutter import MeshGrid, blocked, drop_heights
+from .extension import Extension, extend_surface, find_extensions
 from .finishing import (Pass, default_chord_tolerance, finishing_passes, finishing_steps,
                         smooth_pieces, tip_curve, tool_side)
 from .program import DIALECTS, ORIGINS, Program, gcode, save_program, work_origin, write_gcode
@@ -36,4 +39,5 @@ __all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_is
            "Move", "Toolpath", "order_passes", "ScallopSpacing", "scallop_height",
            "scallop_spacing", "spacing_for_scallop", "Simulation", "simulate", "Roughing",
            "rough_passes", "stock_box", "triangulate_model", "ModelClearance", "trim_passes",
-           "unreachable_share", "MeshGrid", "blocked", "drop_heights"]
+           "unreachable_share", "MeshGrid", "blocked", "drop_heights", "Extension",
+           "extend_surface", "find_extensions"]

@@ -20,6 +20,7 @@ from ..spline import basis
 from ..algebra import cross, derivative
 from ..offset import offset
 from .clearance import ModelClearance, trim_passes, unreachable_share
+from .extension import build_passes, find_extensions, keep_extended
 from .flatten import flatten
 from .isocurves import adaptive_isocurves
 from .scallop import check_tool, spacing_for_scallop
@@ -145,7 +146,7 @@ def finishing_passes(*args, **options):
 def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="auto",
                     up=(0.0, 0.0, 1.0), flip=False, side="up", offset_tol=None,
                     chord_tol=None, on_surface=None, manufacturing=True, mesh_tol=None,
-                    area_samples=32):
+                    area_samples=32, extend=True, extension_reach=None):
     """A generator: yields after each surface and each stage of Ô (so that a caller, the
     Blender operator's modal run, can stop between them) and returns (passes, info).
     Cutting passes on every surface. Exactly one of ``spacing`` (δ, iso-distance) and
@@ -158,13 +159,19 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
     a mesh with chord bound ``mesh_tol``, default 1 % of r): every kept point has its
     ball and shaft at least r − ``info['clearance_bound']`` from every surface. The area
     whose finishing point cannot be reached is reported (``area_samples``² midpoints per
-    surface); a model with no reachable area at all is an error naming it.
+    surface); a model with no reachable area at all is an error naming it. With
+    ``extend`` (the default; only with ``manufacturing``) open boundaries near another
+    surface are extended along their cross-boundary tangents by ``extension_reach``
+    (default 2 r; ``core.toolpath.extension``): their passes run on until they meet the
+    other surface's offset (Ô cuts them there) and are dropped where they would not.
 
     Returns (passes, info) with info: delta, max_spacing, offset_bound, chord_tol,
     direction per surface, curvature bound (scallop mode); with ``manufacturing`` also
     clearance (the ``ModelClearance``), clearance_bound, mesh_bound, removed_length,
     unreachable_share (total), unreachable_shares and surface_areas (per surface),
-    unreachable_surfaces (indices of surfaces with no reachable area)."""
+    unreachable_surfaces (indices of surfaces with no reachable area), extensions (the
+    ``extension.Extension`` s; their passes' ``surface`` index follows the pieces') and
+    extension_lengths (kept cutting length per extension)."""
     r, _ = check_tool(radius)
     if (spacing is None) == (scallop is None):
         raise ValueError("give exactly one of spacing and scallop")
@@ -217,9 +224,20 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
         if on_surface is not None:
             on_surface(index)
         yield "surface", index
+    extensions = []
+    if manufacturing and extend:  # extra pieces after the model's own (their own proofs)
+        extensions, extra = build_passes(
+            find_extensions(surfaces, signs, r, up, extension_reach), signs, r, delta,
+            offset_tol, chord_tol, up, Pass, len(surfaces))
+        passes += extra
+        offsets += [e.offset for e in extensions]
+        bounds += [e.bound for e in extensions]
+        spacings += [e.isocurves.max_spacing for e in extensions]
+        signs += [signs[e.parent] for e in extensions]
+        yield "extensions", None
     info.update(delta=delta, max_spacing=max(spacings), offset_bound=max(bounds) + moved,
                 chord_tol=chord_tol, directions=directions, radius=r, offsets=offsets,
-                up=up, signs=signs)
+                up=up, signs=signs, extensions=extensions)
     if manufacturing:
         passes = yield from _manufacturing_offset(surfaces, passes, info, mesh_tol,
                                                   area_samples)
@@ -238,9 +256,22 @@ def _manufacturing_offset(surfaces, passes, info, mesh_tol, area_samples):
         return Pass(centres - r * up, centres, p.surface, p.fixed,
                     (float(params[0]), float(params[-1])), p.direction, params)
 
-    kept, _, removed = trim_passes(passes, clear, piece, surfaces, info["signs"])
+    extensions, signs = info["extensions"], info["signs"]
+    if extensions:  # the model's passes trimmed alone, so their removed length is theirs
+        own = [p for p in passes if p.surface < len(surfaces)]
+        extended = surfaces + [e.piece for e in extensions]
+        kept, _, removed = trim_passes(own, clear, piece, surfaces, signs)
+        more, _, _ = trim_passes(passes[len(own):], clear, piece, extended, signs)
+        more, lengths = keep_extended(more, extensions, clear, extended, signs,
+                                      info["chord_tol"], r, piece)
+        kept += more
+        info["extension_lengths"] = lengths
+    else:
+        kept, _, removed = trim_passes(passes, clear, piece, surfaces, signs)
+        info["extension_lengths"] = {}
     yield "trimmed", None
-    shares, areas, total = unreachable_share(surfaces, info["signs"], clear, area_samples)
+    shares, areas, total = unreachable_share(surfaces, signs[:len(surfaces)], clear,
+                                             area_samples)
     none = [i for i, share in enumerate(shares) if share >= 1.0]
     if len(none) == len(surfaces) or not kept:
         which = f"surface {none[0]}" if len(surfaces) == 1 else "every surface of the model"
