@@ -91,7 +91,8 @@ def properties(plan):
         props.update(freeform_clearance_bound=info["clearance_bound"],
                      freeform_unreachable_share=info["unreachable_share"],
                      freeform_unreachable_shares=list(info["unreachable_shares"]),
-                     freeform_removed_length=info["removed_length"])
+                     freeform_removed_length=info["removed_length"],
+                     freeform_extended_length=float(sum(info["extension_lengths"].values())))
     if "scallop" in info:
         props["freeform_scallop"] = info["scallop"]
         props["freeform_curvature_bound"] = info["curvature_bound"]

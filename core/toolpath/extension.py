@@ -242,9 +242,10 @@ class _SampledModel:
     binned in cubes of side ``cell`` for "which centres come within ``cell`` of a point of
     these pieces" queries."""
 
-    def __init__(self, surfaces, spacing, cell):
+    def __init__(self, surfaces, spacing, cell, indices):
         points, owners = [], []
-        for index, s in enumerate(surfaces):
+        for index in indices:
+            s = surfaces[index]
             lo, hi = s.coef_bounds()
             n = int(np.clip(np.ceil(float(np.linalg.norm(hi - lo)) / spacing) + 1, 5, 129))
             (u0, u1), (v0, v1) = s.domain
@@ -312,11 +313,12 @@ def find_extensions(surfaces, signs, radius, up=(0.0, 0.0, 1.0), reach=None, tol
     units (default 2 r); ``tol``: how close a boundary must lie to another to be shared
     (default 1e-3 r, or 1e-6 of the model's size if larger).
 
-    The sampled test of use: on some of 17 cross lines (9 centres each) of the extension the ball centre at
-    the boundary faces up and is clear of the other (non-neighbour) surfaces' samples
-    (where it is not, the surface's own passes are cut before the boundary already and the
-    extension cannot add anything), and a centre farther out on that line comes within r
-    of them."""
+    The sampled test of use: on some of 17 cross lines (9 centres each) of the extension
+    the ball centre at the boundary faces up and is clear of the other (non-neighbour)
+    surfaces' samples (where it is not, the surface's own passes are cut before the
+    boundary already and the extension cannot add anything), and a centre farther out on
+    that line comes within r of them.
+    """
     r = float(radius)
     reach = 2.0 * r if reach is None else float(reach)
     if not reach > 0:
@@ -326,8 +328,7 @@ def find_extensions(surfaces, signs, radius, up=(0.0, 0.0, 1.0), reach=None, tol
     size = float(np.linalg.norm(hi - lo))
     tol = max(1e-3 * r, 1e-6 * size) if tol is None else float(tol)
     free, neighbours = free_boundaries(surfaces, tol)
-    samples = None
-    out = []
+    candidates = []
     for i, axis, end in free:
         budget.tick("extensions")  # the time limit holds between boundaries
         s = surfaces[i]
@@ -348,11 +349,22 @@ def find_extensions(surfaces, signs, radius, up=(0.0, 0.0, 1.0), reach=None, tol
         if not ok.all():
             continue  # a vanishing normal on the extension: no offset there
         excluded = neighbours[i] | {i}
-        if len(excluded) == len(surfaces):
-            continue
-        if samples is None:
-            samples = _SampledModel(surfaces, _SAMPLE_SPACING * r, _SAMPLE_CELL * r)
-        near = samples.near(piece(U, V) + r * normals, excluded, r).reshape(_PROBE_LINES, -1)
+        if len(excluded) < len(surfaces):
+            candidates.append((i, axis, end, length, piece, excluded,
+                               piece(U, V) + r * normals, normals))
+    if not candidates:
+        return []
+    # samples only of the pieces that come near some candidate's centres (2 r: the keep
+    # rule's points lie on the extension's offset, near these centres)
+    lo = np.array([c[6].min(0) for c in candidates]) - 2.0 * r
+    hi = np.array([c[6].max(0) for c in candidates]) + 2.0 * r
+    boxes = [s.coef_bounds() for s in surfaces]
+    indices = [j for j, (blo, bhi) in enumerate(boxes)
+               if ((blo <= hi) & (bhi >= lo)).all(1).any()]
+    samples = _SampledModel(surfaces, _SAMPLE_SPACING * r, _SAMPLE_CELL * r, indices)
+    out = []
+    for i, axis, end, length, piece, excluded, centres, normals in candidates:
+        near = samples.near(centres, excluded, r).reshape(_PROBE_LINES, -1)
         start_free = ~near[:, 0] & (normals.reshape(_PROBE_LINES, -1, 3)[:, 0] @ up >= 0)
         if (start_free & near[:, 1:].any(1)).any():
             out.append(Extension(i, axis, end, length, reach, piece, excluded, samples))

@@ -29,8 +29,9 @@ OPERATORS = {  # bl_idname suffix: properties of the stand-in
     "toolpath": dict(tool_radius=0.3, use_scallop=False, spacing=0.6, scallop=0.01,
                      direction='U', side='UP', flip=False, feed=1.0, plunge_feed=0.5,
                      auto_safe_height=True, safe_height=1.0, chord_tolerance=1e-2,
-                     offset_tolerance=1e-2, roughing=False, stepdown=0.05, allowance=0.005,
-                     rough_radius=0.0, curves='POLY', simulate=False, sim_cell=0.0),
+                     offset_tolerance=1e-2, extend=True, roughing=False, stepdown=0.05,
+                     allowance=0.005, rough_radius=0.0, curves='POLY', simulate=False,
+                     sim_cell=0.0),
 }
 
 

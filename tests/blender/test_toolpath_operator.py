@@ -289,3 +289,32 @@ def test_export_gcode_with_arcs_and_a_stock_origin(freeform, tmp_path):
     cli_text = out.read_text()
     assert "(work origin: stock top centre" in cli_text
     assert any(m.mode in (2, 3) for m in read_motions(cli_text)[1])
+
+
+def _plane_spec(corners):
+    """A bilinear surface through four (x, y, z) corners (order 2 both ways)."""
+    ctrl = np.concatenate([np.asarray(corners, float).reshape(2, 2, 3),
+                           np.ones((2, 2, 1))], axis=-1)
+    return {"ctrl": ctrl, "order": (2, 2), "endpoint": (True, True),
+            "bezier": (False, False), "cyclic": (False, False), "resolution": (4, 4)}
+
+
+def test_open_edges_extended_into_a_gap_corner_and_turned_off(freeform):
+    # a floor from x = 0.4 and a wall leaning back from (0.3, ·, 0.04): their edges are
+    # extended into the corner (core.toolpath.extension); Extend Open Edges off: not
+    floor = surface_object("Floor", [_plane_spec([[[0.4, 0, 0], [0.4, 1, 0]],
+                                                  [[1, 0, 0], [1, 1, 0]]])])
+    wall = surface_object("Wall", [_plane_spec([[[0.3, 0, 0.04], [0.3, 1, 0.04]],
+                                                [[-0.1, 0, 0.44], [-0.1, 1, 0.44]]])])
+    lengths = {}
+    for extend in (True, False):
+        bpy.ops.object.select_all(action='DESELECT')
+        floor.select_set(True)
+        wall.select_set(True)
+        bpy.context.view_layer.objects.active = floor
+        assert bpy.ops.freeform.toolpath(tool_radius=RADIUS, spacing=0.05, simulate=False,
+                                         extend=extend) == {'FINISHED'}
+        (passes,) = [ob for ob in _results("Floor", "toolpath")]
+        lengths[extend] = passes["freeform_extended_length"]
+        assert '"extend": %s' % str(extend).lower() in passes["freeform_toolpath_options"]
+    assert lengths[True] > 0 and lengths[False] == 0
