@@ -216,3 +216,37 @@ def test_free_edges_in_the_air_get_no_extension():
     assert all(p.surface < 2 for p in passes)
     passes, info = finishing_passes([a], R, spacing=0.05)
     assert info["extensions"] == []
+
+
+def test_a_rational_cylinder_ending_above_a_short_floor():
+    """A quarter cylinder (rational) about the y axis, cut to start 0.1 above the floor
+    plane, and a floor starting 1.5 r beyond the cylinder's foot: neither holds the corner
+    ball's contact; the cylinder's extension (rational, along its cross-boundary tangent)
+    and the floor's carry the passes to the corner ball, and the certificate holds."""
+    cylinder = quarter_cylinder(1.0, 1.0).subdomain(0, 0.064, 1.0)
+    floor = _bilinear([1 + 1.5 * R, 0, 0], [1.6, 0, 0], [1 + 1.5 * R, 1, 0], [1.6, 1, 0])
+    model = [floor, cylinder]
+    foot = cylinder(np.array([0.064]), np.array([0.5]))[0]
+    assert 0.09 < foot[2] < 0.11
+    # the corner ball: centre at height r, at distance r outside the tangent line at the foot
+    d = -cylinder.derivative(0)(np.array([0.064]), np.array([0.5]))[0][[0, 2]]
+    d /= np.linalg.norm(d)
+    n = np.array([-d[1], d[0]]) * np.sign(-d[1])  # outward (+x) normal of that line
+    s = (R - foot[2] - R * n[1]) / d[1]
+    corner = foot[[0, 2]] + s * d + R * n
+    # its contacts: on the tangent line beyond the foot (s > 0), on the floor plane
+    # before the floor starts
+    assert s > 0 and d[1] < 0 and corner[0] < 1 + 1.5 * R
+    plain, _ = finishing_passes(model, R, spacing=0.02, extend=False)
+    passes, info = finishing_passes(model, R, spacing=0.02)
+    before, after = xz_distance(plain, corner), xz_distance(passes, corner)
+    print(f"cylinder: corner ball centre to the nearest kept centre {before:.5f} without, "
+          f"{after:.2e} with the extension")
+    assert {(e.parent, e.axis, e.end) for e in info["extensions"]} == {(0, 0, 0), (1, 0, 0)}
+    assert info["extensions"][1].piece.rational
+    assert before > 0.3 * R and after < 0.02 * R
+    bound = info["clearance_bound"]
+    centres = np.concatenate([info["clearance"].densify(p.centres)[0]
+                              for p in passes if p.surface >= 2])
+    for surface in model:
+        assert surface_distance(surface, centres).min() >= R - bound
