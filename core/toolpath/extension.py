@@ -34,11 +34,11 @@ The passes on an extension: the extension piece (E on [v1, v1 + L], linear in v)
 own adaptive isocurves (Alg. 5.1) running *across* the boundary, so the spacing
 certificate of the piece is its own proof (``max_spacing`` of the model is the largest of
 all pieces, extensions included); its own offset by r with its own proven bound, which
-enters the clearance bound of the whole model. The passes on the original surfaces are
-unchanged. All passes go through the same trim (``clearance.trim_passes``): every kept
-point of an extended pass has the certificate of every other pass against the *real*
-surfaces (the extensions are not part of the model's mesh). Then the rule of the
-extension: along each cross line (the full extension offset isocurve at the pass's fixed
+may not exceed the model's own (else the extension is left out), so the clearance bound
+and the passes on the original surfaces are unchanged. All passes go through the same
+trim (``clearance.trim_passes``): every kept point of an extended pass has the
+certificate of every other pass against the *real* surfaces (the extensions are not
+part of the model's mesh). Then the rule of the extension: along each cross line (the full extension offset isocurve at the pass's fixed
 parameter, flattened and densified as the trim does) the first checked point from the
 boundary that fails (trim's test) must be a cut by Ô: within one tool radius of path
 after it the ball itself (not the shaft) comes within the check radius ρ of the model mesh
@@ -372,11 +372,13 @@ def find_extensions(surfaces, signs, radius, up=(0.0, 0.0, 1.0), reach=None, tol
 
 
 def build_passes(extensions, signs, radius, delta, offset_tol, chord_tol, up, make_pass,
-                 first_index):
+                 first_index, max_bound=np.inf):
     """Adaptive isocurves across the boundary on every extension piece (their own
     spacing proof), its offset by r (its own bound) and the flattened passes, built by
     ``make_pass(tips, centres, surface, fixed, span, direction, params)``. Extensions
-    whose offset fails are dropped. Returns (kept extensions, passes)."""
+    whose offset fails, or whose bound exceeds ``max_bound`` (the model's own: so the
+    clearance bound, and with it the model's own passes, never change), are dropped.
+    Returns (kept extensions, passes)."""
     kept, passes = [], []
     for ext in extensions:
         budget.tick("extension passes")
@@ -385,6 +387,8 @@ def build_passes(extensions, signs, radius, delta, offset_tol, chord_tol, up, ma
             off, bound = offset(ext.piece, signs[ext.parent] * radius, offset_tol)
         except ValueError:
             continue  # no valid offset or coverage: leave this boundary alone
+        if bound > max_bound:
+            continue
         ext.index = first_index + len(kept)
         ext.offset, ext.bound, ext.isocurves = off, bound, iso
         fixed_axis = 1 if ext.direction == "u" else 0

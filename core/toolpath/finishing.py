@@ -228,7 +228,7 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
     if manufacturing and extend:  # extra pieces after the model's own (their own proofs)
         extensions, extra = build_passes(
             find_extensions(surfaces, signs, r, up, extension_reach), signs, r, delta,
-            offset_tol, chord_tol, up, Pass, len(surfaces))
+            offset_tol, chord_tol, up, Pass, len(surfaces), max(bounds))
         passes += extra
         offsets += [e.offset for e in extensions]
         bounds += [e.bound for e in extensions]

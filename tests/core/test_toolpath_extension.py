@@ -245,6 +245,9 @@ def test_a_rational_cylinder_ending_above_a_short_floor():
     assert {(e.parent, e.axis, e.end) for e in info["extensions"]} == {(0, 0, 0), (1, 0, 0)}
     assert info["extensions"][1].piece.rational
     assert before > 0.3 * R and after < 0.02 * R
+    own = [p for p in passes if p.surface < 2]  # the model's own passes are untouched
+    assert len(own) == len(plain)
+    assert all(np.array_equal(a.centres, b.centres) for a, b in zip(own, plain))
     bound = info["clearance_bound"]
     centres = np.concatenate([info["clearance"].densify(p.centres)[0]
                               for p in passes if p.surface >= 2])
