@@ -20,9 +20,11 @@ from ..spline import basis
 from ..algebra import cross, derivative
 from ..offset import offset
 from .clearance import ModelClearance, trim_passes, unreachable_share
-from .flatten import flatten
+from .flatten import flatten_isocurves
 from .isocurves import adaptive_isocurves
+from .spacing import RunningNet
 from .scallop import check_tool, spacing_for_scallop
+from .subcurve import sub_isocurve
 
 
 class Pass:
@@ -205,13 +207,11 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
         offsets.append(off)
         spacings.append(iso.max_spacing)
         directions.append(iso.direction)
-        fixed_axis = 1 if iso.direction == "u" else 0
-        for c in iso:
-            curve = off.isocurve(fixed_axis, c.fixed)
-            lo, hi = curve.domain[0]
-            if c.span[0] > lo or c.span[1] < hi:
-                curve = curve.subdomain(0, c.span[0], c.span[1])
-            centres, params = flatten(curve, chord_tol)
+        net = RunningNet(off, 0 if iso.direction == "u" else 1)
+        spans = np.array([c.span for c in iso]).reshape(-1, 2)
+        flat = flatten_isocurves(net, [c.fixed for c in iso], spans[:, 0], spans[:, 1],
+                                 chord_tol)
+        for c, (centres, params) in zip(iso, flat):
             passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span,
                                iso.direction, params))
         if on_surface is not None:
@@ -260,11 +260,7 @@ def tip_curve(cut, info):
     ``cut.tips``."""
     off = info["offsets"][cut.surface]
     fixed_axis = 1 if cut.direction == "u" else 0
-    curve = off.isocurve(fixed_axis, cut.fixed)
-    lo, hi = curve.domain[0]
-    t0, t1 = sorted(cut.span)
-    if t0 > lo or t1 < hi:
-        curve = curve.subdomain(0, t0, t1)
+    curve = sub_isocurve(off, fixed_axis, cut.fixed, *sorted(cut.span))
     shift = info["radius"] * np.asarray(info["up"], float)
     coefs = curve.coefs.copy()
     if curve.rational:

@@ -12,7 +12,8 @@ to the safe height, moves there at rapid, and plunges at the plunge feed.
 """
 import numpy as np
 
-from .flatten import flatten
+from .flatten import flatten_isocurves
+from .spacing import RunningNet
 
 
 class Move:
@@ -58,13 +59,23 @@ class Toolpath:
         return sum(m.kind == "retract" for m in self.moves)
 
 
-def _surface_link(offset, fixed_axis, t, s0, s1, r, up, chord_tol):
-    lo, hi = sorted((s0, s1))
-    cross = offset.isocurve(1 - fixed_axis, t)  # the other parameter runs
-    centres, _ = flatten(cross.subdomain(0, lo, hi), chord_tol)
-    if s0 > s1:
-        centres = centres[::-1]
-    return centres - r * up
+def _surface_links(requests, r, up, chord_tol):
+    """Tip polylines of the surface links ``(offset, fixed_axis, t, s0, s1)``: each the
+    offset's cross isocurve at running parameter t (the other parameter runs) from the
+    fixed value s0 to s1, flattened in one batch per offset and axis."""
+    groups = {}
+    for i, (offset, fixed_axis, *_) in enumerate(requests):
+        groups.setdefault((id(offset), fixed_axis), []).append(i)
+    links = [None] * len(requests)
+    for index in groups.values():
+        offset, fixed_axis = requests[index[0]][:2]
+        t, s0, s1 = (np.array([requests[i][k] for i in index]) for k in (2, 3, 4))
+        net = RunningNet(offset, fixed_axis)  # the cross isocurves run along fixed_axis
+        flat = flatten_isocurves(net, t, np.minimum(s0, s1), np.maximum(s0, s1), chord_tol)
+        for i, (centres, _) in zip(index, flat):
+            _, _, _, a, b = requests[i]
+            links[i] = (centres[::-1] if a > b else centres) - r * up
+    return links
 
 
 def _links_clear(links, r, up, info):
@@ -114,11 +125,12 @@ def order_passes(passes, info, safe_height=None, feed=1.0, plunge_feed=None, rap
                 np.linalg.norm(p.tips[0] - prev.tips[-1]):
             p = p.reversed()
         if prev is not None and prev.surface == p.surface and prev.span[1] == p.span[0]:
-            links[len(travelled)] = _surface_link(
-                info["offsets"][p.surface], 1 if p.direction == "u" else 0, p.span[0],
-                prev.fixed, p.fixed, r, up, info["chord_tol"])
+            links[len(travelled)] = (info["offsets"][p.surface],
+                                     1 if p.direction == "u" else 0, p.span[0],
+                                     prev.fixed, p.fixed)
         travelled.append(p)
         prev = p
+    links = dict(zip(links, _surface_links(list(links.values()), r, up, info["chord_tol"])))
     usable = dict(zip(links, _links_clear(list(links.values()), r, up, info)))
     moves = []
     prev = None
