@@ -184,8 +184,9 @@ def trim_passes(passes, clearance, make_pass, surfaces, signs):
 
 def unreachable_share(surfaces, signs, clearance, samples=32):
     """(per-surface shares, areas, total share) of the area whose finishing point cannot
-    be reached (module docstring), by an ``samples``² midpoint rule per surface."""
-    shares, areas = [], []
+    be reached (module docstring), by an ``samples``² midpoint rule per surface (the
+    exact ball centres of all surfaces checked in one drop-cutter batch)."""
+    weights, unreachable, centres, domains = [], [], [], []
     for s, sign in zip(surfaces, signs):
         (u0, u1), (v0, v1) = s.domain
         us = u0 + (np.arange(samples) + 0.5) * (u1 - u0) / samples
@@ -196,11 +197,17 @@ def unreachable_share(surfaces, signs, clearance, samples=32):
         dA = np.linalg.norm(n, axis=1)
         good = dA > 0
         unit = np.where(good[:, None], n, 0.0) / np.where(good, dA, 1.0)[:, None] * sign
-        centre = P + clearance.radius * unit
-        blocked = unit @ clearance.up < 0
-        blocked[~blocked] = ~clearance.clear(centre[~blocked])
+        weights.append(dA)
+        unreachable.append(unit @ clearance.up < 0)
+        centres.append((P + clearance.radius * unit)[~unreachable[-1]])
+        domains.append((u1 - u0) * (v1 - v0))
+    clear = np.split(clearance.clear(np.concatenate(centres)),
+                     np.cumsum([len(c) for c in centres])[:-1])
+    shares, areas = [], []
+    for dA, blocked, ok, domain in zip(weights, unreachable, clear, domains):
+        blocked[~blocked] = ~ok
         area = float(dA.sum())
-        areas.append(area * (u1 - u0) * (v1 - v0) / samples ** 2)
+        areas.append(area * domain / samples ** 2)
         shares.append(float(dA[blocked].sum()) / area if area > 0 else 1.0)
     areas = np.array(areas)
     total = float((np.array(shares) * areas).sum() / areas.sum()) if areas.sum() > 0 else 1.0

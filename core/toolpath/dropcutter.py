@@ -26,24 +26,33 @@ from .. import budget
 _PAIR_BYTES = 8 * 60  # float64 temporaries per (point, triangle) pair in the kernels
 
 
-def _box_reach(xy, lo, hi, zmax, radius):
-    """Upper bound of the contact height of any triangle inside the box (plan ``lo``,
-    ``hi``, top ``zmax``) for a ball above ``xy``: z_T = max over q in T of
-    q_z + sqrt(ρ² − h_q²) (h_q the plan distance), so zmax + sqrt(ρ² − d²) with d the plan
-    distance to the box bounds it; −inf beyond reach."""
-    d = np.maximum(np.maximum(lo - xy, xy - hi), 0.0)
-    d2 = (d * d).sum(-1)
+def _box_reach(x, y, box, zmax, radius):
+    """Upper bound of the contact height of any triangle inside the box (``box`` rows
+    lo_x, lo_y, hi_x, hi_y of the plan, top ``zmax``) for a ball above (x, y):
+    z_T = max over q in T of q_z + sqrt(ρ² − h_q²) (h_q the plan distance), so
+    zmax + sqrt(ρ² − d²) with d the plan distance to the box bounds it; −inf beyond
+    reach. Per component (the pair batches are long and reductions over an axis of two
+    cost more than the arithmetic)."""
+    dx = np.maximum(np.maximum(box[0] - x, x - box[2]), 0.0)
+    dy = np.maximum(np.maximum(box[1] - y, y - box[3]), 0.0)
+    d2 = dx * dx + dy * dy
     rho2 = radius * radius
     return np.where(d2 <= rho2, zmax + np.sqrt(np.clip(rho2 - d2, 0.0, None)), -np.inf)
 
 
-def _plane_reach(xy, plane, radius):
+def _plane_reach(x, y, plane, radius):
     """Upper bound of the contact height over a set lying below the plane
-    z = a + g·xy + w (``plane`` (..., 4) = a, g_x, g_y, w): the ball dropped on that plane,
-    a + g·p + w + ρ sqrt(1 + |g|²) (the maximum over all x of g·x + sqrt(ρ² − |x − p|²))."""
-    g = plane[..., 1:3]
-    return (plane[..., 0] + (g * xy).sum(-1) + plane[..., 3]
-            + radius * np.sqrt(1.0 + (g * g).sum(-1)))
+    z = a + g·xy + w (``plane`` rows a, g_x, g_y, w, sqrt(1 + |g|²)): the ball dropped on
+    that plane, a + g·p + w + ρ sqrt(1 + |g|²) (the maximum over all x of
+    g·x + sqrt(ρ² − |x − p|²))."""
+    return plane[0] + (plane[1] * x + plane[2] * y) + plane[3] + radius * plane[4]
+
+
+def _plane_rows(planes):
+    """Planes (n, 4) of ``_fit_planes`` / ``_triangle_planes`` as the rows (5, n) of
+    ``_plane_reach`` (the slope factor computed once)."""
+    g = planes[:, 1:3]
+    return np.concatenate([planes.T, np.sqrt(1.0 + (g * g).sum(-1))[None]])
 
 
 def _fit_planes(tris, start):
@@ -122,8 +131,11 @@ class MeshGrid:
         self.tile_lo = np.minimum.reduceat(self.tri_lo, self.tile_start)
         self.tile_hi = np.maximum.reduceat(self.tri_hi, self.tile_start)
         self.tile_zmax = np.maximum.reduceat(self.tri_zmax, self.tile_start)
-        self.tile_plane = _fit_planes(tris, self.tile_start)
-        self.tri_plane = _triangle_planes(tris)
+        self.tile_plane = _plane_rows(_fit_planes(tris, self.tile_start))
+        self.tri_plane = _plane_rows(_triangle_planes(tris))
+        # plan boxes as rows (lo_x, lo_y, hi_x, hi_y) for the per-component bounds
+        self.tile_box = np.concatenate([self.tile_lo.T, self.tile_hi.T])
+        self.tri_box = np.concatenate([self.tri_lo.T, self.tri_hi.T])
         # plan buckets of the tiles' boxes grown by the reach
         lo, hi = self.tile_lo - reach, self.tile_hi + reach
         self.origin = lo.min(0)
@@ -169,10 +181,10 @@ class MeshGrid:
         budget.check(int(n.sum()) * 40, "drop-cutter candidate tiles")
         point, slot = self._expand(np.arange(len(xy)), start, n)
         tile = self.bucket_tiles[slot]
-        p = xy[point]
-        ok = np.minimum(_box_reach(p, self.tile_lo[tile], self.tile_hi[tile],
-                                   self.tile_zmax[tile], radius),
-                        _plane_reach(p, self.tile_plane[tile], radius)) > zmin[point]
+        x, y = xy[point, 0], xy[point, 1]
+        ok = np.minimum(_box_reach(x, y, self.tile_box[:, tile], self.tile_zmax[tile],
+                                   radius),
+                        _plane_reach(x, y, self.tile_plane[:, tile], radius)) > zmin[point]
         return point[ok], tile[ok]
 
     def triangles_near(self, xy, zmin, radius, point, tile):
@@ -182,10 +194,9 @@ class MeshGrid:
         point, tri = self._expand(point, self.tile_start[tile], self.tile_count[tile])
         low = self.tri_zmax[tri] + radius > zmin[point]  # the cheapest bound first
         point, tri = point[low], tri[low]
-        p = xy[point]
-        ok = np.minimum(_box_reach(p, self.tri_lo[tri], self.tri_hi[tri], self.tri_zmax[tri],
-                                   radius),
-                        _plane_reach(p, self.tri_plane[tri], radius)) > zmin[point]
+        x, y = xy[point, 0], xy[point, 1]
+        ok = np.minimum(_box_reach(x, y, self.tri_box[:, tri], self.tri_zmax[tri], radius),
+                        _plane_reach(x, y, self.tri_plane[:, tri], radius)) > zmin[point]
         return point[ok], tri[ok]
 
     def pairs(self, xy, zmin=None, radius=None):
@@ -204,7 +215,8 @@ def _vertex_heights(xy, vertices, radius):
     """Contact height of a ball of ``radius`` above ``xy`` (M, 2) on single points
     ``vertices`` (M, 3); −inf beyond reach. A lower bound of any z_T whose triangle has
     that vertex."""
-    d2 = ((vertices[:, :2] - xy) ** 2).sum(-1)
+    dx, dy = vertices[:, 0] - xy[:, 0], vertices[:, 1] - xy[:, 1]
+    d2 = dx ** 2 + dy ** 2
     rho2 = radius * radius
     return np.where(d2 <= rho2, vertices[:, 2] + np.sqrt(np.clip(rho2 - d2, 0.0, None)),
                     -np.inf)
@@ -251,7 +263,7 @@ def contact_heights(xy, tris, radius):
     rho2 = radius * radius
     best = np.full(len(xy), -np.inf)
     # vertices
-    d2 = ((tris[..., :2] - xy[:, None]) ** 2).sum(-1)
+    d2 = (tris[..., 0] - xy[:, :1]) ** 2 + (tris[..., 1] - xy[:, 1:]) ** 2
     with np.errstate(invalid="ignore"):
         zv = tris[..., 2] + np.sqrt(rho2 - d2)
     best = np.fmax(best, np.where(d2 <= rho2, zv, -np.inf).max(1))
@@ -259,12 +271,12 @@ def contact_heights(xy, tris, radius):
     for i, j in ((0, 1), (1, 2), (2, 0)):
         a, b = tris[:, i], tris[:, j]
         e = b[:, :2] - a[:, :2]
-        L = np.sqrt((e * e).sum(1))
+        L = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
         ok = L > 1e-14 * radius
         Ls = np.where(ok, L, 1.0)
         w = xy - a[:, :2]
-        s0 = (w * e).sum(1) / Ls
-        dperp2 = (w * w).sum(1) - s0 * s0
+        s0 = (w[:, 0] * e[:, 0] + w[:, 1] * e[:, 1]) / Ls
+        dperp2 = (w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1]) - s0 * s0
         ok &= dperp2 <= rho2
         rp = np.sqrt(np.clip(rho2 - dperp2, 0.0, None))
         m = (b[:, 2] - a[:, 2]) / Ls
