@@ -112,6 +112,7 @@ class _Writer:
     def __init__(self, out, scale, shift, digits):
         self.out, self.scale, self.shift, self.digits = out, scale, shift, digits
         self.fmt = f"{{:.{digits}f}}"
+        self.zero = self.fmt.format(0.0)
         self.last = [None, None, None]
         self.mode = self.feed = None
         self.counts = {"G0": 0, "G1": 0, "G2": 0, "G3": 0}
@@ -136,13 +137,31 @@ class _Writer:
         self.out.append(" ".join(line))
         self.counts[mode] += 1
 
+    def texts(self, values):
+        """``text`` of many numbers: one %-format of them all (the same digits as
+        ``str.format``: both round through the same correctly rounded conversion), with
+        '-0.0000' written as '0.0000'."""
+        values = np.asarray(values, float).ravel().tolist()
+        out = ((f"%.{self.digits}f " * len(values)) % tuple(values)).split()
+        negative_zero = "-" + self.zero
+        return [self.zero if t == negative_zero else t for t in out]
+
     def straight(self, mode, points, feed=None):
-        for p in self.program(points):
-            text = [self.text(v) for v in p]
-            words = [f"{axis}{t}" for axis, t, old in zip("XYZ", text, self.last) if t != old]
+        text = self.texts(self.program(points))
+        last = self.last
+        for i in range(0, len(text), 3):
+            x, y, z = text[i:i + 3]
+            words = []
+            if x != last[0]:
+                words.append("X" + x)
+            if y != last[1]:
+                words.append("Y" + y)
+            if z != last[2]:
+                words.append("Z" + z)
             if words:
                 self._line(mode, words, feed)
-                self.last[:] = text
+                last = [x, y, z]
+        self.last[:] = last
 
     def arc(self, end, centre, ccw, feed):
         """One G2/G3 from the last printed position to ``end`` (scene) about the XY

@@ -50,6 +50,24 @@ class RunningNet:
         self.running_axis = running_axis
         lo, hi = surface.coef_bounds()
         self.size = float(np.linalg.norm(hi - lo))
+        self._known = [np.zeros(0), np.zeros(0, int), np.zeros((0, self.fixed_order))]
+
+    def _fixed_basis(self, values):
+        """``basis.local_basis`` of the fixed parameter at sorted distinct ``values``,
+        remembered across calls: Alg. 5.1's levels meet the same isocurves again and
+        again (each pair's ends are earlier curves), and the basis is per value."""
+        known = self._known
+        at = np.searchsorted(known[0], values)
+        found = at < len(known[0])
+        found[found] = known[0][at[found]] == values[found]
+        if not found.all():
+            new = values[~found]
+            spans, B = basis.local_basis(self.fixed_knots, self.fixed_order, new)
+            merged = [np.concatenate([old, add]) for old, add in zip(known, (new, spans, B))]
+            order = np.argsort(merged[0], kind="stable")
+            known = self._known = [m[order] for m in merged]
+            at = np.searchsorted(known[0], values)
+        return known[1][at], known[2][at]
 
     def global_t(self, piece, local):
         b = self.breaks
@@ -61,10 +79,11 @@ class RunningNet:
         their isocurves)."""
         fixed = np.clip(np.asarray(fixed, dtype=float), *self.fixed_domain)
         values, inverse = np.unique(fixed, return_inverse=True)
-        B = basis.basis_matrix(self.fixed_knots, self.fixed_order, values)  # (m, n_f)
-        P, k, n_f, D = self.pieces.shape
-        rows = self.pieces[piece]  # (N, k, n_f, D)
-        full = np.einsum("nf,nkfd->nkd", B[inverse], rows)
+        # only the order fixed-parameter functions that are non-zero (local support)
+        spans, B = self._fixed_basis(values)  # (m,), (m, o)
+        cols = (spans - (self.fixed_order - 1))[inverse, None] + np.arange(self.fixed_order)
+        rows = self.pieces[np.asarray(piece)[:, None], :, cols]  # (N, o, k, D)
+        full = np.einsum("nf,nfkd->nkd", B[inverse], rows)
         return restrict(full, a, b)
 
 
@@ -106,7 +125,8 @@ def squared_spacing(net, s1, s2, piece, a, b):
     """Δ² of the items as (N, W): numerator and positive denominator coefficient rows
     (N, K); W is all ones for a polynomial surface (Def. 5.4, eq. 5.1)."""
     n = len(np.atleast_1d(s1))
-    H = net.isocurve_pieces(np.r_[s1, s2], np.r_[piece, piece], np.r_[a, a], np.r_[b, b])
+    both = np.concatenate
+    H = net.isocurve_pieces(both([s1, s2]), both([piece, piece]), both([a, a]), both([b, b]))
     H1, H2 = H[:n], H[n:]
     f = _forms()
     if not net.rational:
