@@ -207,7 +207,7 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
         offsets.append(off)
         spacings.append(iso.max_spacing)
         directions.append(iso.direction)
-        net = RunningNet(off, 0 if iso.direction == "u" else 1)
+        net = RunningNet(off, 0 if iso.direction == "u" else 1, fixed_bezier=False)
         spans = np.array([c.span for c in iso]).reshape(-1, 2)
         flat = flatten_isocurves(net, [c.fixed for c in iso], spans[:, 0], spans[:, 1],
                                  chord_tol)

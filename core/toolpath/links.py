@@ -70,7 +70,8 @@ def _surface_links(requests, r, up, chord_tol):
     for index in groups.values():
         offset, fixed_axis = requests[index[0]][:2]
         t, s0, s1 = (np.array([requests[i][k] for i in index]) for k in (2, 3, 4))
-        net = RunningNet(offset, fixed_axis)  # the cross isocurves run along fixed_axis
+        # the cross isocurves run along the passes' fixed parameter
+        net = RunningNet(offset, fixed_axis, fixed_bezier=False)
         flat = flatten_isocurves(net, t, np.minimum(s0, s1), np.maximum(s0, s1), chord_tol)
         for i, (centres, _) in zip(index, flat):
             _, _, _, a, b = requests[i]

@@ -26,16 +26,27 @@ from ..spline import Spline, basis, bezier
 
 class RunningNet:
     """A surface seen along one running direction: Bézier pieces in the running
-    parameter (``pieces`` (P, k, n_f, D)), B-spline in the fixed one."""
+    parameter (``pieces`` (P, k, n_f, D)), B-spline in the fixed one. With
+    ``fixed_bezier`` (Alg. 5.1's nets) the fixed parameter is in Bézier form too; without
+    it (the offsets the passes are flattened on, with many knots) only the running
+    parameter is refined, which is cheaper and keeps n_f small (the same surface)."""
 
-    def __init__(self, surface, running_axis):
+    def __init__(self, surface, running_axis, fixed_bezier=True):
         if not isinstance(surface, Spline) or surface.nvar != 2 or surface.dim != 3:
             raise ValueError("surface must be a 3-D Spline surface (two parameters)")
         if surface.rational and not np.all(surface.weights > 0):
             raise ValueError("surface has non-positive weights")
         s = surface if running_axis == 0 else Spline.trusted(
             surface.knots[::-1], np.swapaxes(surface.coefs, 0, 1), surface.rational)
-        bez = s.to_bezier()
+        if fixed_bezier:
+            bez = s.to_bezier()
+        else:
+            bez = s.clamped()
+            k, o = bez.knots[0], bez.orders[0]
+            values, counts = basis.distinct_interior(k, o)
+            extra = np.repeat(values, np.maximum(0, max(o - 1, 1) - counts))
+            if extra.size:
+                bez = bez.refine(0, basis.merge_knots(k, extra))
         k0, order = bez.knots[0], bez.orders[0]
         self.breaks = basis.breakpoints(k0, order)
         mu = np.searchsorted(k0, self.breaks[:-1], side="right") - 1
