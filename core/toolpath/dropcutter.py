@@ -26,6 +26,13 @@ from .. import budget
 _PAIR_BYTES = 8 * 60  # float64 temporaries per (point, triangle) pair in the kernels
 
 
+def _over_vertices(op, a):
+    """``op`` folded over axis 1 (length 3: a triangle's vertices) in index order, as the
+    reduction over that axis would fold it, without its per-call set-up (these arrays are
+    the whole mesh, and the reduction over a short axis costs more than the arithmetic)."""
+    return op(op(a[:, 0], a[:, 1]), a[:, 2])
+
+
 def _box_reach(x, y, box, zmax, radius):
     """Upper bound of the contact height of any triangle inside the box (``box`` rows
     lo_x, lo_y, hi_x, hi_y of the plan, top ``zmax``) for a ball above (x, y):
@@ -110,10 +117,11 @@ class MeshGrid:
         if not reach > 0:
             raise ValueError(f"reach must be positive, got {reach}")
         self.reach = float(reach)
-        size = float(np.median(np.ptp(tris, axis=1).max(1)))
+        top, bottom = _over_vertices(np.maximum, tris), _over_vertices(np.minimum, tris)
+        size = float(np.median(_over_vertices(np.maximum, top - bottom)))  # largest extent
         self.cell = max(float(cell) if cell else 4.0 * size, 1e-12)
         # tiles: triangles sorted by 3-D cell of their centroid, chunks of ``tile``
-        centroid = tris.mean(1)
+        centroid = _over_vertices(np.add, tris) / 3.0  # tris.mean(1), the same sums
         ijk = np.floor((centroid - centroid.min(0)) / self.cell).astype(np.int64)
         key = (ijk[:, 0] * (ijk[:, 1].max() + 1) + ijk[:, 1]) * (ijk[:, 2].max() + 1) \
             + ijk[:, 2]
@@ -123,8 +131,9 @@ class MeshGrid:
         rank = np.arange(len(key)) - np.maximum.accumulate(np.where(first, np.arange(len(key)), 0))
         tile_id = np.cumsum(first | (rank % tile == 0)) - 1
         self.triangles = tris
-        self.tri_lo, self.tri_hi = tris[..., :2].min(1), tris[..., :2].max(1)
-        self.tri_zmax = tris[..., 2].max(1)
+        top, bottom = _over_vertices(np.maximum, tris), _over_vertices(np.minimum, tris)
+        self.tri_lo, self.tri_hi = bottom[:, :2], top[:, :2]
+        self.tri_zmax = top[:, 2]
         ntiles = int(tile_id[-1]) + 1
         self.tile_start = np.searchsorted(tile_id, np.arange(ntiles), "left")
         self.tile_count = np.diff(np.r_[self.tile_start, len(tris)])
@@ -266,7 +275,7 @@ def contact_heights(xy, tris, radius):
     d2 = (tris[..., 0] - xy[:, :1]) ** 2 + (tris[..., 1] - xy[:, 1:]) ** 2
     with np.errstate(invalid="ignore"):
         zv = tris[..., 2] + np.sqrt(rho2 - d2)
-    best = np.fmax(best, np.where(d2 <= rho2, zv, -np.inf).max(1))
+    best = np.fmax(best, _over_vertices(np.maximum, np.where(d2 <= rho2, zv, -np.inf)))
     # edges
     for i, j in ((0, 1), (1, 2), (2, 0)):
         a, b = tris[:, i], tris[:, j]
