@@ -7,7 +7,10 @@
 - ``clearance``: the manufacturing offset Ô of a many-surface model (eq. 5.2) and the
   3-axis shaft check, certified on a mesh with a proven chord bound, and the unreachable
   area share; ``dropcutter``: the vectorised ball drop-cutter on triangles it uses;
-- ``flatten``: curves to polylines within a chord tolerance (hull-proven);
+- ``flatten``: curves to polylines within a chord tolerance (hull-proven), and all the
+  passes of one surface at once from its running Bézier net (``flatten_isocurves``);
+- ``subcurve``: a sub-isocurve of a large surface (an offset) as a Spline, touching only
+  the coefficient rows and knots it depends on;
 - ``links``: zig-zag order, surface links, retract/rapid/plunge, lengths and time;
 - ``arcs``: polylines as G1 lines and G2/G3 arcs within a proven tolerance;
 - ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc), work-origin presets;
