@@ -158,16 +158,25 @@ def lhat_interp(S):
 
 
 # ----------------------------------------------------------------- timing
-def median_ms(fn, repeat, cold=False):
+def median_ms(fn, repeat, cold=False, before=None):
     fn()
     times = []
     for _ in range(repeat):
         if cold:
             A.clear_caches()
+        if before is not None:
+            before()
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
     return 1e3 * float(np.median(times))
+
+
+def _churn():
+    """Allocate and free 2000 small arrays: evicts the CPU caches as rebuilding the
+    plans does, without touching any plan (for the cold figure's split)."""
+    junk = [np.ones(i % 50 + 1) for i in range(2000)]
+    del junk
 
 
 def check(S, C):
@@ -238,6 +247,11 @@ def main():
     cold = median_ms(lambda: compose(S, C, True), max(30, args.repeat), cold=True)
     versus("compose cubic uv-curve, warm (issue 15)", warm, 0.18, 0.18)
     versus("compose cubic uv-curve, cold (issue 15)", cold, 0.18, 0.5)
+    # what the cold figure holds besides rebuilding plans: the same warm call with the CPU
+    # caches cold (2000 small arrays allocated and freed before each call, untimed)
+    churned = median_ms(lambda: compose(S, C, True), max(30, args.repeat), before=_churn)
+    print(f"  compose, plans cached, CPU caches churned before each call: {churned:.3f} ms "
+          f"(cold minus this = the plans' own cost)")
     interp = median_ms(lambda: lhat_interp(S), max(5, args.repeat // 3))
     print(f"  method choice, |L^| chain with every product by interpolation at Greville nodes"
           f" (matrices cached): {interp:.2f} ms; Bernstein route, minimal knots: "

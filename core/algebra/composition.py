@@ -81,7 +81,7 @@ def compose(f, g, minimal=True):
         atol = lev_atol
     touch = (np.minimum.reduce(batch, axis=1) <= atol) & (
         np.maximum.reduce(batch, axis=1) >= -atol)
-    pi, li = np.nonzero(touch)
+    pi, li = touch.nonzero()
     owner, r = _bez.roots_split(batch[pi, :, li], atol[li], unique=False)
     # --- breaks: g's own breaks with its continuity, plus the crossings
     piece = pi[owner]
@@ -104,7 +104,7 @@ def compose(f, g, minimal=True):
     # --- g's pieces on the new breaks: blossoms of the original pieces (exact splits)
     M = len(breaks) - 1
     mids = 0.5 * (breaks[:-1] + breaks[1:])
-    src_piece = np.minimum(np.maximum(np.searchsorted(gbreaks, mids, side="right") - 1, 0),
+    src_piece = np.minimum(np.maximum(gbreaks.searchsorted(mids, side="right") - 1, 0),
                            S - 1)
     a0, a1 = gbreaks[src_piece], gbreaks[src_piece + 1]
     s0 = (breaks[:-1] - a0) / (a1 - a0)
@@ -120,7 +120,7 @@ def compose(f, g, minimal=True):
         Ws = Gs[..., -1]
         mid = mid[:, :k] / mid[:, -1:]
     bad = (mid < lo_limit) | (mid > hi_limit)
-    if bad.any():
+    if np.logical_or.reduce(bad, axis=None):
         a = int(np.argmax(bad.any(axis=0)))
         i = int(np.argmax(bad[:, a]))
         raise ValueError(
@@ -128,7 +128,7 @@ def compose(f, g, minimal=True):
             f"g({mids[i]:.6g}) = {mid[i, a]:.6g} outside [{dlo[a]}, {dhi[a]}]")
     spans = np.empty((k, M), dtype=int)
     for a in range(k):
-        np.subtract(np.searchsorted(levels[a], mid[:, a], side="right"), 1, out=spans[a])
+        np.subtract(levels[a].searchsorted(mid[:, a], side="right"), 1, out=spans[a])
     np.maximum(spans, 0, out=spans)
     np.minimum(spans, last_span, out=spans)
     if blocks is not None:

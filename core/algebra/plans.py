@@ -33,11 +33,18 @@ def _arr(b):
 
 @lru_cache(maxsize=4096)
 def _structure(kb, order):
-    """(lo, hi, interior distinct values, their multiplicities) of a knot vector."""
+    """(lo, hi, interior distinct values, their multiplicities) of a knot vector (sorted,
+    as every spline's: the runs of equal values directly, ``np.unique`` without its
+    sort, the same values and counts)."""
     k = _arr(kb)
     n = len(k) - order
     lo, hi = float(k[order - 1]), float(k[n])
-    values, counts = np.unique(k, return_counts=True)
+    new_value = np.empty(len(k), dtype=bool)
+    new_value[0] = True
+    np.not_equal(k[1:], k[:-1], out=new_value[1:])
+    first = np.flatnonzero(new_value)
+    values = k[first]
+    counts = np.diff(first, append=len(k))
     inside = (values > lo) & (values < hi)
     return lo, hi, values[inside], counts[inside]
 

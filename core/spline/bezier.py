@@ -864,13 +864,13 @@ def roots_split(coefs, atol=0.0, parts=32, unique=True):
         hard = np.zeros(M, dtype=bool)
     # intervals of one sign touching zero at an end: the zero ends are roots
     behind = (hi_s != lo_s) ^ crossing
-    any_hard = bool(hard.any())
+    any_hard = bool(np.logical_or.reduce(hard))
     if any_hard:
         behind &= ~hard
         single &= ~hard
-    p_lo, o_lo = np.nonzero(behind & (sg[0] == 0))
-    p_hi, o_hi = np.nonzero(behind & (sg[-1] == 0))
-    p_s, o_s = np.nonzero(single)
+    p_lo, o_lo = (behind & (sg[0] == 0)).nonzero()
+    p_hi, o_hi = (behind & (sg[-1] == 0)).nonzero()
+    p_s, o_s = single.nonzero()
     found_o = [o_lo, o_hi, o_s]
     found_t = [p_lo / parts, (p_hi + 1) / parts]
     found_t.append((p_s + _newton_isolated(c[:, p_s, o_s].T)) / parts if o_s.size
@@ -1003,11 +1003,9 @@ def _split_tables(go):
     ok1 = j <= r
     idx1 = np.where(ok1, r - j, 0)
     K1 = np.where(ok1, pascal[r[:, 0]], 0.0)
-    conv = np.zeros((go, go, go))
+    # conv[a, b, s] = 1 where a + b = s (products of the two factors' powers of z)
     a = np.arange(go)
-    ii = a[:, None] + a[None, :]
-    ok = ii < go
-    conv[np.nonzero(ok)[0], np.nonzero(ok)[1], ii[ok]] = 1.0
+    conv = np.equal.outer(a[:, None] + a[None, :], a).astype(float)
     return (_frozen(idx0), _frozen(K0), _frozen(idx1), _frozen(K1),
             _frozen(conv.reshape(go * go, go)))
 
