@@ -133,8 +133,9 @@ def _compose_outer(kbs, orders):
 
 @lru_cache(maxsize=16)
 def _half_basis(go):
-    """Bernstein basis of order go at 1/2."""
-    return _frozen(_bez.bernstein(go, [0.5])[0])
+    """Bernstein basis of order go at 1/2: C(d, i) / 2^d (``bezier.bernstein`` there,
+    exact in both: powers of two)."""
+    return _frozen(_bez.binomials(go - 1) * 0.5 ** (go - 1))
 
 
 @lru_cache(maxsize=64)
