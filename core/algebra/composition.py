@@ -12,10 +12,10 @@ Cubic uv-curve on the bicubic 8x8 (bench_algebra; interleaved medians on a busy
 machine, numpy 1.26): 0.29 ms warm (0.38 before issue 15's pass; 0.8-1.1 ms with
 per-step Bernstein products and ``bezier.roots``), order 19, exact to 6e-16; 0.53 ms
 for a new curve each call (its reduction plan built; 0.92 before); cold 1.19 ms (1.92
-before), every plan and degree table built again. Of the cold figure about 0.75 ms is
-the warm path itself on cold CPU caches (bench_algebra's "caches churned" line: plans
-cached, 2000 small arrays allocated and freed before each call), so the plans' own
-cost is ~0.3 ms; cold < 0.5 ms needs far fewer numpy calls on the warm path (each
+before), every plan and degree table built again. Of the cold figure 0.7-0.75 ms (numpy
+1.26; numpy 2: ~0.38 of ~0.76) is the warm path itself on cold CPU caches
+(bench_algebra's "caches churned" line: plans cached, 2000 small arrays allocated and
+freed before each call), so the plans' own cost is ~0.3-0.4 ms; cold < 0.5 ms needs far fewer numpy calls on the warm path (each
 1-10 us warm, more on cold caches), not only cheaper plans.
 
 Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
