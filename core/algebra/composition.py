@@ -12,7 +12,11 @@ Cubic uv-curve on the bicubic 8x8 (bench_algebra; interleaved medians on a busy
 machine, numpy 1.26): 0.29 ms warm (0.38 before issue 15's pass; 0.8-1.1 ms with
 per-step Bernstein products and ``bezier.roots``), order 19, exact to 6e-16; 0.53 ms
 for a new curve each call (its reduction plan built; 0.92 before); cold 1.19 ms (1.92
-before), every plan and degree table built again.
+before), every plan and degree table built again. Of the cold figure 0.7-0.75 ms (numpy
+1.26; numpy 2: ~0.38 of ~0.76) is the warm path itself on cold CPU caches
+(bench_algebra's "caches churned" line: plans cached, 2000 small arrays allocated and
+freed before each call), so the plans' own cost is ~0.3-0.4 ms; cold < 0.5 ms needs far fewer numpy calls on the warm path (each
+1-10 us warm, more on cold caches), not only cheaper plans.
 
 Shapes follow ``core.spline`` (coefficients ``(n_0[, n_1], D)``, homogeneous with the
 weight last when rational) and ``core.spline.bezier`` (piece batches ``(N, k_0[, k_1], C)``).
@@ -81,7 +85,7 @@ def compose(f, g, minimal=True):
         atol = lev_atol
     touch = (np.minimum.reduce(batch, axis=1) <= atol) & (
         np.maximum.reduce(batch, axis=1) >= -atol)
-    pi, li = np.nonzero(touch)
+    pi, li = touch.nonzero()
     owner, r = _bez.roots_split(batch[pi, :, li], atol[li], unique=False)
     # --- breaks: g's own breaks with its continuity, plus the crossings
     piece = pi[owner]
@@ -104,7 +108,7 @@ def compose(f, g, minimal=True):
     # --- g's pieces on the new breaks: blossoms of the original pieces (exact splits)
     M = len(breaks) - 1
     mids = 0.5 * (breaks[:-1] + breaks[1:])
-    src_piece = np.minimum(np.maximum(np.searchsorted(gbreaks, mids, side="right") - 1, 0),
+    src_piece = np.minimum(np.maximum(gbreaks.searchsorted(mids, side="right") - 1, 0),
                            S - 1)
     a0, a1 = gbreaks[src_piece], gbreaks[src_piece + 1]
     s0 = (breaks[:-1] - a0) / (a1 - a0)
@@ -120,7 +124,7 @@ def compose(f, g, minimal=True):
         Ws = Gs[..., -1]
         mid = mid[:, :k] / mid[:, -1:]
     bad = (mid < lo_limit) | (mid > hi_limit)
-    if bad.any():
+    if np.logical_or.reduce(bad, axis=None):
         a = int(np.argmax(bad.any(axis=0)))
         i = int(np.argmax(bad[:, a]))
         raise ValueError(
@@ -128,7 +132,7 @@ def compose(f, g, minimal=True):
             f"g({mids[i]:.6g}) = {mid[i, a]:.6g} outside [{dlo[a]}, {dhi[a]}]")
     spans = np.empty((k, M), dtype=int)
     for a in range(k):
-        np.subtract(np.searchsorted(levels[a], mid[:, a], side="right"), 1, out=spans[a])
+        np.subtract(levels[a].searchsorted(mid[:, a], side="right"), 1, out=spans[a])
     np.maximum(spans, 0, out=spans)
     np.minimum(spans, last_span, out=spans)
     if blocks is not None:
