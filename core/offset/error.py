@@ -16,6 +16,7 @@ one row per piece (patch), with ``box`` (P, nvar, 2) its parameter box and ``spa
 """
 import numpy as np
 
+from .. import budget
 from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier as _bez
 
@@ -170,9 +171,13 @@ def _error_model(layout, work, disp, dist):
     else:
         flat = layout.pieces(disp)
     count = flat.shape[0]
+    # each product is one batch over every piece (up to the work budget's bytes: seconds
+    # on a fine configuration), so the time limit is looked at between them
     psi = mul(flat[..., 0], flat[..., 0])
     for c in range(1, dim):
+        budget.tick("the offset error model")
         psi = psi + mul(flat[..., c], flat[..., c])
+    budget.tick("the offset error model")
     if work.rational:
         ww = mul(flat[..., dim], flat[..., dim])
     else:
@@ -185,6 +190,9 @@ def _error_model(layout, work, disp, dist):
         E, D = common(psi - dist.value ** 2 * _bez.elevate_to(ww, psi.shape[1:]), ww)
     else:
         dw2 = mul(dw, dw)
-        left, right = common(mul(psi, dw2), mul(mul(dn, dn), ww))
+        left = mul(psi, dw2)
+        budget.tick("the offset error model")
+        left, right = common(left, mul(mul(dn, dn), ww))
+        budget.tick("the offset error model")
         E, D = common(left - right, mul(ww, dw2))
     return _Error(E, D, dn, dw, layout.box, layout.span, layout.breaks)

@@ -14,6 +14,7 @@ ones ``(P, k_0[, k_1])`` with boxes ``(P, nvar, 2)``.
 """
 import numpy as np
 
+from .. import budget
 from ..solve import BoxBatch, branch_and_bound
 from ..spline import bezier as _bez
 from .error import _MAX_PIECES
@@ -282,9 +283,13 @@ def _collapsed_edges(s):
 def _surface_normal_parts(work, layout, params):
     """Grids of the direction numerators needed for the unit normal, each (mu, mv, 3):
     M ∝ S_u × S_v, and the factors of the limit normals on collapsed edges."""
+    # four grids over every node of a configuration: the time limit between them
     h = layout.grid(work.coefs, params)
+    budget.tick("the offset's normals")
     hu = layout.grid(work.coefs, params, (1, 0))
+    budget.tick("the offset's normals")
     hv = layout.grid(work.coefs, params, (0, 1))
+    budget.tick("the offset's normals")
     huv = layout.grid(work.coefs, params, (1, 1))
     if work.rational:
         p, w = h[..., :3], h[..., 3:]

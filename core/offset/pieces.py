@@ -16,6 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .. import budget
 from ..spline import basis as _basis
 from ..spline import bezier as _bez
 
@@ -131,6 +132,7 @@ def _extract(coefs, locs, firsts):
     (lu, lv), (fu, fv) = locs, firsts
     local = _gather(coefs, fu, lu.shape[2], 0)                      # (Su, k, nv, D)
     out = np.einsum("sjl,slnd->sjnd", lu, local)                    # (Su, ku, nv, D)
+    budget.tick("the offset's Bezier pieces")  # each pass is over every piece
     local = _gather(out, fv, lv.shape[2], 2)                        # (Su, ku, Sv, k, D)
     out = np.einsum("tjl,sktld->stkjd", lv, local)                  # (Su, Sv, ku, kv, D)
     return out.reshape((-1,) + out.shape[2:])

@@ -12,6 +12,7 @@ points ``(m, 2)`` with one radius of influence each ``(m,)``.
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein
 from .enclosure import EPS
 
@@ -97,6 +98,8 @@ def _merge_close(pts, rad, rel=1e-3):
 
 def _piece_critical(pieces, pid, uv, geo):
     """Critical point of Bezier piece ``pid`` near ``uv`` (Newton on the gradient)."""
+    # up to 4 * 64 + 64 Newton solves on high-degree pieces: each looks at the time limit
+    budget.tick("the critical points on a contour")
     i, j = divmod(pid, geo.S1)
     u0, u1, v0, v1 = geo.bu[i], geo.bu[i + 1], geo.bv[j], geo.bv[j + 1]
     x = np.array([(uv[0] - u0) / (u1 - u0), (uv[1] - v0) / (v1 - v0)])

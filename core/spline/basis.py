@@ -107,6 +107,10 @@ def refinement_band(old_knots, order, new_knots):
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
     alpha = np.ones((n_new, 1))
     for r in range(1, p + 1):
+        # a round costs n_new * r: at a high degree (a squared twist of order 133, 25,345
+        # coefficients: 12 s) one call outlasts the time limit by far, so tick per round
+        if r > 1:
+            budget.tick("a knot refinement")
         x = t[j + r][:, None]
         i = np.arange(1, r + 1)[None, :]
         hi = tau[mu[:, None] + i]
@@ -133,6 +137,7 @@ def apply_band(start, alpha, coefs, axis=0):
     weights = alpha.reshape(alpha.shape + (1,) * (moved.ndim - 1))
     out = weights[:, 0] * moved[start]
     for l in range(1, k):
+        budget.tick("a knot refinement")  # order terms of len(start) rows each
         out += weights[:, l] * moved[start + l]
     return np.moveaxis(out, 0, axis)
 

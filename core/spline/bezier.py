@@ -290,6 +290,9 @@ def halve(pieces, axis=0):
 # A scalar batch ``(N, k_0[, k_1])`` has no component axis: one scalar polynomial per
 # piece, every axis after the first a parameter axis (the error terms of core.offset).
 
+MULTIPLY_CHUNK = 1 << 21  # outer-product coefficients per chunk of a large ``multiply``
+
+
 def multiply(f, g):
     """Bernstein product of scalar batches ``f`` (N, k_0[, k_1]) and ``g`` (N, l_0[, l_1]),
     eq. 2.13 / 2.14: the outer product of the coefficients contracted with
@@ -299,9 +302,25 @@ def multiply(f, g):
     sum of the exact products f_i g_j (``product`` folds the binomials into the factors
     first, at a few more roundings)."""
     # math.prod: np.prod on a shape tuple costs microseconds, and this is a hot path
-    budget.check(8.0 * f.shape[0] * math.prod(f.shape[1:]) * math.prod(g.shape[1:]) * 2,
+    per_piece = math.prod(f.shape[1:]) * math.prod(g.shape[1:])
+    budget.check(8.0 * f.shape[0] * per_piece * 2,
                  f"a Bernstein product of {f.shape[0]:,} pieces",
                  "raise the tolerance or the work budget")
+    rows = max(1, MULTIPLY_CHUNK // per_piece)
+    if f.ndim == 3 and f.shape[0] > rows and g.shape[0] == f.shape[0]:
+        # a batch of surface pieces the budget allows can still take seconds: in chunks
+        # of pieces (one matrix product per piece: the same values), the time limit
+        # looked at between them. Curve batches are one matrix product for all pieces,
+        # whose roundings would depend on the chunk's size; they are small.
+        out = []
+        for start in range(0, f.shape[0], rows):
+            budget.tick("a Bernstein product")
+            out.append(_multiply(f[start:start + rows], g[start:start + rows]))
+        return np.concatenate(out)
+    return _multiply(f, g)
+
+
+def _multiply(f, g):
     if f.ndim == 2:
         ka, kb = f.shape[1], g.shape[1]
         if kb == 1:

@@ -164,6 +164,7 @@ def _certify(net, items, d2):
     for _ in range(_MAX_CERTIFY):
         if not len(items):
             break
+        budget.tick("certifying the pass spacing")  # the items can double every round
         num, den = squared_spacing(net, items.s1, items.s2, items.piece, items.a, items.b)
         _, hi = hull(num, den)
         ok = hi <= d2

@@ -21,6 +21,7 @@ Shapes: items are arrays of length N; coefficient rows are (N, K).
 """
 import numpy as np
 
+from .. import budget
 from ..spline import Spline, basis, bezier
 
 
@@ -108,6 +109,7 @@ def squared_spacing(net, s1, s2, piece, a, b):
     n = len(np.atleast_1d(s1))
     H = net.isocurve_pieces(np.r_[s1, s2], np.r_[piece, piece], np.r_[a, a], np.r_[b, b])
     H1, H2 = H[:n], H[n:]
+    budget.tick("certifying the pass spacing")  # isocurves, then products, of every item
     f = _forms()
     if not net.rational:
         D = H1 - H2

@@ -135,3 +135,58 @@ def test_time_limit_stops_the_paper_layout():
             time.sleep(0.001)
             with pytest.raises(WorkBudgetExceeded, match="time limit"):
                 run()
+
+
+class _Clock:
+    """``time.monotonic`` for core.budget that moves one second per reading: a deadline
+    ``seconds`` away passes at the ``seconds``-th look at the clock after it was set."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def monotonic(self):
+        self.now += 1.0
+        return self.now
+
+
+def _ticks_of(monkeypatch, run, seconds=2.5):
+    """Whether ``run`` looks at the time limit more than twice (a budget with a fake
+    clock whose deadline passes at the third look)."""
+    import types
+    monkeypatch.setattr(budget, "time", types.SimpleNamespace(monotonic=_Clock().monotonic))
+    with work_budget(seconds=seconds):
+        try:
+            run()
+        except WorkBudgetExceeded:
+            return True
+    return False
+
+
+def test_one_high_degree_step_looks_at_the_time_limit(monkeypatch):
+    """The steps that alone outlasted the fuzz test's time limit by seconds tick inside:
+    a knot refinement per degree round (a squared twist of order 133 took 12 s in one
+    call, paper layout), its band applied per term, a large Bernstein product of surface
+    pieces per chunk (offset error model)."""
+    k = basis.uniform_knots(0.0, 1.0, 12, 20)
+    fine = basis.merge_knots(k, np.linspace(0.05, 0.95, 7))
+    assert _ticks_of(monkeypatch, lambda: basis.refinement_band(k, 12, fine))
+    start, alpha = basis.refinement_band(k, 12, fine)
+    assert _ticks_of(monkeypatch, lambda: basis.apply_band(start, alpha, np.ones((20, 3))))
+    rows = bezier.MULTIPLY_CHUNK // 256
+    f = np.random.default_rng(0).normal(size=(3 * rows + 1, 4, 4))
+    assert _ticks_of(monkeypatch, lambda: bezier.multiply(f, f))
+
+
+def test_chunked_product_is_the_one_product():
+    """A surface batch past MULTIPLY_CHUNK is multiplied in chunks: the same values bit
+    for bit (one matrix product per piece either way), the short last chunk too."""
+    rng = np.random.default_rng(3)
+    for fs, gs in (((4, 4), (4, 4)), ((3, 5), (4, 2))):
+        rows = bezier.MULTIPLY_CHUNK // (np.prod(fs) * np.prod(gs))
+        f, g = rng.normal(size=(2 * rows + 1,) + fs), rng.normal(size=(2 * rows + 1,) + gs)
+        whole = np.concatenate([bezier.multiply(f[:1], g[:1]), bezier.multiply(f[-1:], g[-1:])])
+        chunked = bezier.multiply(f, g)
+        assert chunked.shape == (2 * rows + 1, fs[0] + gs[0] - 1, fs[1] + gs[1] - 1)
+        assert np.array_equal(chunked[[0, -1]], whole)
+        assert np.array_equal(chunked[rows:rows + 2],
+                              bezier.multiply(f[rows:rows + 2], g[rows:rows + 2]))
