@@ -13,6 +13,7 @@ points ``(n, 2)``.
 """
 import numpy as np
 
+from .. import budget
 from ..spline.bezier import bernstein
 from .enclosure import EPS
 from .contour_cells import BOTTOM, GRAPH_U, GRAPH_V, LEFT, RIGHT, SINGULAR, TOP
@@ -190,6 +191,8 @@ def _critical_points(cells, geo, cid):
                              bernstein(coef.shape[2], t))
 
         for _ in range(8):
+            # every cell's pieces at once: seconds per iteration on high-degree pieces
+            budget.tick("the critical points on a contour")
             s, t = x[:, 0], x[:, 1]
             gu, gv = ev(cu, s, t), ev(cv, s, t)
             huu, hvv, huv = ev(cuu, s, t), ev(cvv, s, t), ev(cuv, s, t)
