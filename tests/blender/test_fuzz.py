@@ -1,9 +1,11 @@
 """Seeded fuzz test (issue 14): random Blender NURBS objects, as a new user might make
 them, through ``analyze`` (every property in turn), ``offset``, ``silhouette`` and
-``to_bezier`` on every curve (and every tenth other object), ``paper_layout`` on every
-fourth and ``toolpath`` and ``tool_regions`` on every third object (``EVERY``). Fails on any crash (an uncaught exception:
-Blender's "Python: Traceback"), hang (a run past the per-run limit), NaN or inf in a
-result, a changed source, or an object outside the "Freeform" collection touched.
+``to_bezier`` on every curve (and every tenth other object), ``offset`` on every second,
+``tool_regions`` and ``toolpath`` on every fourth and ``paper_layout`` on every fifth
+object (``EVERY``). Fails on any crash (an uncaught exception: Blender's "Python:
+Traceback"), hang (a run past the per-run limit), run past its time limit by more than
+``OVERRUN_SECONDS`` (a step that does not tick the work budget), NaN or inf in a result,
+a changed source, or an object outside the "Freeform" collection touched.
 
 The objects: every endpoint/bezier/cyclic combination and order (``nurbs_factory``),
 weights 1e-4..1e4, poles (a row collapsed to a point), duplicated and all-equal points,
@@ -12,13 +14,20 @@ BEZIER curve splines (planar or 3-D) and POLY splines inside surface objects, em
 objects and a mesh selected by mistake. The parameters are chosen per object from its
 size: offsets mostly at a distance and tolerance a user would pick (so that most sound
 objects finish), one in five at the extremes (for the refusals). Runs go under a 256 MiB
-work budget and a 1 s time limit (3 s for offsets, ``TIME_LIMIT``; the add-on preferences); the per-run limit that counts
-as a hang is 20 s.
+work budget and a 0.25 s time limit (0.5 s for offsets and tool regions, ``TIME_LIMIT``;
+the add-on preferences): nearly all the test's time is runs that stop at their limit, so
+the limit sets the test's length. The per-run limit that counts as a hang is 20 s.
+
+Each object draws from its own generator (seed ``(SEED, index)``), so one object can be
+run alone: ``FREEFORM_FUZZ_ONLY="108 120"``; ``FREEFORM_FUZZ_LOG=1`` prints every run and
+the stack of a run still going ``OVERRUN_SECONDS`` past its limit (where it does not
+tick).
 
 Counts per operator (runs, finished, clean refusals, crashes, hangs), the process's peak
-resident memory and the run that raised it most (``resource.getrusage``), and the
-longest run past the time limit are printed (``pytest -s``).
+resident memory and the run that raised it most (``resource.getrusage``), the longest run
+and the worst overrun of a time limit are printed (``pytest -s``).
 """
+import faulthandler
 import os
 import re
 import signal
@@ -35,14 +44,22 @@ import nurbs_factory as nf
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SEED = 14
-OBJECTS = int(os.environ.get("FREEFORM_FUZZ_OBJECTS", 130))  # fewer for a quick look
-# the heaviest operators on every n-th object only (contours and area meshes; strips and
-# sheets; offsets, passes and a stock simulation)
-EVERY = {"tool_regions": 3, "paper_layout": 4, "toolpath": 3}
+OBJECTS = int(os.environ.get("FREEFORM_FUZZ_OBJECTS", 300))  # fewer for a quick look
+ONLY = [int(i) for i in os.environ.get("FREEFORM_FUZZ_ONLY", "").split()]
+# the heaviest operators on every n-th object only (offsets; contours and area meshes;
+# offsets, passes and a stock simulation; strips and sheets): each still runs on more
+# objects than in the 130-object test (130, 44, 44, 33 runs)
+EVERY = {"offset": 2, "tool_regions": 4, "toolpath": 4, "paper_layout": 5}
 HANG_SECONDS = 20
-# the work budget's time limit per run: 1 s, 3 s for an offset (its refinement and
-# self-intersection test are the longest sound runs; under load 1 s refused most)
-TIME_LIMIT = {"offset": 3.0}
+# the work budget's time limit per run: 0.25 s, 0.5 s for an offset (its refinement and
+# self-intersection test) and tool regions (contours, then area meshes), the longest
+# sound runs
+TIME_LIMIT_DEFAULT = 0.25
+TIME_LIMIT = {"offset": 0.5, "tool_regions": 0.5}
+# a run may end this long after its time limit (the last step before a tick, and the
+# writing of the results, which is not budgeted): the worst seen was +0.74 s at a load
+# of 7 on 2 cores; a step without ticks ran 4-18 s past it
+OVERRUN_SECONDS = 1.5
 OPERATORS = ("analyze", "offset", "tool_regions", "silhouette", "to_bezier", "paper_layout",
              "toolpath")
 if os.environ.get("FREEFORM_FUZZ_OPS"):  # e.g. "offset toolpath": a quicker look at a few
@@ -278,16 +295,18 @@ def fuzz_budget(freeform, monkeypatch):
 
 
 def test_fuzz_operators(freeform, fuzz_budget, capsys):
-    rng = np.random.default_rng(SEED)
     counts = {op: dict(runs=0, finished=0, refused=0, crashes=0, hangs=0)
               for op in OPERATORS}
     problems = []
     worst = (0, "")
     slowest = (0.0, "")
+    overrun = (-np.inf, "")
     previous = signal.signal(signal.SIGALRM, _alarm)
     started = time.perf_counter()
+    cpu = resource.getrusage(resource.RUSAGE_SELF)
     try:
-        for index in range(OBJECTS):
+        for index in ONLY or range(OBJECTS):
+            rng = np.random.default_rng((SEED, index))
             _clear_scene()
             selected = _make_object(rng, index)
             size = _size(selected)
@@ -304,14 +323,19 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
                 for ob in selected:
                     ob.select_set(True)
                 bpy.context.view_layer.objects.active = selected[0]
-                fuzz_budget.time_limit = TIME_LIMIT.get(op, 1.0)
+                limit = fuzz_budget.time_limit = TIME_LIMIT.get(op, TIME_LIMIT_DEFAULT)
                 before = _outside_freeform()
                 count = counts[op]
                 count["runs"] += 1
+                hangs_before = count["hangs"]
                 label = f"object {index} {op}"
                 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
                 t0 = time.perf_counter()
                 signal.alarm(HANG_SECONDS)
+                if os.environ.get("FREEFORM_FUZZ_LOG"):  # where a run does not tick
+                    print(f"fuzz: start {label}", file=sys.__stderr__, flush=True)
+                    faulthandler.dump_traceback_later(limit + OVERRUN_SECONDS, repeat=True,
+                                                      file=sys.__stderr__)
                 try:
                     calls[op]()
                     count["finished"] += 1
@@ -340,12 +364,18 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
                     problems.append(f"{label}: crash: {type(error).__name__}: {error}")
                 finally:
                     signal.alarm(0)
-                if os.environ.get("FREEFORM_FUZZ_LOG"):
-                    print(f"fuzz: {label} {selected[0].type} {time.perf_counter() - t0:.2f} s "
-                          f"{counts[op]}", file=sys.__stderr__, flush=True)
+                    faulthandler.cancel_dump_traceback_later()
                 took = time.perf_counter() - t0
+                if os.environ.get("FREEFORM_FUZZ_LOG"):
+                    print(f"fuzz: {label} {selected[0].type} {took:.2f} s "
+                          f"{counts[op]}", file=sys.__stderr__, flush=True)
                 if took > slowest[0]:
                     slowest = (took, label)
+                if took - limit > overrun[0]:
+                    overrun = (took - limit, label)
+                if took > limit + OVERRUN_SECONDS and count["hangs"] == hangs_before:
+                    problems.append(f"{label}: ran {took:.2f} s under a time limit of "
+                                    f"{limit:g} s (past it by more than {OVERRUN_SECONDS:g} s)")
                 grew = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss
                 if grew > worst[0]:
                     worst = (grew, label)
@@ -367,8 +397,12 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
     finally:
         signal.signal(signal.SIGALRM, previous)
     seconds = time.perf_counter() - started
+    now = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = now.ru_utime + now.ru_stime - cpu.ru_utime - cpu.ru_stime
     with capsys.disabled():
-        print(f"\nfuzz: seed {SEED}, {OBJECTS} objects, {seconds:.0f} s")
+        # the CPU time says how loaded the machine was (the time limits are wall time)
+        print(f"\nfuzz: seed {SEED}, {len(ONLY) or OBJECTS} objects, {seconds:.0f} s "
+              f"({cpu:.0f} s CPU, load average {os.getloadavg()[0]:.1f})")
         print(f"{'operator':<14}{'runs':>6}{'finished':>10}{'refused':>9}{'crashes':>9}"
               f"{'hangs':>7}")
         for op, c in counts.items():
@@ -377,7 +411,9 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"peak RSS of the process {peak:.0f} MiB; the largest rise in one run "
               f"{worst[0] / 1024:.0f} MiB ({worst[1] or 'none'})")
-        print(f"longest run {slowest[0]:.2f} s ({slowest[1] or 'none'}) under the "
-              "time limit of its operator")
+        print(f"longest run {slowest[0]:.2f} s ({slowest[1] or 'none'}); the worst overrun "
+              f"of a time limit {overrun[0]:+.2f} s ({overrun[1] or 'none'}), "
+              f"{OVERRUN_SECONDS:g} s allowed")
     assert not problems, "\n".join(problems[:30])
-    assert sum(c["finished"] for c in counts.values()) > OBJECTS  # the runs do real work
+    # the runs do real work
+    assert sum(c["finished"] for c in counts.values()) > (len(ONLY) or OBJECTS)
