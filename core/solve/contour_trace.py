@@ -258,6 +258,7 @@ def _trace_group(coefs, lo, hi, A, B, tol):
     for rnd in range(48):
         if len(arc) == 0:
             break
+        budget.tick("tracing the contours")  # the arcs to split can double every round
         M = _arc_midpoints(coefs, arc, lo, hi, P, Q)
         d = Q - P
         length = np.hypot(d[:, 0], d[:, 1])
