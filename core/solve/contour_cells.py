@@ -99,6 +99,7 @@ def _subdivide_cells(pieces, flat, zero, max_depth, max_cells, max_active):
             break
         left, right = split_half(c[split], 0)
         halves = np.concatenate([left, right])
+        budget.tick("the contour subdivision")  # a level halves up to max_active cells twice
         bottom, top = split_half(halves, 1)
         c = np.concatenate([bottom, top])
         c[np.abs(c) <= zero] = 0.0
