@@ -107,9 +107,36 @@ def refinement_band(old_knots, order, new_knots):
     alpha = np.ones((n_new, 1))
     if p == 0:
         return mu, alpha
-    # the weights of every level at once: level r, column i = 1..r blends with
-    # w = (t_{j+r} - tau_{mu+i-r}) / (tau_{mu+i} - tau_{mu+i-r}), from the knots near mu
-    # gathered once (tau[mu + q], q = 1 - p .. p); the levels then only combine
+    if n_new * p * (p + 1) // 2 <= _ALL_LEVELS_AT_ONCE:
+        return mu - p, _oslo_all_levels(tau, t, mu, n_new, p, alpha)
+    j = np.arange(n_new)
+    for r in range(1, p + 1):
+        # a round costs n_new * r: at a high degree (a squared twist of order 133, 25,345
+        # coefficients: 12 s) one call outlasts the time limit by far, so tick per round
+        if r > 1:
+            budget.tick("a knot refinement")
+        x = t[j + r][:, None]
+        i = np.arange(1, r + 1)[None, :]
+        hi = tau[mu[:, None] + i]
+        lo = tau[mu[:, None] + i - r]
+        d = hi - lo
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(d > 0, (x - lo) / np.where(d > 0, d, 1.0), 0.0)
+        new = np.zeros((n_new, r + 1))
+        new[:, :r] += alpha * (1.0 - w)
+        new[:, 1:] += alpha * w
+        alpha = new
+    return mu - p, alpha
+
+
+_ALL_LEVELS_AT_ONCE = 1 << 18  # weights (n_new × p(p+1)/2) small enough to build at once
+
+
+def _oslo_all_levels(tau, t, mu, n_new, p, alpha):
+    """:func:`refinement_band`'s rows for a low degree: the weights of every level at once
+    (level r, column i = 1..r blends with w = (t_{j+r} - tau_{mu+i-r}) / (tau_{mu+i} -
+    tau_{mu+i-r}), from the knots near mu gathered once, tau[mu + q], q = 1 - p .. p); the
+    levels then only combine. The same numbers as the level-by-level loop, bit for bit."""
     level, hi_col, lo_col, start = _oslo_pairs(p)
     near = tau[mu[:, None] + np.arange(1 - p, p + 1)[None, :]]
     x = t[np.arange(n_new)[:, None] + level[None, :]]
@@ -126,7 +153,7 @@ def refinement_band(old_knots, order, new_knots):
         new[:, r] = 0.0
         new[:, 1:] += alpha * w
         alpha = new
-    return mu - p, alpha
+    return alpha
 
 
 def _oslo_pairs(p):
@@ -151,6 +178,7 @@ def apply_band(start, alpha, coefs, axis=0):
     weights = alpha.reshape(alpha.shape + (1,) * (moved.ndim - 1))
     out = weights[:, 0] * moved[start]
     for l in range(1, k):
+        budget.tick("a knot refinement")  # order terms of len(start) rows each
         out += weights[:, l] * moved[start + l]
     return np.moveaxis(out, 0, axis)
 

@@ -21,6 +21,7 @@ Shapes: items are arrays of length N; coefficient rows are (N, K).
 """
 import numpy as np
 
+from .. import budget
 from ..spline import Spline, basis, bezier
 
 
@@ -139,6 +140,7 @@ def squared_spacing(net, s1, s2, piece, a, b):
     both = np.concatenate
     H = net.isocurve_pieces(both([s1, s2]), both([piece, piece]), both([a, a]), both([b, b]))
     H1, H2 = H[:n], H[n:]
+    budget.tick("certifying the pass spacing")  # isocurves, then products, of every item
     f = _forms()
     if not net.rational:
         D = H1 - H2

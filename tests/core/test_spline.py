@@ -298,3 +298,20 @@ def test_constant_divided_by_spline():
     t = np.linspace(0, 1, 11)
     np.testing.assert_allclose(r(t)[:, 0], 2.0 / (1.0 + 2.0 * t), rtol=1e-14)
     assert r.rational
+
+
+def test_refinement_band_levels_at_once_equal_the_round_by_round_loop(monkeypatch):
+    """refinement_band builds a low degree's weights all at once and a high degree's round by
+    round (ticking the time limit): both give the same band bit for bit."""
+    rng = np.random.default_rng(5)
+    for order in (2, 3, 4, 6, 9):
+        for _ in range(20):
+            old = basis.uniform_knots(0.0, 1.0, order, int(rng.integers(order, order + 8)))
+            extra = np.sort(rng.choice(np.r_[rng.uniform(0, 1, 6), old[order:-order]], 5))
+            new = basis.merge_knots(old, extra)
+            at_once = basis.refinement_band(old, order, new)
+            monkeypatch.setattr(basis, "_ALL_LEVELS_AT_ONCE", -1)
+            by_round = basis.refinement_band(old, order, new)
+            monkeypatch.undo()
+            assert np.array_equal(at_once[0], by_round[0])
+            assert np.array_equal(at_once[1], by_round[1])
