@@ -14,7 +14,7 @@ BEZIER curve splines (planar or 3-D) and POLY splines inside surface objects, em
 objects and a mesh selected by mistake. The parameters are chosen per object from its
 size: offsets mostly at a distance and tolerance a user would pick (so that most sound
 objects finish), one in five at the extremes (for the refusals). Runs go under a 256 MiB
-work budget and a 0.25 s time limit (0.5 s for offsets and tool regions, ``TIME_LIMIT``;
+work budget and a 0.25 s time limit (0.5 s for offsets, tool regions and toolpaths, ``TIME_LIMIT``;
 the add-on preferences): nearly all the test's time is runs that stop at their limit, so
 the limit sets the test's length. The per-run limit that counts as a hang is 20 s.
 
@@ -52,10 +52,10 @@ ONLY = [int(i) for i in os.environ.get("FREEFORM_FUZZ_ONLY", "").split()]
 EVERY = {"offset": 2, "tool_regions": 4, "toolpath": 4, "paper_layout": 5}
 HANG_SECONDS = 20
 # the work budget's time limit per run: 0.25 s, 0.5 s for an offset (its refinement and
-# self-intersection test) and tool regions (contours, then area meshes), the longest
-# sound runs
+# self-intersection test), tool regions (contours, then area meshes) and a toolpath
+# (offsets, Ô's clearance mesh, links), the longest sound runs
 TIME_LIMIT_DEFAULT = 0.25
-TIME_LIMIT = {"offset": 0.5, "tool_regions": 0.5}
+TIME_LIMIT = {"offset": 0.5, "tool_regions": 0.5, "toolpath": 0.5}
 # a run may end this long after its time limit (the last step before a tick, and the
 # writing of the results, which is not budgeted): the worst seen was +0.74 s at a load
 # of 7 on 2 cores; a step without ticks ran 4-18 s past it
@@ -102,8 +102,12 @@ def _direction(rng):
 def _surface_spec(rng):
     du, dv = _direction(rng), _direction(rng)
     u, v = np.meshgrid(np.linspace(0, 1, du[0]), np.linspace(0, 1, dv[0]), indexing="ij")
-    xyz = np.stack([u, v, 0.3 * rng.normal(0, 1, u.shape)], axis=-1)
-    xyz = 10.0 ** rng.uniform(-1, 1) * (xyz + rng.normal(0, 0.3, xyz.shape))
+    # one surface in three is gentle (heights a tenth, no sideways noise: a surface a
+    # user models, on which offsets, tool regions, toolpaths and layouts can finish within
+    # the time limit); the rest fold and wrinkle
+    rough = 1.0 if rng.random() < 2 / 3 else 0.1
+    xyz = np.stack([u, v, 0.3 * rough * rng.normal(0, 1, u.shape)], axis=-1)
+    xyz = 10.0 ** rng.uniform(-1, 1) * (xyz + rng.normal(0, 0.3, xyz.shape) * (rough == 1.0))
     w = np.ones(u.shape + (1,)) if rng.random() < 0.5 else rng.uniform(0.3, 3.0, u.shape + (1,))
     return {"ctrl": np.concatenate([xyz, w], axis=-1), "order": (du[1], dv[1]),
             "endpoint": (du[2], dv[2]), "bezier": (du[3], dv[3]), "cyclic": (du[4], dv[4]),
@@ -281,7 +285,7 @@ def _calls(rng, index, size):
         "toolpath": lambda: bpy.ops.freeform.toolpath(
             tool_radius=float(size * 0.05), spacing=float(size * rng.choice([0.1, 0.25])),
             chord_tolerance=float(size * 1e-3), direction=str(rng.choice(['AUTO', 'U', 'V'])),
-            offset_tolerance=float(size * 10.0 ** rng.uniform(-3, -2)),
+            offset_tolerance=float(size * 10.0 ** rng.uniform(-2.5, -1.5)),
             simulate=bool(rng.random() < 0.2), sim_cell=float(size / 64),
             roughing=bool(rng.random() < 0.2), stepdown=float(size * 0.2)),
     }
