@@ -8,6 +8,7 @@ Traceback"), hang (a run past the per-run limit), run past its time limit by mor
 a changed source, or an object outside the "Freeform" collection touched.
 
 The objects: every endpoint/bezier/cyclic combination and order (``nurbs_factory``),
+one surface in three gentle (as a user models it) and the rest folded and wrinkled,
 weights 1e-4..1e4, poles (a row collapsed to a point), duplicated and all-equal points,
 collinear nets, coordinates scaled by 1e6 and 1e-6, negative object scale, POLY and
 BEZIER curve splines (planar or 3-D) and POLY splines inside surface objects, empty
