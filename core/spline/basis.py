@@ -107,7 +107,7 @@ def refinement_band(old_knots, order, new_knots):
     alpha = np.ones((n_new, 1))
     if p == 0:
         return mu, alpha
-    if n_new * p * (p + 1) // 2 <= _ALL_LEVELS_AT_ONCE:
+    if n_new * p * (p + 1) // 2 <= ALL_LEVELS_AT_ONCE:
         return mu - p, _oslo_all_levels(tau, t, mu, n_new, p, alpha)
     j = np.arange(n_new)
     for r in range(1, p + 1):
@@ -129,7 +129,7 @@ def refinement_band(old_knots, order, new_knots):
     return mu - p, alpha
 
 
-_ALL_LEVELS_AT_ONCE = 1 << 18  # weights (n_new × p(p+1)/2) small enough to build at once
+ALL_LEVELS_AT_ONCE = 1 << 18  # weights (n_new × p(p+1)/2) small enough to build at once
 
 
 def _oslo_all_levels(tau, t, mu, n_new, p, alpha):

@@ -310,7 +310,7 @@ def test_refinement_band_levels_at_once_equal_the_round_by_round_loop(monkeypatc
             extra = np.sort(rng.choice(np.r_[rng.uniform(0, 1, 6), old[order:-order]], 5))
             new = basis.merge_knots(old, extra)
             at_once = basis.refinement_band(old, order, new)
-            monkeypatch.setattr(basis, "_ALL_LEVELS_AT_ONCE", -1)
+            monkeypatch.setattr(basis, "ALL_LEVELS_AT_ONCE", -1)
             by_round = basis.refinement_band(old, order, new)
             monkeypatch.undo()
             assert np.array_equal(at_once[0], by_round[0])
