@@ -29,13 +29,15 @@ from .extension import Extension, extend_surface, find_extensions
 from .finishing import (Pass, default_chord_tolerance, finishing_passes, finishing_steps,
                         smooth_pieces, tip_curve, tool_side)
 from .program import DIALECTS, ORIGINS, Program, gcode, save_program, work_origin, write_gcode
-from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
+from .isocurves import (AdaptiveIsocurves, SubIsocurve, adaptive_isocurves,
+                        adaptive_isocurves_batch, uniform_isocurves)
 from .links import Move, Toolpath, order_passes
 from .roughing import Roughing, rough_passes, stock_box, triangulate_model
 from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
 from .simulation import Simulation, simulate
 
-__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
+__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "adaptive_isocurves_batch",
+           "uniform_isocurves",
            "Pass", "default_chord_tolerance", "finishing_passes", "finishing_steps", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
            "write_gcode", "ORIGINS", "Program", "save_program", "work_origin", "fit_blocks",
            "Blocks",

@@ -26,7 +26,8 @@ import numpy as np
 
 from .. import budget
 from ..solve import row_zeros
-from .spacing import RunningNet, evaluate_rows, hull, lengths, squared_spacing
+from .spacing import (RunningNet, StackedNets, evaluate_rows, hull, hull_rows, lengths,
+                      lengths_rows, restrict, squared_spacing, squared_spacing_rows)
 
 _SPLIT_MARGIN = 1.0 - 1e-7
 _MAX_LEVELS = 60
@@ -70,10 +71,15 @@ class AdaptiveIsocurves(Sequence):
     sub-isocurves anywhere (≤ ``delta``). ``pairs``: the final adjacent pairs as an array
     (M, 5) of (s_lo, s_hi, t0, t1, bound of Δ²), covering the whole domain: every
     (t, s) lies in some pair's [t0, t1] x [s_lo, s_hi]. ``closed``: the boundaries
-    coincided (the seam is reported once). ``total_length``: sum of the lengths."""
+    coincided (the seam is reported once). ``total_length``: sum of the lengths.
+    ``fixed``, ``t0``, ``t1``, ``lengths``: the sub-isocurves as arrays (the
+    :class:`SubIsocurve` objects are built from them on first use)."""
 
-    def __init__(self, curves, delta, direction, max_spacing, pairs, closed, levels):
-        self._curves = curves
+    def __init__(self, surface, fixed, t0, t1, lengths, delta, direction, max_spacing,
+                 pairs, closed, levels):
+        self.surface = surface
+        self.fixed, self.t0, self.t1, self.lengths = fixed, t0, t1, lengths
+        self._curves = None
         self.delta = float(delta)
         self.direction = direction
         self.max_spacing = float(max_spacing)
@@ -81,15 +87,27 @@ class AdaptiveIsocurves(Sequence):
         self.closed = closed
         self.levels = levels
 
+    @property
+    def curves(self):
+        """The :class:`SubIsocurve` list (built once)."""
+        if self._curves is None:
+            self._curves = [SubIsocurve(self.surface, self.direction, f, (a, b), L)
+                            for f, a, b, L in zip(self.fixed.tolist(), self.t0.tolist(),
+                                                  self.t1.tolist(), self.lengths.tolist())]
+        return self._curves
+
     def __len__(self):
-        return len(self._curves)
+        return len(self.fixed)
 
     def __getitem__(self, i):
-        return self._curves[i]
+        return self.curves[i]
+
+    def __iter__(self):
+        return iter(self.curves)
 
     @property
     def total_length(self):
-        return float(sum(c.length for c in self._curves))
+        return float(sum(self.lengths.tolist()))  # in order, as a sum over the curves
 
     def __repr__(self):
         return (f"AdaptiveIsocurves({len(self)} along {self.direction}, length "
@@ -130,12 +148,17 @@ class _Items:
                         for n in ("s1", "s2", "piece", "a", "b")))
 
 
+# An item is an isocurve pair over a sub-interval [a, b] (local) of one running piece, a
+# row of one float array (N, 8) so that the bookkeeping of a level (take, join, cut) is
+# one array operation: the fixed values s1 < s2, a, b, the rows of the two isocurves'
+# Bézier coefficients (``_Engine.H``), the global piece and the surface (ints, exact).
+S1, S2, A, B, C1, C2, PIECE, SURF = range(8)
+
+
 def _sub_intervals(items, owner, roots):
     """Cut each item at its roots (local parameters of the item): new items and, for
     each, the local midpoint in the parent's parameter and the parent's index."""
     n = len(items)
-    counts = np.bincount(owner, minlength=n)
-    # cut points per item: 0, roots..., 1 (ordered by owner, then t)
     inner = np.clip(roots, 0.0, 1.0)
     starts = np.concatenate([np.zeros(n), inner])
     ends_owner = np.concatenate([np.arange(n), owner])
@@ -144,37 +167,66 @@ def _sub_intervals(items, owner, roots):
     own = ends_owner[order]
     hi_t = np.empty_like(lo_t)
     hi_t[:-1] = lo_t[1:]
-    last = np.r_[own[1:] != own[:-1], True]
-    hi_t[last] = 1.0
+    hi_t[np.r_[own[1:] != own[:-1], True]] = 1.0
     keep = hi_t > lo_t
     lo_t, hi_t, own = lo_t[keep], hi_t[keep], own[keep]
-    width = items.b[own] - items.a[own]
-    a = items.a[own] + width * lo_t
-    b = np.where(hi_t == 1.0, items.b[own], items.a[own] + width * hi_t)
-    sub = _Items(items.s1[own], items.s2[own], items.piece[own], a, b)
-    del counts
+    sub = items[own]
+    a, b = sub[:, A].copy(), sub[:, B].copy()
+    width = b - a
+    sub[:, A] = a + width * lo_t
+    sub[:, B] = np.where(hi_t == 1.0, b, a + width * hi_t)
     return sub, own, 0.5 * (lo_t + hi_t)
 
 
-def _certify(net, items, d2):
-    """Branch and bound on the hull of Δ² for items known to lie below δ_s² (between
-    zeros): halve until the hull proves Δ² ≤ δ². Returns (proved items with bounds,
-    items the hull could not settle)."""
-    done, bounds = [], []
-    for _ in range(_MAX_CERTIFY):
-        if not len(items):
-            break
-        budget.tick("certifying the pass spacing")  # the items can double every round
-        num, den = squared_spacing(net, items.s1, items.s2, items.piece, items.a, items.b)
-        _, hi = hull(num, den)
-        ok = hi <= d2
-        done.append(items.take(ok))
-        bounds.append(hi[ok])
-        items = items.take(~ok)
-        mid = 0.5 * (items.a + items.b)
-        items = _Items.join([_Items(items.s1, items.s2, items.piece, items.a, mid),
-                             _Items(items.s1, items.s2, items.piece, mid, items.b)])
-    return _Items.join(done), (np.concatenate(bounds) if bounds else np.zeros(0)), items
+def _halves(items, column_lo, column_hi, mid):
+    """Each item twice: with ``column_hi`` set to ``mid``, then ``column_lo`` (one join)."""
+    lower, upper = items.copy(), items.copy()
+    lower[:, column_hi] = mid
+    upper[:, column_lo] = mid
+    return np.concatenate([lower, upper])
+
+
+class _Engine:
+    """Alg. 5.1 over the stacked nets of many surfaces: every level's pairs of all of
+    them in one set of array operations. ``H`` holds the whole-piece Bézier rows of every
+    isocurve met (each computed once, when its curve is created)."""
+
+    def __init__(self, stack, delta):
+        self.stack = stack
+        self.d2 = delta * delta
+        self.H = np.zeros((0,) + stack.pieces.shape[1:2] + stack.pieces.shape[3:])
+
+    def add_rows(self, surface, fixed, piece):
+        """Isocurve rows of (surface, fixed, piece); returns their indices in ``H``."""
+        first = len(self.H)
+        self.H = np.concatenate([self.H, self.stack.isocurve_rows(surface, fixed, piece)])
+        return np.arange(first, len(self.H))
+
+    def spacing(self, items):
+        """Δ² (numerator, denominator or None) of the items (``squared_spacing``)."""
+        n = len(items)
+        rows = np.concatenate([items[:, C1], items[:, C2]]).astype(int)
+        a, b = items[:, A], items[:, B]
+        R = restrict(self.H[rows], np.concatenate([a, a]), np.concatenate([b, b]))
+        return squared_spacing_rows(R[:n], R[n:], self.stack.rational)
+
+    def certify(self, items):
+        """Branch and bound on the hull of Δ² for items known to lie below δ_s² (between
+        zeros): halve until the hull proves Δ² ≤ δ². Returns (proved items, their
+        bounds, items the hull could not settle)."""
+        done, bounds = [], []
+        for _ in range(_MAX_CERTIFY):
+            if not len(items):
+                break
+            budget.tick("certifying the pass spacing")  # the items can double every round
+            _, hi = hull_rows(*self.spacing(items))
+            ok = hi <= self.d2
+            done.append(items[ok])
+            bounds.append(hi[ok])
+            items = items[~ok]
+            items = _halves(items, A, B, 0.5 * (items[:, A] + items[:, B]))
+        return (np.concatenate(done) if done else items[:0],
+                np.concatenate(bounds) if bounds else np.zeros(0), items)
 
 
 def adaptive_isocurves(surface, delta, direction="u", tol=None):
@@ -187,91 +239,148 @@ def adaptive_isocurves(surface, delta, direction="u", tol=None):
     which a continuous spline never is). Returns :class:`AdaptiveIsocurves`."""
     delta = _check(surface, delta, direction)
     net = RunningNet(surface, 0 if direction == "u" else 1)
-    s_lo, s_hi = net.fixed_domain
+    return _recursion([net], delta, direction, tol, "")[0]
+
+
+def adaptive_isocurves_batch(surfaces, delta, direction="u", tol=None):
+    """``adaptive_isocurves`` of each of ``surfaces`` (each its own isocurve set, one
+    result per surface, equal to its lone call bit for bit), computed together: the
+    surfaces of one kind (orders, rational or not) run one recursion whose every level
+    handles the pairs of all of them in one set of array operations and one
+    ``row_zeros`` call (issue 15's batches; the 12 teapot patches become one recursion)."""
+    surfaces = list(surfaces)
+    if surfaces:
+        delta = _check(surfaces[0], delta, direction)
+    nets = []
+    for i, s in enumerate(surfaces):
+        try:
+            nets.append(RunningNet(s, 0 if direction == "u" else 1))
+        except ValueError as error:
+            raise ValueError(f"surfaces[{i}]: {error}") from None
+    groups = {}
+    for i, net in enumerate(nets):
+        groups.setdefault((net.order, net.fixed_order, net.rational), []).append(i)
+    out = [None] * len(nets)
+    for index in groups.values():
+        names = [f"surfaces[{i}]: " for i in index]
+        for i, r in zip(index, _recursion([nets[i] for i in index], delta, direction, tol,
+                                          names)):
+            out[i] = r
+    return out
+
+
+def _recursion(nets, delta, direction, tol, names):
+    """Alg. 5.1 over the nets (one kind): the results, one per net, in order."""
+    stack = StackedNets(nets)
+    engine = _Engine(stack, delta)
+    count = len(nets)
+    s_lo, s_hi = stack.fixed_lo, stack.fixed_hi
     min_gap = (s_hi - s_lo) * (1e-9 if tol is None else float(tol))
     d2 = delta * delta
     ds2 = d2 * _SPLIT_MARGIN ** 2
-    P = len(net.breaks) - 1
-    all_pieces = np.arange(P)
+    surf = stack.piece_surface
+    P = len(surf)
+    pieces = np.arange(P)
+    lo_rows = engine.add_rows(surf, s_lo[surf], pieces)
+    hi_rows = engine.add_rows(surf, s_hi[surf], pieces)
     zeros, ones = np.zeros(P), np.ones(P)
-
-    curves = [(np.full(P, s_lo), all_pieces, zeros, ones)]
-    num, den = squared_spacing(net, np.full(P, s_lo), np.full(P, s_hi), all_pieces, zeros, ones)
-    closed = bool(hull(num, den)[1].max() <= (1e-12 * max(net.size, 1e-300)) ** 2)
-    if closed:
-        mid = np.full(P, 0.5 * (s_lo + s_hi))
-        curves.append((mid, all_pieces, zeros, ones))
-        pending = _Items(np.r_[np.full(P, s_lo), mid], np.r_[mid, np.full(P, s_hi)],
-                         np.r_[all_pieces, all_pieces], np.r_[zeros, zeros], np.r_[ones, ones])
-    else:
-        curves.append((np.full(P, s_hi), all_pieces, zeros, ones))
-        pending = _Items(np.full(P, s_lo), np.full(P, s_hi), all_pieces, zeros, ones)
+    whole = np.stack([s_lo[surf], s_hi[surf], zeros, ones, lo_rows, hi_rows, pieces, surf], 1)
+    _, hi = hull_rows(*engine.spacing(whole))
+    size = np.array([max(n.size, 1e-300) for n in nets])
+    closed = np.maximum.reduceat(hi, stack.first_piece) <= (1e-12 * size) ** 2
+    # closed surfaces start one level down: (s0, s_mid), (s_mid, s1), the seam once
+    shut = np.flatnonzero(closed[surf])
+    mid = 0.5 * (s_lo + s_hi)
+    second = whole.copy()  # the second curve: s1, or s_mid on a closed surface
+    second[shut, S2] = mid[surf[shut]]
+    second[shut, C2] = engine.add_rows(surf[shut], mid[surf[shut]], shut)
+    records = [whole[:, [SURF, S1, PIECE, A, B, C1]], second[:, [SURF, S2, PIECE, A, B, C2]]]
+    top = second[shut]
+    top[:, S1], top[:, C1] = top[:, S2], top[:, C2]
+    top[:, S2], top[:, C2] = s_hi[surf[shut]], hi_rows[shut]
+    pending = np.concatenate([second, top])
 
     leaves, leaf_bounds = [], []
-    levels = 0
+    levels = np.zeros(count, int)
+    level = 0
     while len(pending):
         budget.tick("adaptive isocurves")
-        levels += 1
-        if levels > _MAX_LEVELS or np.any(pending.s2 - pending.s1 < min_gap):
-            raise ValueError(f"delta {delta:g} cannot be reached above the parameter gap "
-                             f"{min_gap:g} (tol)")
-        num, den = squared_spacing(net, pending.s1, pending.s2, pending.piece,
-                                   pending.a, pending.b)
-        lo, hi = hull(num, den)
+        level += 1
+        owner = pending[:, SURF].astype(int)
+        levels[owner] = level
+        narrow = pending[:, S2] - pending[:, S1] < min_gap[owner]
+        if level > _MAX_LEVELS or narrow.any():
+            i = owner[np.argmax(narrow)]
+            raise ValueError(f"{names[i] if names else ''}delta {delta:g} cannot be reached "
+                             f"above the parameter gap {min_gap[i]:g} (tol)")
+        num, den = engine.spacing(pending)
+        lo, hi = hull_rows(num, den)
         ok = hi <= d2
         above = (lo > ds2) & ~ok
         mixed = ~(ok | above)
-        leaves.append(pending.take(ok))
+        leaves.append(pending[ok])
         leaf_bounds.append(hi[ok])
-        split = [pending.take(above)]
+        split = [pending[above]]
         if mixed.any():
-            m = pending.take(mixed)
-            g = num[mixed] - ds2 * den[mixed]  # sign of Δ² - δ_s²
+            m = pending[mixed]
+            g = num[mixed] - ds2 * (1.0 if den is None else den[mixed])  # Δ² - δ_s²
             # every row its own problem on [0, 1]; tol 0: a touch counts only within the
             # rounding noise (a cut there is harmless: both sides are classified below)
             z = row_zeros(g, tol=0.0)
             sub, parent, mid_t = _sub_intervals(m, z.owner, z.roots)
             over = evaluate_rows(g[parent], mid_t) > 0
-            split.append(sub.take(over))
-            proved, bounds, left = _certify(net, sub.take(~over), d2)
+            split.append(sub[over])
+            proved, bounds, left = engine.certify(sub[~over])
             leaves.append(proved)
             leaf_bounds.append(bounds)
             split.append(left)  # not provable below δ: cover it with a middle curve
-        split = _Items.join(split)
-        mids = 0.5 * (split.s1 + split.s2)
-        curves.append((mids, split.piece, split.a, split.b))
-        pending = _Items.join([_Items(split.s1, mids, split.piece, split.a, split.b),
-                               _Items(mids, split.s2, split.piece, split.a, split.b)])
-
-    leaves = _Items.join(leaves)
-    bounds = np.concatenate(leaf_bounds)
-    pairs = np.stack([leaves.s1, leaves.s2, net.global_t(leaves.piece, leaves.a),
-                      net.global_t(leaves.piece, leaves.b), bounds], axis=1)
-    result = _merge(net, direction, curves)
-    max_spacing = float(np.sqrt(bounds.max())) if bounds.size else 0.0
-    return AdaptiveIsocurves(result, delta, direction, max_spacing, pairs, closed, levels)
+        split = np.concatenate(split)
+        mids = 0.5 * (split[:, S1] + split[:, S2])
+        new = engine.add_rows(split[:, SURF].astype(int), mids, split[:, PIECE].astype(int))
+        records.append(np.stack([split[:, SURF], mids, split[:, PIECE], split[:, A],
+                                 split[:, B], new], 1))
+        upper = split.copy()
+        split[:, S2], split[:, C2] = mids, new
+        upper[:, S1], upper[:, C1] = mids, new
+        pending = np.concatenate([split, upper])
+    return _results(nets, engine, np.concatenate(leaves), np.concatenate(leaf_bounds),
+                    np.concatenate(records), delta, direction, closed, levels)
 
 
-def _merge(net, direction, records):
-    """Sub-isocurve records (fixed, piece, a, b) joined where they continue one another
-    at the same fixed value (across knots, or at a tangential zero)."""
-    fixed = np.concatenate([r[0] for r in records])
-    piece = np.concatenate([r[1] for r in records]).astype(int)
-    a = np.concatenate([r[2] for r in records])
-    b = np.concatenate([r[3] for r in records])
-    length = lengths(net, fixed, piece, a, b)
-    t0, t1 = net.global_t(piece, a), net.global_t(piece, b)
-    order = np.lexsort((t0, fixed))
-    fixed, t0, t1, length = fixed[order], t0[order], t1[order], length[order]
+def _results(nets, engine, leaves, bounds, records, delta, direction, closed, levels):
+    """Per surface: the sub-isocurves (records joined where they continue one another at
+    the same fixed value, across knots or at a tangential zero) and the final pairs."""
+    stack = engine.stack
+    count = len(nets)
+    piece = leaves[:, PIECE].astype(int)
+    pairs = np.stack([leaves[:, S1], leaves[:, S2], stack.global_t(piece, leaves[:, A]),
+                      stack.global_t(piece, leaves[:, B]), bounds], axis=1)
+    owner = leaves[:, SURF].astype(int)
+    by_owner = np.argsort(owner, kind="stable")
+    pair_sets = np.split(pairs[by_owner], np.cumsum(np.bincount(owner, minlength=count))[:-1])
+
+    surf, fixed, a, b = records[:, 0].astype(int), records[:, 1], records[:, 3], records[:, 4]
+    piece = records[:, 2].astype(int)
+    length = lengths_rows(engine.H[records[:, 5].astype(int)], a, b, stack.rational)
+    t0, t1 = stack.global_t(piece, a), stack.global_t(piece, b)
+    order = np.lexsort((t0, fixed, surf))
+    surf, fixed, t0, t1, length = surf[order], fixed[order], t0[order], t1[order], length[order]
     piece, a, b = piece[order], a[order], b[order]
-    same = fixed[1:] == fixed[:-1]
+    same = (fixed[1:] == fixed[:-1]) & (surf[1:] == surf[:-1])
     touches = ((piece[1:] == piece[:-1]) & (a[1:] == b[:-1])) | \
               ((piece[1:] == piece[:-1] + 1) & (b[:-1] == 1.0) & (a[1:] == 0.0))
     start = np.flatnonzero(np.r_[True, ~(same & touches)])
     end = np.r_[start[1:], len(fixed)] - 1
     total = np.add.reduceat(length, start)
-    return [SubIsocurve(net.surface, direction, fixed[i], (t0[i], t1[j]), L)
-            for i, j, L in zip(start, end, total)]
+    cut = np.cumsum(np.bincount(surf[start], minlength=count))[:-1]
+    out = []
+    for i, (net, F, T0, T1, L, pr) in enumerate(zip(
+            nets, np.split(fixed[start], cut), np.split(t0[start], cut),
+            np.split(t1[end], cut), np.split(total, cut), pair_sets)):
+        spacing = float(np.sqrt(pr[:, 4].max())) if len(pr) else 0.0
+        out.append(AdaptiveIsocurves(net.surface, F, T0, T1, L, delta, direction, spacing,
+                                     pr, bool(closed[i]), int(levels[i])))
+    return out
 
 
 def uniform_isocurves(surface, delta, direction="u"):

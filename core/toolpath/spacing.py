@@ -184,3 +184,120 @@ def lengths(net, fixed, piece, a, b):
         der = (der[..., :3] * w - val[..., :3] * dw) / w ** 2
     speed = np.linalg.norm(der[..., :3], axis=-1)  # d/d(local)
     return 0.5 * (speed @ wq)  # d/ds of the restricted piece already holds its width
+
+
+class StackedNets:
+    """The running nets of many surfaces of one kind (same running and fixed orders, all
+    rational or none) as one array, so that Alg. 5.1 handles the isocurve pairs of all of
+    them in one pass per recursion level (issue 15's batches of problems).
+
+    ``pieces`` (ΣP, k, n_f, D): every net's running pieces, global piece index (nets with
+    fewer fixed coefficients are padded with zeros, never read); ``piece_surface`` and
+    ``first_piece`` map between global pieces and surfaces; ``breaks_lo``/``breaks_hi``
+    the running interval of each global piece; the fixed knot vectors as rows of one
+    array padded with +inf (the span search counts knots <= s, which padding does not
+    change). Every row computed here equals the lone net's bit for bit."""
+
+    def __init__(self, nets):
+        first = nets[0]
+        self.nets = nets
+        self.order, self.fixed_order, self.rational = first.order, first.fixed_order, \
+            first.rational
+        counts = np.array([len(n.breaks) - 1 for n in nets])
+        self.first_piece = np.r_[0, np.cumsum(counts)[:-1]]
+        self.piece_surface = np.repeat(np.arange(len(nets)), counts)
+        n_f = max(n.pieces.shape[2] for n in nets)
+        shape = first.pieces.shape
+        self.pieces = np.zeros((counts.sum(), shape[1], n_f, shape[3]))
+        width = max(len(n.fixed_knots) for n in nets)
+        self.knots = np.full((len(nets), width), np.inf)
+        for i, n in enumerate(nets):
+            lo = self.first_piece[i]
+            self.pieces[lo:lo + counts[i], :, :n.pieces.shape[2]] = n.pieces
+            self.knots[i, :len(n.fixed_knots)] = n.fixed_knots
+        self.n_fixed = np.array([len(n.fixed_knots) - self.fixed_order for n in nets])
+        self.fixed_lo = np.array([n.fixed_domain[0] for n in nets])
+        self.fixed_hi = np.array([n.fixed_domain[1] for n in nets])
+        self.breaks_lo = np.concatenate([n.breaks[:-1] for n in nets])
+        self.breaks_hi = np.concatenate([n.breaks[1:] for n in nets])
+
+    def global_t(self, piece, local):
+        """``RunningNet.global_t`` of global pieces (the same arithmetic)."""
+        lo = self.breaks_lo[piece]
+        return lo + (self.breaks_hi[piece] - lo) * local
+
+    def isocurve_rows(self, surface, fixed, piece):
+        """Homogeneous Bézier coefficients (N, k, D) of S_surface(·, fixed) on the whole
+        global ``piece``: the fixed-parameter B-spline basis (Cox-de Boor,
+        ``basis.local_basis`` on the surface's own knot row) contracted with the net."""
+        fixed = np.minimum(np.maximum(fixed, self.fixed_lo[surface]), self.fixed_hi[surface])
+        o = self.fixed_order
+        row = self.knots[surface]
+        # find_spans: searchsorted(knots, s, 'right') - 1 is the count of knots <= s, less 1
+        spans = np.count_nonzero(row <= fixed[:, None], axis=1) - 1
+        spans = np.minimum(np.maximum(spans, o - 1), self.n_fixed[surface] - 1)
+        width = self.knots.shape[1]
+        _, B = basis.local_basis(self.knots.ravel(), o, fixed, spans=surface * width + spans)
+        cols = (spans - (o - 1))[:, None] + np.arange(o)
+        return np.einsum("nf,nfkd->nkd", B, self.pieces[piece[:, None], :, cols])
+
+
+def squared_spacing_rows(H1, H2, rational):
+    """Δ² (eq. 5.1) of isocurve pairs given as Bézier rows H1, H2 (N, k, D) on the same
+    intervals: (numerator, denominator) coefficient rows, the denominator None for a
+    polynomial surface (it is 1). The Bernstein products (eq. 2.12) run as einsum with a
+    fixed summation order, so each row's coefficients are the same bit for bit whatever
+    else is in the batch (a BLAS product rounds a row differently with the batch's size)."""
+    N, k, _ = H1.shape
+    A = bezier.product_weights(k, k)  # (k*k, 2k - 1)
+    if not rational:
+        D = H1 - H2
+        G = np.einsum("nid,njd->nij", D, D).reshape(N, k * k)
+        return np.einsum("nm,mK->nK", G, A), None
+    X = (H1[:, :, None, :3] * H2[:, None, :, 3:]
+         - H2[:, :, None, :3] * H1[:, None, :, 3:])  # X1 w2 - X2 w1, (N, k, k, 3)
+    X = np.einsum("nme,mK->nKe", X.reshape(N, k * k, 3), A)
+    w = np.einsum("nm,mK->nK", (H1[:, :, None, 3] * H2[:, None, :, 3]).reshape(N, k * k), A)
+    K = 2 * k - 1
+    A2 = bezier.product_weights(K, K)
+    num = np.einsum("nm,mL->nL", np.einsum("nie,nje->nij", X, X).reshape(N, K * K), A2)
+    den = np.einsum("nm,mL->nL", (w[:, :, None] * w[:, None, :]).reshape(N, K * K), A2)
+    return num, den
+
+
+def hull_rows(num, den):
+    """``hull`` with den None meaning 1."""
+    ratio = num if den is None else num / den
+    return ratio.min(axis=1), ratio.max(axis=1)
+
+
+def lengths_rows(H, a, b, rational):
+    """``lengths`` of whole-piece isocurve rows H (N, k, D) restricted to [a, b], with
+    row-exact kernels (einsum): each length is the same bit for bit in any batch."""
+    H = restrict(H, a, b)
+    if H.shape[0] == 0:
+        return np.zeros(0)
+    wq = _GAUSS[1]
+    B, dB = _gauss_bases(H.shape[1])
+    val = np.einsum("qk,nkd->nqd", B, H)
+    der = np.einsum("qk,nkd->nqd", dB, H)
+    if rational:
+        w, dw = val[..., 3:], der[..., 3:]
+        der = (der[..., :3] * w - val[..., :3] * dw) / w ** 2
+    speed = np.linalg.norm(der[..., :3], axis=-1)
+    return 0.5 * np.einsum("nq,q->n", speed, wq)
+
+
+_GAUSS_BASES = {}
+
+
+def _gauss_bases(k):
+    """Bernstein values and derivatives of order k at the 16 Gauss points on [0, 1]."""
+    if k not in _GAUSS_BASES:
+        t = 0.5 * (_GAUSS[0] + 1.0)
+        B = bezier.bernstein(k, t)
+        dB = (k - 1) * (np.pad(bezier.bernstein(k - 1, t), ((0, 0), (1, 0)))
+                        - np.pad(bezier.bernstein(k - 1, t), ((0, 0), (0, 1)))) if k > 1 \
+            else 0 * B
+        _GAUSS_BASES[k] = (B, dB)
+    return _GAUSS_BASES[k]

@@ -6,7 +6,7 @@ import pytest
 
 from core import samples
 from core.algebra import dot, subtract
-from core.toolpath import adaptive_isocurves, uniform_isocurves
+from core.toolpath import adaptive_isocurves, adaptive_isocurves_batch, uniform_isocurves
 from core.toolpath.spacing import RunningNet, squared_spacing
 from tests.helpers.toolpath_surfaces import quarter_cylinder, steep_wall, teapot_body, wavy_issue
 
@@ -135,6 +135,37 @@ def test_lengths_match_sampled_polyline():
         pts = c.curve(np.linspace(*c.span, 4001))
         assert c.length == pytest.approx(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum(),
                                          rel=1e-6)
+
+
+@pytest.mark.parametrize("direction", ["u", "v"])
+def test_batch_equals_lone_calls_bit_for_bit(direction):
+    """One recursion over many surfaces of mixed kinds (polynomial bicubics, a rational
+    one, a closed C0 body, a pole, the teapot patches) gives each surface exactly its
+    lone call's curves, lengths, pairs and proof."""
+    surfaces = [wavy_issue(), quarter_cylinder(), teapot_body(), samples.teapot()[20],
+                steep_wall()] + samples.teapot()[:12]
+    for delta in (0.01, 0.05):
+        batch = adaptive_isocurves_batch(surfaces, delta, direction)
+        assert len(batch) == len(surfaces)
+        for surface, b in zip(surfaces, batch):
+            a = adaptive_isocurves(surface, delta, direction)
+            assert len(a) == len(b) > 0
+            for field in ("fixed", "t0", "t1", "lengths", "pairs"):
+                np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+            assert (a.max_spacing, a.closed, a.levels, a.total_length) == \
+                (b.max_spacing, b.closed, b.levels, b.total_length)
+            assert [(c.fixed, c.span, c.length) for c in a] == \
+                [(c.fixed, c.span, c.length) for c in b]
+    assert adaptive_isocurves_batch([], 0.05, direction) == []
+
+
+def test_batch_bad_input_names_the_surface():
+    with pytest.raises(ValueError, match=r"surfaces\[1\]: surface"):
+        adaptive_isocurves_batch([wavy_issue(), wavy_issue().isocurve(0, 0.5)], 0.05)
+    with pytest.raises(ValueError, match="delta"):
+        adaptive_isocurves_batch([wavy_issue()], -1.0)
+    with pytest.raises(ValueError, match=r"surfaces\[0\]: delta .* \(tol\)"):
+        adaptive_isocurves_batch([quarter_cylinder(), wavy_issue()], 0.001, "u", tol=0.01)
 
 
 @pytest.mark.parametrize("bad, message", [
