@@ -8,12 +8,15 @@ knots): delta = 0.01: C library 240 curves of constant u (length 188.9) / 231 of
 v (198.3) in 10.5 ms; delta = 0.05: 50 / 42 in 2 ms. Teapot rim and body (first 12
 patches, each on its own) at delta = 0.05: 924 curves along the profile (length 765) /
 340 around (935), in 15 / 5 ms. Target: no more curves and length, within 2x the time.
+The teapot patches each get their own isocurve set (not one merged surface), computed in
+one batched call (``adaptive_isocurves_batch``: one recursion for the 12 patches, each
+result equal to its lone call bit for bit); the lone calls one by one are timed beside it.
 
 The whole teapot (all 32 patches, r = 0.1, delta = 0.05) finishing end to end with the
 manufacturing offset Ô (offsets, Ô and the shaft check on the model mesh, ordering,
 G-code text): target < 5 s.
 
-Usage: python bench/bench_toolpath.py [--repeat N] [--teapot-repeat N]
+Usage: python bench/bench_toolpath.py [--repeat N] [--teapot-repeat N] [--isocurves-only]
 """
 import argparse
 import os
@@ -24,8 +27,8 @@ import numpy as np
 from _common import median_ms
 
 from core import samples
-from core.toolpath import (adaptive_isocurves, finishing_passes, gcode, order_passes,
-                           uniform_isocurves)
+from core.toolpath import (adaptive_isocurves, adaptive_isocurves_batch, finishing_passes,
+                           gcode, order_passes, uniform_isocurves)
 from tests.helpers.toolpath_surfaces import teapot_body, wavy_issue
 
 # (label, C curves, C length, C ms); constant u = our direction 'v' (curves run along v)
@@ -34,8 +37,10 @@ PEER = {("wavy", 0.01, "v"): (240, 188.9, 10.5), ("wavy", 0.01, "u"): (231, 198.
         ("teapot12", 0.05, "u"): (924, 765.0, 15.0), ("teapot12", 0.05, "v"): (340, 935.0, 5.0)}
 
 
-def run_set(surfaces, delta, direction):
-    results = [adaptive_isocurves(s, delta, direction) for s in surfaces]
+def run_set(surfaces, delta, direction, batched=True):
+    """Each surface its own isocurve set: one batched call, or lone calls one by one."""
+    results = adaptive_isocurves_batch(surfaces, delta, direction) if batched else \
+        [adaptive_isocurves(s, delta, direction) for s in surfaces]
     return (sum(len(r) for r in results), sum(r.total_length for r in results),
             max(r.max_spacing for r in results))
 
@@ -44,8 +49,11 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--teapot-repeat", type=int, default=3)
+    parser.add_argument("--isocurves-only", action="store_true",
+                        help="skip the whole-teapot finishing run")
     args = parser.parse_args()
-    whole_teapot(args.teapot_repeat)
+    if not args.isocurves_only:
+        whole_teapot(args.teapot_repeat)
     cases = {"wavy": [wavy_issue()], "teapot12": samples.teapot()[:12]}
     print(f"{'case':10} {'delta':>6} {'run':>4} {'curves':>7} {'length':>8} {'ms':>7}   "
           f"{'C: curves':>9} {'length':>7} {'ms':>5}   uniform curves / length (ratio)")
@@ -54,11 +62,15 @@ def main():
         count, length, spacing = run_set(surfaces, delta, direction)
         assert spacing <= delta
         ms = median_ms(lambda: run_set(surfaces, delta, direction), args.repeat)
+        lone = ""
+        if len(surfaces) > 1:
+            lone_ms = median_ms(lambda: run_set(surfaces, delta, direction, False), args.repeat)
+            lone = f" (batched; one by one {lone_ms:.1f})"
         uni = [uniform_isocurves(s, delta, direction) for s in surfaces]
         ucount, ulength = sum(u[0] for u in uni), sum(u[1] for u in uni)
         print(f"{name:10} {delta:6.2f} {direction:>4} {count:7d} {length:8.1f} {ms:7.1f}   "
               f"{pc:9d} {pl if pl else float('nan'):7.1f} {pms:5.1f}   "
-              f"{ucount} / {ulength:.1f} ({ulength / length:.2f}x)")
+              f"{ucount} / {ulength:.1f} ({ulength / length:.2f}x){lone}")
     body = teapot_body()
     for direction in "uv":
         r = adaptive_isocurves(body, 0.05, direction)

@@ -281,8 +281,12 @@ def _recursion(nets, delta, direction, tol, names):
     surf = stack.piece_surface
     P = len(surf)
     pieces = np.arange(P)
-    lo_rows = engine.add_rows(surf, s_lo[surf], pieces)
-    hi_rows = engine.add_rows(surf, s_hi[surf], pieces)
+    mid = 0.5 * (s_lo + s_hi)
+    # the boundary rows and the middle ones of a closed surface in one call (the middle
+    # rows of an open surface are never read)
+    rows = engine.add_rows(np.tile(surf, 3), np.concatenate([s_lo[surf], s_hi[surf], mid[surf]]),
+                           np.tile(pieces, 3))
+    lo_rows, hi_rows, mid_rows = rows[:P], rows[P:2 * P], rows[2 * P:]
     zeros, ones = np.zeros(P), np.ones(P)
     whole = np.stack([s_lo[surf], s_hi[surf], zeros, ones, lo_rows, hi_rows, pieces, surf], 1)
     _, hi = hull_rows(*engine.spacing(whole))
@@ -290,10 +294,9 @@ def _recursion(nets, delta, direction, tol, names):
     closed = np.maximum.reduceat(hi, stack.first_piece) <= (1e-12 * size) ** 2
     # closed surfaces start one level down: (s0, s_mid), (s_mid, s1), the seam once
     shut = np.flatnonzero(closed[surf])
-    mid = 0.5 * (s_lo + s_hi)
     second = whole.copy()  # the second curve: s1, or s_mid on a closed surface
     second[shut, S2] = mid[surf[shut]]
-    second[shut, C2] = engine.add_rows(surf[shut], mid[surf[shut]], shut)
+    second[shut, C2] = mid_rows[shut]
     records = [whole[:, [SURF, S1, PIECE, A, B, C1]], second[:, [SURF, S2, PIECE, A, B, C2]]]
     top = second[shut]
     top[:, S1], top[:, C1] = top[:, S2], top[:, C2]
