@@ -2,6 +2,8 @@
 
 - ``isocurves``: adaptive isocurves with a proven spacing (Alg. 5.1, Def. 5.3/5.4), and
   the uniform complete isocurves with the same guarantee (``spacing``: the batched Δ²);
+  ``adaptive_isocurves_batch``: the isocurve sets of many surfaces in one recursion,
+  each equal to its lone call bit for bit;
 - ``scallop``: pass spacing from a scallop height with the curvature bound (5.2.1);
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
 - ``extension``: open edges extended along their cross-boundary tangents where their

@@ -6,8 +6,18 @@ eq. 5.1 exactly (``core.toolpath.spacing``). Where Δ² ≤ δ² is proven (the 
 hull, halved until it proves it) the pair is done; where Δ > δ everywhere a middle
 sub-isocurve is inserted over the pair's common span and both new pairs recurse; elsewhere
 the pair is split at the zeros of Δ² − δ² (``core.solve.row_zeros``: all pairs of a
-level in one batched subdivision and Newton loop, the engine of Alg. 2.2) and each part is one or the other. All pairs of one recursion level
-are processed in one numpy pass.
+level in one batched subdivision and Newton loop, the engine of Alg. 2.2) and each part
+is one or the other. All pairs of one recursion level are processed in one numpy pass;
+``adaptive_isocurves_batch(surfaces, delta)`` does the same for many surfaces at once
+(their running nets stacked, ``spacing.StackedNets``: every level's pairs of all of them
+in one pass and one ``row_zeros`` call), each result equal to its lone call bit for bit:
+every kernel on a pair's rows (Cox-de Boor, blossoms, the Bernstein products of Δ² as
+einsum, de Casteljau, the Gauss lengths) computes a row independently of the batch, and
+each surface's items keep their lone order through every filter and join.
+
+Each isocurve's whole-piece Bézier rows are computed once, when the curve is created
+(``_Engine.H``); a pair refers to the rows of its two curves and restricts them to its
+span (blossoms).
 
 The certificate: every final pair's Δ² is bounded from its Bernstein coefficients, so
 ``max_spacing`` (the largest such bound, square-rooted) is a proof, not a sample, that

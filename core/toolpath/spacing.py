@@ -236,10 +236,31 @@ class StackedNets:
         # find_spans: searchsorted(knots, s, 'right') - 1 is the count of knots <= s, less 1
         spans = np.count_nonzero(row <= fixed[:, None], axis=1) - 1
         spans = np.minimum(np.maximum(spans, o - 1), self.n_fixed[surface] - 1)
-        width = self.knots.shape[1]
-        _, B = basis.local_basis(self.knots.ravel(), o, fixed, spans=surface * width + spans)
+        B = _span_basis(row, o, fixed, spans)
         cols = (spans - (o - 1))[:, None] + np.arange(o)
         return np.einsum("nf,nfkd->nkd", B, self.pieces[piece[:, None], :, cols])
+
+
+def _span_basis(knots, order, t, spans):
+    """``basis.local_basis`` (Cox-de Boor, the same operations in the same order, so the
+    same values bit for bit) with one knot row per parameter, ``knots`` (N, L). On a
+    non-empty span every denominator covers the span and is positive, so the guards
+    against 0/0 (an error state switched per degree, the larger cost at small N) are not
+    needed; they are checked instead."""
+    rows = np.arange(len(t))[:, None]
+    values = np.ones((t.size, 1))
+    for r in range(1, order):
+        left = t[:, None] - knots[rows, spans[:, None] + 1 - np.arange(r, 0, -1)]
+        right = knots[rows, spans[:, None] + np.arange(1, r + 1)] - t[:, None]
+        denom = left + right
+        if not np.all(denom > 0):
+            raise ValueError("fixed knot vector has an empty span under a parameter")
+        term = values / denom
+        new = np.zeros((t.size, r + 1))
+        new[:, :r] += right * term
+        new[:, 1:] += left * term
+        values = new
+    return values
 
 
 def squared_spacing_rows(H1, H2, rational):
