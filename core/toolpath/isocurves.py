@@ -37,7 +37,7 @@ import numpy as np
 from .. import budget
 from ..solve import row_zeros
 from .spacing import (RunningNet, StackedNets, evaluate_rows, hull, hull_rows, lengths,
-                      lengths_rows, restrict, squared_spacing, squared_spacing_rows)
+                      lengths_rows, restrict_rows, squared_spacing, squared_spacing_rows)
 
 _SPLIT_MARGIN = 1.0 - 1e-7
 _MAX_LEVELS = 60
@@ -217,7 +217,7 @@ class _Engine:
         n = len(items)
         rows = np.concatenate([items[:, C1], items[:, C2]]).astype(int)
         a, b = items[:, A], items[:, B]
-        R = restrict(self.H[rows], np.concatenate([a, a]), np.concatenate([b, b]))
+        R = restrict_rows(self.H[rows], np.concatenate([a, a]), np.concatenate([b, b]))
         return squared_spacing_rows(R[:n], R[n:], self.stack.rational)
 
     def certify(self, items):

@@ -116,6 +116,19 @@ def restrict(coefs, a, b):
     return np.einsum("njk,nkd->njd", w.reshape(N, k, k), coefs)
 
 
+def restrict_rows(coefs, a, b):
+    """``restrict`` of only the rows whose [a, b] is not the whole [0, 1] (the others are
+    kept as they are, which restricting them would give: their blossom weights are 0 and
+    1), in a new array."""
+    part = np.flatnonzero((a != 0.0) | (b != 1.0))
+    if part.size == len(coefs):
+        return restrict(coefs, a, b)
+    out = coefs.copy()
+    if part.size:
+        out[part] = restrict(coefs[part], a[part], b[part])
+    return out
+
+
 _FORMS = {}
 
 
@@ -295,7 +308,7 @@ def hull_rows(num, den):
 def lengths_rows(H, a, b, rational):
     """``lengths`` of whole-piece isocurve rows H (N, k, D) restricted to [a, b], with
     row-exact kernels (einsum): each length is the same bit for bit in any batch."""
-    H = restrict(H, a, b)
+    H = restrict_rows(H, a, b)
     if H.shape[0] == 0:
         return np.zeros(0)
     wq = _GAUSS[1]
