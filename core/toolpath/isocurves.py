@@ -259,8 +259,7 @@ def adaptive_isocurves_batch(surfaces, delta, direction="u", tol=None):
     handles the pairs of all of them in one set of array operations and one
     ``row_zeros`` call (issue 15's batches; the 12 teapot patches become one recursion)."""
     surfaces = list(surfaces)
-    if surfaces:
-        delta = _check(surfaces[0], delta, direction)
+    delta = _check(surfaces, delta, direction)
     nets = []
     for i, s in enumerate(surfaces):
         try:

@@ -164,6 +164,8 @@ def test_batch_bad_input_names_the_surface():
         adaptive_isocurves_batch([wavy_issue(), wavy_issue().isocurve(0, 0.5)], 0.05)
     with pytest.raises(ValueError, match="delta"):
         adaptive_isocurves_batch([wavy_issue()], -1.0)
+    with pytest.raises(ValueError, match="delta"):
+        adaptive_isocurves_batch([], -1.0)
     with pytest.raises(ValueError, match=r"surfaces\[0\]: delta .* \(tol\)"):
         adaptive_isocurves_batch([quarter_cylinder(), wavy_issue()], 0.001, "u", tol=0.01)
 
