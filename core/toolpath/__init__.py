@@ -2,6 +2,8 @@
 
 - ``isocurves``: adaptive isocurves with a proven spacing (Alg. 5.1, Def. 5.3/5.4), and
   the uniform complete isocurves with the same guarantee (``spacing``: the batched Δ²);
+  ``adaptive_isocurves_batch``: the isocurve sets of many surfaces in one recursion,
+  each equal to its lone call bit for bit;
 - ``scallop``: pass spacing from a scallop height with the curvature bound (5.2.1);
 - ``finishing``: ball-end passes on the offset by the tool radius, tool side (5.2.2);
 - ``extension``: open edges extended along their cross-boundary tangents where their
@@ -29,13 +31,15 @@ from .extension import Extension, extend_surface, find_extensions
 from .finishing import (Pass, default_chord_tolerance, finishing_passes, finishing_steps,
                         smooth_pieces, tip_curve, tool_side)
 from .program import DIALECTS, ORIGINS, Program, gcode, save_program, work_origin, write_gcode
-from .isocurves import AdaptiveIsocurves, SubIsocurve, adaptive_isocurves, uniform_isocurves
+from .isocurves import (AdaptiveIsocurves, SubIsocurve, adaptive_isocurves,
+                        adaptive_isocurves_batch, uniform_isocurves)
 from .links import Move, Toolpath, order_passes
 from .roughing import Roughing, rough_passes, stock_box, triangulate_model
 from .scallop import ScallopSpacing, scallop_height, scallop_spacing, spacing_for_scallop
 from .simulation import Simulation, simulate
 
-__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "uniform_isocurves",
+__all__ = ["AdaptiveIsocurves", "SubIsocurve", "adaptive_isocurves", "adaptive_isocurves_batch",
+           "uniform_isocurves",
            "Pass", "default_chord_tolerance", "finishing_passes", "finishing_steps", "smooth_pieces", "tip_curve", "tool_side", "DIALECTS", "gcode",
            "write_gcode", "ORIGINS", "Program", "save_program", "work_origin", "fit_blocks",
            "Blocks",
