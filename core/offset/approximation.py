@@ -166,15 +166,22 @@ def _patch_turns(work, layout, breaks, pairs, normals_fn, samples=5):
 
     The unit normal is sampled on a samples × samples grid of each patch; the turn along
     u is the largest, over the v samples, of the polygonal length Σ ‖n_{k+1} − n_k‖ of
-    the normals along u (so an S-shaped section, whose end normals agree, still counts)."""
+    the normals along u (so an S-shaped section, whose end normals agree, still counts).
+
+    Only the sample rows and columns of the given patches are evaluated (the grid is
+    separable: a value depends on its own u and v alone), a sixth of the full grid on
+    the teapot's refinements."""
     frac = np.linspace(0.0, 1.0, samples)
     bu, bv = breaks
     us = np.unique(np.concatenate([bu[:-1, None] + frac * np.diff(bu)[:, None]]).ravel())
     vs = np.unique(np.concatenate([bv[:-1, None] + frac * np.diff(bv)[:, None]]).ravel())
-    n = normals_fn(work, layout, (us, vs))  # grid (len(us), len(vs), 3)
     step = samples - 1
     rows = step * pairs[:, 0][:, None] + np.arange(samples)   # (m, samples) into us
     cols = step * pairs[:, 1][:, None] + np.arange(samples)   # (m, samples) into vs
+    used_u, rows = np.unique(rows, return_inverse=True)
+    used_v, cols = np.unique(cols, return_inverse=True)
+    rows, cols = rows.reshape(-1, samples), cols.reshape(-1, samples)
+    n = normals_fn(work, layout, (us[used_u], vs[used_v]))  # grid (len(used_u), ..., 3)
     patch = n[rows[:, :, None], cols[:, None, :]]              # (m, su, sv, 3)
     turn_u = np.linalg.norm(np.diff(patch, axis=1), axis=-1).sum(axis=1).max(axis=1)
     turn_v = np.linalg.norm(np.diff(patch, axis=2), axis=-1).sum(axis=2).max(axis=1)

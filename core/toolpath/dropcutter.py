@@ -22,6 +22,7 @@ by ρ), batched over points; the work is bounded by ``core.budget`` before alloc
 import numpy as np
 
 from .. import budget
+from .workers import ordered_map
 
 _PAIR_BYTES = 8 * 60  # float64 temporaries per (point, triangle) pair in the kernels
 
@@ -244,8 +245,8 @@ def blocked(grid, xy, z, radius=None, batch=1 << 13):
         raise ValueError(f"radius {radius:g} exceeds the grid's reach {grid.reach:g}")
     xy = np.asarray(xy, float).reshape(-1, 2)
     z = np.broadcast_to(np.asarray(z, float), (len(xy),))
-    out = np.zeros(len(xy), bool)
-    for lo in range(0, len(xy), batch):
+
+    def batch_hits(lo):  # one batch of points, independent of the others
         budget.tick("drop-cutter")
         p, h = xy[lo:lo + batch], z[lo:lo + batch]
         point, tile = grid.tiles_near(p, h, radius)
@@ -262,8 +263,11 @@ def blocked(grid, xy, z, radius=None, batch=1 << 13):
         budget.check(len(point) * _PAIR_BYTES, "drop-cutter contact heights")
         zt = contact_heights(p[point], grid.triangles[tri], radius)
         hit[point[zt > h[point]]] = True
-        out[lo:lo + batch] = hit
-    return out
+        return hit
+
+    # the batches on a thread pool (``workers``: numpy's kernels release the GIL)
+    starts = range(0, len(xy), batch)
+    return np.concatenate([np.zeros(0, bool)] + list(ordered_map(batch_hits, starts)))
 
 
 def contact_heights(xy, tris, radius):

@@ -26,6 +26,7 @@ from .isocurves import adaptive_isocurves
 from .spacing import RunningNet
 from .scallop import check_tool, spacing_for_scallop
 from .subcurve import sub_isocurve
+from .workers import ordered_map
 
 
 class Pass:
@@ -203,24 +204,31 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
     chord_tol = default_chord_tolerance(r) if chord_tol is None else float(chord_tol)
     up = np.asarray(up, float) / np.linalg.norm(up)
     passes, bounds, spacings, directions, offsets, signs = [], [], [], [], [], []
-    for index, s in enumerate(surfaces):
+
+    def surface_passes(item):  # one surface's share: independent of the others
+        index, s = item
         budget.tick("finishing passes")  # the time limit holds between surfaces
         iso = _shorter_direction(s, delta) if direction == "auto" else \
             adaptive_isocurves(s, delta, direction)
         sign = tool_side(s, up, flip, side)
-        signs.append(sign)
         off, bound = offset(s, sign * r, offset_tol)
-        bounds.append(bound)
-        offsets.append(off)
-        spacings.append(iso.max_spacing)
-        directions.append(iso.direction)
         net = RunningNet(off, 0 if iso.direction == "u" else 1, fixed_bezier=False)
         spans = np.array([c.span for c in iso]).reshape(-1, 2)
         flat = flatten_isocurves(net, [c.fixed for c in iso], spans[:, 0], spans[:, 1],
                                  chord_tol)
-        for c, (centres, params) in zip(iso, flat):
-            passes.append(Pass(centres - r * up, centres, index, c.fixed, c.span,
-                               iso.direction, params))
+        mine = [Pass(centres - r * up, centres, index, c.fixed, c.span, iso.direction,
+                     params) for c, (centres, params) in zip(iso, flat)]
+        return iso, sign, off, bound, mine
+
+    # computed ahead on a thread pool (``workers``), taken in surface order
+    for index, (iso, sign, off, bound, mine) in enumerate(
+            ordered_map(surface_passes, enumerate(surfaces))):
+        signs.append(sign)
+        bounds.append(bound)
+        offsets.append(off)
+        spacings.append(iso.max_spacing)
+        directions.append(iso.direction)
+        passes += mine
         if on_surface is not None:
             on_surface(index)
         yield "surface", index
