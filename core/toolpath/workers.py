@@ -8,7 +8,8 @@ context, so the work budget (``core.budget``: its byte cap and deadline are cont
 variables) holds in the workers exactly as in the caller; a task's exception (a
 ``WorkBudgetExceeded`` past the deadline, a ``ValueError`` naming bad input) is re-raised
 unchanged in the caller when its result is reached, in input order, so the first failing
-item in that order is the one reported, as in a plain loop.
+item in that order is the one reported, as in a plain loop. numpy's floating-point error
+handling (``np.errstate``: thread-local in numpy 1.x) is the caller's in every task too.
 
 Every task computes what it would compute in a loop (the same operations on the same
 arrays, nothing shared is written), so the results are the loop's bit for bit.
@@ -16,6 +17,8 @@ arrays, nothing shared is written), so the results are the loop's bit for bit.
 import contextvars
 import os
 from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
 
 # Threads beyond the cores only contend for the GIL; one worker means a plain loop.
 _MAX_WORKERS = 8
@@ -36,9 +39,15 @@ def ordered_map(function, items):
         for item in items:
             yield function(item)
         return
+    errors = np.geterr()
+
+    def task(item):
+        with np.errstate(**errors):
+            return function(item)
+
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="freeform")
     try:
-        futures = [pool.submit(contextvars.copy_context().run, function, item)
+        futures = [pool.submit(contextvars.copy_context().run, task, item)
                    for item in items]
         for future in futures:
             yield future.result()

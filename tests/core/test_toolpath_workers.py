@@ -90,3 +90,12 @@ def test_blocked_identical_to_a_plain_loop(monkeypatch):
     pool = blocked(grid, xy, z, batch=256)
     assert 0 < loop.sum() < len(loop)
     assert np.array_equal(loop, pool)
+
+
+def test_floating_point_handling_reaches_the_workers(four_workers):
+    with np.errstate(divide="raise"):
+        with pytest.raises(FloatingPointError):
+            list(workers.ordered_map(lambda x: np.float64(x) / np.float64(0.0), [1, 2, 3]))
+    with np.errstate(divide="ignore"):
+        assert list(workers.ordered_map(lambda x: np.float64(x) / 0.0, [1, 2])) == \
+            [np.inf, np.inf]
