@@ -211,6 +211,9 @@ def free_boundaries(surfaces, tol):
     shared = np.zeros(len(keys), bool)
     neighbours = [set() for _ in surfaces]
     for k, other in zip(*np.nonzero(overlap)):
+        i, j = keys[k][0], keys[other][0]
+        if shared[k] and (i == j or j in neighbours[i]):
+            continue  # this pair could add nothing
         a, b = lines[other, :-1], lines[other, 1:]
         # only the segments whose box comes within tol of the samples' box
         near = ((np.minimum(a, b) <= shi[k] + tol) & (np.maximum(a, b) >= slo[k] - tol)).all(1)
@@ -218,7 +221,6 @@ def free_boundaries(surfaces, tol):
             continue
         if (_segment_distance(samples[k], a[near], b[near]).min(1) <= tol).any():
             shared[k] = True
-            i, j = keys[k][0], keys[other][0]
             if i != j:
                 neighbours[i].add(j)
                 neighbours[j].add(i)
