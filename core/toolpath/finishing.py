@@ -12,6 +12,8 @@ the control net's normals sampled at the Greville grid), or the opposite with ``
 ``side='normal'`` keeps S_u × S_v (the outside of a closed model whose surfaces are
 oriented outwards, as ``core.samples.teapot``).
 """
+import contextlib
+
 import numpy as np
 
 from .. import budget
@@ -220,18 +222,19 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
                      params) for c, (centres, params) in zip(iso, flat)]
         return iso, sign, off, bound, mine
 
-    # computed ahead on a thread pool (``workers``), taken in surface order
-    for index, (iso, sign, off, bound, mine) in enumerate(
-            ordered_map(surface_passes, enumerate(surfaces))):
-        signs.append(sign)
-        bounds.append(bound)
-        offsets.append(off)
-        spacings.append(iso.max_spacing)
-        directions.append(iso.direction)
-        passes += mine
-        if on_surface is not None:
-            on_surface(index)
-        yield "surface", index
+    # computed ahead on a thread pool (``workers``), taken in surface order; a caller
+    # stopping between surfaces closes it (the surfaces not started are cancelled)
+    with contextlib.closing(ordered_map(surface_passes, enumerate(surfaces))) as results:
+        for index, (iso, sign, off, bound, mine) in enumerate(results):
+            signs.append(sign)
+            bounds.append(bound)
+            offsets.append(off)
+            spacings.append(iso.max_spacing)
+            directions.append(iso.direction)
+            passes += mine
+            if on_surface is not None:
+                on_surface(index)
+            yield "surface", index
     extensions = []
     if manufacturing and extend:  # extra pieces after the model's own (their own proofs)
         extensions, extra = build_passes(

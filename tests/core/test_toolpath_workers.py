@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from core import budget, samples
-from core.toolpath import finishing_passes, workers
+from core.toolpath import finishing_passes, finishing_steps, workers
 from core.toolpath.dropcutter import MeshGrid, blocked
 
 
@@ -99,3 +99,19 @@ def test_floating_point_handling_reaches_the_workers(four_workers):
     with np.errstate(divide="ignore"):
         assert list(workers.ordered_map(lambda x: np.float64(x) / 0.0, [1, 2])) == \
             [np.inf, np.inf]
+
+
+def test_finishing_stopped_between_surfaces(four_workers):
+    steps = finishing_steps(samples.teapot()[:8], 0.1, spacing=0.1, side="normal",
+                            manufacturing=False)
+    assert next(steps) == ("surface", 0)
+    steps.close()  # the modal operator cancelled: no error, the rest is cancelled
+
+    def pool_threads():
+        return [t for t in threading.enumerate()
+                if t.name.startswith("freeform") and t.is_alive()]
+
+    deadline = time.monotonic() + 20.0  # the surfaces already running end on their own
+    while pool_threads() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not pool_threads()
