@@ -18,6 +18,8 @@
 - ``program``: G-code programs (LinuxCNC, grbl and ISO/Fanuc), work-origin presets;
 - ``roughing``: layered pocketing with a flat end mill above an allowance (5.2.3);
 - ``simulation``: height-map cut of the stock, remaining scallop and gouges.
+- ``workers``: independent per-surface work and drop-cutter batches on a thread pool,
+  results in input order (the work budget and numpy's error handling the caller's).
 
 Depends on ``core.spline``, ``core.algebra``, ``core.offset`` and ``core.analysis``
 (the curvature bound of the scallop spacing); roughing uses ``core.planar``.
