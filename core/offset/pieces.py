@@ -123,6 +123,9 @@ def _extraction_plan(knots_b, order, breaks_b):
                                       np.frombuffer(breaks_b)))
 
 
+EXTRACT_CHUNK = 1 << 20  # gathered coefficients per chunk of the second extraction pass
+
+
 def _extract(coefs, locs, firsts):
     """Flattened Bézier pieces (P, k..., D) of a coefficient array (n_0[, n_1], D) from
     per-axis local extraction operators."""
@@ -134,7 +137,16 @@ def _extract(coefs, locs, firsts):
     out = np.einsum("sjl,slnd->sjnd", lu, local)                    # (Su, ku, nv, D)
     budget.tick("the offset's Bezier pieces")  # each pass is over every piece
     local = _gather(out, fv, lv.shape[2], 2)                        # (Su, ku, Sv, k, D)
-    out = np.einsum("tjl,sktld->stkjd", lv, local)                  # (Su, Sv, ku, kv, D)
+    # (Su, Sv, ku, kv, D) in chunks of u-spans, the time limit looked at between them: on
+    # a fine grid this one einsum took over a second (a fuzz offset 1.5 s past its limit);
+    # einsum sums each output coefficient alone, so the chunks give the same values
+    rows = max(1, EXTRACT_CHUNK // max(1, local[0].size))
+    parts = []
+    for start in range(0, len(local), rows):
+        if start:
+            budget.tick("the offset's Bezier pieces")
+        parts.append(np.einsum("tjl,sktld->stkjd", lv, local[start:start + rows]))
+    out = parts[0] if len(parts) == 1 else np.concatenate(parts)
     return out.reshape((-1,) + out.shape[2:])
 
 

@@ -29,6 +29,7 @@ resident memory and the run that raised it most (``resource.getrusage``), the lo
 and the worst overrun of a time limit are printed (``pytest -s``).
 """
 import faulthandler
+import gc
 import os
 import re
 import signal
@@ -307,6 +308,21 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
     slowest = (0.0, "")
     overrun = (-np.inf, "")
     previous = signal.signal(signal.SIGALRM, _alarm)
+    # the objects the earlier tests of the suite left (a heap of gigabytes in one pytest
+    # process) out of the collector's sight: a full collection over them stalls a run by
+    # a second or more at a random point, which is the test process's cost, not the
+    # operator's (a fuzz offset ran 1.7 s past its limit in the whole suite, never alone)
+    gc.collect()
+    gc.freeze()
+    pauses = [0.0, 0.0]  # the longest collection during the runs (s), the current start
+
+    def _timed_collection(phase, info):
+        if phase == "start":
+            pauses[1] = time.perf_counter()
+        else:
+            pauses[0] = max(pauses[0], time.perf_counter() - pauses[1])
+
+    gc.callbacks.append(_timed_collection)
     started = time.perf_counter()
     cpu = resource.getrusage(resource.RUSAGE_SELF)
     try:
@@ -401,6 +417,8 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
                           flush=True)
     finally:
         signal.signal(signal.SIGALRM, previous)
+        gc.callbacks.remove(_timed_collection)
+        gc.unfreeze()
     seconds = time.perf_counter() - started
     now = resource.getrusage(resource.RUSAGE_SELF)
     cpu = now.ru_utime + now.ru_stime - cpu.ru_utime - cpu.ru_stime
@@ -418,7 +436,8 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
               f"{worst[0] / 1024:.0f} MiB ({worst[1] or 'none'})")
         print(f"longest run {slowest[0]:.2f} s ({slowest[1] or 'none'}); the worst overrun "
               f"of a time limit {overrun[0]:+.2f} s ({overrun[1] or 'none'}), "
-              f"{OVERRUN_SECONDS:g} s allowed")
+              f"{OVERRUN_SECONDS:g} s allowed; the longest garbage collection "
+              f"{pauses[0] * 1e3:.0f} ms")
     assert not problems, "\n".join(problems[:30])
     # the runs do real work
     assert sum(c["finished"] for c in counts.values()) > (len(ONLY) or OBJECTS)

@@ -192,3 +192,28 @@ def test_chunked_product_is_the_one_product():
         assert np.array_equal(chunked[[0, -1]], whole)
         assert np.array_equal(chunked[rows:rows + 2],
                               bezier.multiply(f[rows:rows + 2], g[rows:rows + 2]))
+
+
+def test_the_offsets_bezier_extraction_looks_at_the_time_limit_per_chunk(monkeypatch):
+    """The second pass of an offset surface's Bézier extraction (one einsum over every
+    piece: over a second on a fine grid, a fuzz offset 1.5 s past its limit) runs in
+    chunks of u-spans with a tick between them, and the chunks give the same offset bit
+    for bit."""
+    from core.offset import pieces
+
+    rng = np.random.default_rng(8)
+    n = 14
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
+    net = np.stack([u, v, 0.05 * rng.normal(size=u.shape)], axis=-1)
+    knots = basis.uniform_knots(0.0, 1.0, 4, n)
+    surface = Spline((knots, knots), net)
+    labels = []
+    tick = budget.tick
+    monkeypatch.setattr(budget, "tick", lambda label: (labels.append(label), tick(label)))
+    whole, whole_bound = offset(surface, 0.1, 1e-3)
+    whole_ticks = labels.count("the offset's Bezier pieces")
+    labels.clear()
+    monkeypatch.setattr(pieces, "EXTRACT_CHUNK", 64)
+    chunked, chunked_bound = offset(surface, 0.1, 1e-3)
+    assert np.array_equal(whole.coefs, chunked.coefs) and whole_bound == chunked_bound
+    assert labels.count("the offset's Bezier pieces") > whole_ticks
