@@ -17,7 +17,7 @@ from .pack import Packer, page_size, rotate
 from .ruled import RULINGS, ruled_approximations, use_developable_rulings
 from .seams import assign_tabs, find_seams
 from .tabs import GONE_AREA, place_tabs, trim
-from .unrolling import (FlatPiece, outline_vertex_of, triangle_areas, unroll,
+from .unrolling import (FlatPiece, outline_vertex_map, triangle_areas, unroll,
                         unroll_quads)
 
 DIRECTIONS = ("u", "v", "auto")
@@ -183,7 +183,7 @@ def _sheet(points, piece, bends, hinges):
     welded onto its outline (the repeats of a collapsed rail dropped, with the triangles
     they made degenerate), so that every outline edge, every tab hinge included, is a
     side of a triangle; ``hinges`` are (vertex chain, hinge polyline) pairs."""
-    rep = outline_vertex_of(piece.points2d, piece.count)
+    rep = outline_vertex_map(piece)
     used, index = np.unique(rep, return_inverse=True)
     tri = index[piece.triangles]
     solid = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])

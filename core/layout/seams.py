@@ -11,6 +11,19 @@ d_p = strip bound + chord bound of piece p: the piece's boundary polyline is wit
 chord bound of the strip and the strip within its bound of the surface, so two
 polylines of one 3-D boundary curve are within d_p + d_q of each other.
 
+An edge may lie along another piece for part of its length only: a long straight
+ruling end of p against a refined rail of q covering a stretch of it, or against the
+ruling ends of two pieces of q's surface split at other parameters. Such an edge (no
+partner, the projections of q's parallel edges onto it covering a stretch longer than
+d_p + d_q) is cut at the ends of that stretch, tentatively; a cut that then separates
+stretches matched to different pieces (or a matched one from a free one) becomes a new
+outline vertex (``FlatPiece.insert_outline_vertex``: its 3-D and flat points the same
+affine combination of the straight edge's ends, so both parts keep their lengths
+exactly) and the edges are matched again. The ends of the stretch are projections of
+q's vertices, which lie on the shared 3-D curve, so both sides of the seam have equal
+length up to the chords' deviation from it. Where nothing is cut the pieces and the
+seams are those of the plain matching.
+
 Candidates come from a grid hash of points sampled along every boundary edge (spacing
 h, cells of d_max + h: an edge within d of a test point has a sample in one of the 27
 neighbouring cells); all of it is vectorised. Consecutive edges of a piece with the same
@@ -104,9 +117,10 @@ def _candidates(edges, h, cell):
     return e[keep], f[keep]
 
 
-def _partners(edges, size):
-    """Per edge: the partner piece (-1: none) and the partner edge (global index) nearest
-    to its middle."""
+def _pairs(edges, size):
+    """Candidate edge pairs (e, f) with their matching distance ``limit`` (d_p + d_q;
+    coincidence for a piece meeting itself), ``same`` piece flags, directions de, df and
+    the cosine between them."""
     reach_max = float(edges.reach.max())
     lengths = np.linalg.norm(edges.b - edges.a, axis=1)
     eps = EXACT * max(size, 1e-300)
@@ -117,6 +131,14 @@ def _partners(edges, size):
     de, df = edges.b[e] - edges.a[e], edges.b[f] - edges.a[f]
     cos = np.einsum("ij,ij->i", de, df) / np.maximum(
         np.linalg.norm(de, axis=1) * np.linalg.norm(df, axis=1), 1e-300)
+    return e, f, same, limit, de, df, cos
+
+
+def _partners(edges, pairs):
+    """Per edge: the partner piece (-1: none) and the partner edge (global index) nearest
+    to its middle; ``pairs`` from ``_pairs``."""
+    lengths = np.linalg.norm(edges.b - edges.a, axis=1)
+    e, f, same, limit, de, df, cos = pairs
     # (test point, candidate) distances: a test point is covered by piece q when some
     # candidate edge of q is within the limit
     dist = np.stack([_point_segment(edges.a[e] + t * de, edges.a[f], edges.b[f])
@@ -151,6 +173,120 @@ def _partners(edges, size):
     chosen = np.isin(group, uniq[first]) & (mid == best_mid[inverse])
     partner_edge[e[chosen]] = f[chosen]
     return partner_piece, partner_edge
+
+
+def _overlap_cuts(edges, pairs, partner_piece):
+    """Where edges only partly along another piece should be cut: ``(edge, t)`` arrays,
+    t the fraction along the edge, sorted by edge then t.
+
+    For an edge e of piece p without a partner and an edge f of a piece q ≠ p running
+    along it (|cos| ≥ ``PARALLEL``): their overlap is the projection of f onto e clipped
+    to e, where both its ends on e are within the limit of f (the distance to a segment
+    is convex along e, so all of it is). Over q, the overlap runs from the first such
+    start to the last such end: its ends are e's ends or projections of q's vertices,
+    points of the same 3-D boundary curve. An overlap longer than the limit is cut off at
+    its ends inside e (each cut more than the limit from e's ends and from the previous
+    cut); ``find_seams`` keeps a cut only where it separates stretches matched
+    differently."""
+    e, f, same, limit, de, df, cos = pairs
+    keep = ~same & (partner_piece[e] < 0) & (np.abs(cos) >= PARALLEL)
+    e, f, limit, de = e[keep], f[keep], limit[keep], de[keep]
+    if e.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0)
+    a_e = edges.a[e]
+    dd = np.maximum(np.einsum("ij,ij->i", de, de), 1e-300)
+    ta = np.einsum("ij,ij->i", edges.a[f] - a_e, de) / dd
+    tb = np.einsum("ij,ij->i", edges.b[f] - a_e, de) / dd
+    t_lo = np.clip(np.minimum(ta, tb), 0.0, 1.0)
+    t_hi = np.clip(np.maximum(ta, tb), 0.0, 1.0)
+    along = ((_point_segment(a_e + t_lo[:, None] * de, edges.a[f], edges.b[f]) <= limit)
+             & (_point_segment(a_e + t_hi[:, None] * de, edges.a[f], edges.b[f]) <= limit)
+             & (t_hi > t_lo))
+    t_lo, t_hi = np.where(along, t_lo, np.inf), np.where(along, t_hi, -np.inf)
+    q = edges.piece[f]
+    n_pieces = int(edges.piece.max()) + 1
+    uniq, inverse = np.unique(e * n_pieces + q, return_inverse=True)
+    lo, hi = np.full(uniq.size, np.inf), np.full(uniq.size, -np.inf)
+    np.minimum.at(lo, inverse, t_lo)
+    np.maximum.at(hi, inverse, t_hi)
+    reach = np.zeros(uniq.size)
+    np.maximum.at(reach, inverse, limit)
+    edge = uniq // n_pieces
+    length = np.linalg.norm(edges.b[edge] - edges.a[edge], axis=1)
+    margin = reach / np.maximum(length, 1e-300)  # the limit as a fraction of the edge
+    stretch = np.isfinite(lo) & np.isfinite(hi) & (hi - lo > margin)
+    cut_edge = np.concatenate([edge[stretch], edge[stretch]])
+    cut_t = np.concatenate([lo[stretch], hi[stretch]])
+    cut_margin = np.concatenate([margin[stretch], margin[stretch]])
+    inside = (cut_t > cut_margin) & (cut_t < 1.0 - cut_margin)
+    cut_edge, cut_t, cut_margin = cut_edge[inside], cut_t[inside], cut_margin[inside]
+    if cut_edge.size == 0:
+        return cut_edge, cut_t
+    order = np.lexsort((cut_t, cut_edge))
+    cut_edge, cut_t, cut_margin = cut_edge[order], cut_t[order], cut_margin[order]
+    # cuts of one edge closer than the limit are one cut (the first)
+    apart = np.r_[True, (cut_edge[1:] != cut_edge[:-1])
+                  | (cut_t[1:] - cut_t[:-1] > cut_margin[1:])]
+    return cut_edge[apart], cut_t[apart]
+
+
+class _CutEdges:
+    """``edges`` with edge ``cut_edge[k]`` cut at fraction ``cut_t[k]`` (sorted by edge,
+    then t): the same fields as ``_Edges`` for matching, and ``parent`` (the edge each
+    sub-edge is part of)."""
+
+    def __init__(self, edges, cut_edge, cut_t):
+        n = len(edges.a)
+        count = np.bincount(cut_edge, minlength=n) + 1
+        self.parent = np.repeat(np.arange(n), count)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]])
+        # the breakpoints 0, cuts..., 1 of every edge, in order
+        breaks = np.zeros(len(self.parent) + n)
+        slot = start + np.arange(n)  # where each edge's 0 goes
+        breaks[slot + count] = 1.0
+        first_cut = np.searchsorted(cut_edge, np.arange(n), "left")
+        rank = np.arange(len(cut_edge)) - first_cut[cut_edge]
+        breaks[slot[cut_edge] + 1 + rank] = cut_t
+        sub = np.arange(len(self.parent)) - start[self.parent]
+        t0 = breaks[slot[self.parent] + sub]
+        t1 = breaks[slot[self.parent] + sub + 1]
+        a, b = edges.a[self.parent], edges.b[self.parent]
+        self.a = a + t0[:, None] * (b - a)
+        self.b = a + t1[:, None] * (b - a)
+        self.piece, self.reach = edges.piece[self.parent], edges.reach[self.parent]
+        self.first_sub = start
+
+
+def _useful_cuts(edges, size, cut_edge, cut_t):
+    """The cuts that separate stretches matched to different pieces (tentatively matched
+    with every cut made): a boolean per cut."""
+    cut = _CutEdges(edges, cut_edge, cut_t)
+    partner, _ = _partners(cut, _pairs(cut, size))
+    first_cut = np.searchsorted(cut_edge, np.arange(len(edges.a)), "left")
+    rank = np.arange(len(cut_edge)) - first_cut[cut_edge]
+    before = cut.first_sub[cut_edge] + rank  # the sub-edge ending at the cut
+    return partner[before] != partner[before + 1]
+
+
+def _cut_partly_shared(pieces, edges, size, pairs, partner_piece):
+    """Split the outline edges that lie only partly along another piece at the ends of
+    the overlap (``FlatPiece.insert_outline_vertex``), so that the shared stretch can be
+    a seam side; True when a piece changed."""
+    cut_edge, cut_t = _overlap_cuts(edges, pairs, partner_piece)
+    if cut_edge.size == 0:
+        return False
+    useful = _useful_cuts(edges, size, cut_edge, cut_t)
+    cut_edge, cut_t = cut_edge[useful], cut_t[useful]
+    changed = False
+    # last edge first, last cut first, so that the outline positions still to cut stay
+    # valid; after a cut at t' the part left to cut is the edge's [0, t']
+    for k in range(len(cut_edge) - 1, -1, -1):
+        e = int(cut_edge[k])
+        later = k + 1 < len(cut_edge) and int(cut_edge[k + 1]) == e
+        t = cut_t[k] / cut_t[k + 1] if later else cut_t[k]
+        piece = pieces[int(edges.piece[e])]
+        changed |= piece.insert_outline_vertex(int(edges.index[e]), float(t)) is not None
+    return changed
 
 
 def _runs(flags):
@@ -189,11 +325,17 @@ def _split_self(run, partner_edges):
 def find_seams(pieces, size):
     """Seam sides of ``pieces`` (FlatPiece list); ``size`` is the model's extent. Returns
     a list of SeamSide, two per seam, with the same label; ``tab`` is not set yet
-    (``assign_tabs``)."""
+    (``assign_tabs``). Edges lying only partly along another piece get new outline
+    vertices at the ends of the shared stretch (the pieces are changed in place; a second
+    call finds nothing more to cut)."""
     if not pieces:
         return []
     edges = _Edges(pieces)
-    partner_piece, partner_edge = _partners(edges, size)
+    pairs = _pairs(edges, size)
+    partner_piece, partner_edge = _partners(edges, pairs)
+    if _cut_partly_shared(pieces, edges, size, pairs, partner_piece):
+        edges = _Edges(pieces)
+        partner_piece, partner_edge = _partners(edges, _pairs(edges, size))
     runs = []  # (piece, partner piece, local edge indices, global partner edges)
     for p in range(len(pieces)):
         lo, hi = edges.first[p], edges.first[p + 1]

@@ -51,6 +51,36 @@ rulings, their images under ``strip.correspondence`` otherwise: ``params_b``); s
     def count(self):
         return len(self.params)
 
+    def insert_outline_vertex(self, position, t):
+        """Put a new vertex on outline edge ``position`` (outline[position] to the next
+        outline vertex) at fraction ``t``: appended after the 2m rail vertices, its 3-D and
+        flat points the same affine combination of the edge's ends (the edge is straight in
+        both, so both sub-edges keep the edge's length ratio exactly), and the triangle on
+        that edge split in two at it, so every outline edge stays a triangle side (seams
+        along part of an edge: ``seams.find_seams``). Returns the new vertex's index, or
+        None where no triangle has that edge (the piece is left unchanged)."""
+        loop = self.outline
+        a, b = int(loop[position]), int(loop[(position + 1) % len(loop)])
+        rep = outline_vertex_map(self)[self.triangles]
+        has_a, has_b = rep == a, rep == b
+        hit = np.flatnonzero(has_a.any(axis=1) & has_b.any(axis=1))
+        if hit.size == 0:
+            return None
+        tri = self.triangles[hit[0]]
+        i, j = int(np.argmax(has_a[hit[0]])), int(np.argmax(has_b[hit[0]]))
+        new = len(self.points3d)
+        self.points3d = np.vstack([self.points3d,
+                                   (1 - t) * self.points3d[a] + t * self.points3d[b]])
+        self.points2d = np.vstack([self.points2d,
+                                   (1 - t) * self.points2d[a] + t * self.points2d[b]])
+        first, second = tri.copy(), tri.copy()
+        first[j], second[i] = new, new
+        self.triangles = np.vstack([np.delete(self.triangles, hit[0], axis=0),
+                                    first, second])
+        self.outline = np.insert(loop, position + 1, new)
+        self.edge_error = edge_length_error(self.points3d, self.points2d, self.triangles)
+        return new
+
     def area2d(self):
         return triangle_areas(self.points2d, self.triangles).sum()
 
@@ -79,6 +109,14 @@ def outline_vertex_of(points2d, m):
     rep = np.empty(2 * m, dtype=np.int64)
     rep[loop] = loop[last]
     return rep
+
+
+def outline_vertex_map(piece):
+    """``outline_vertex_of`` for a FlatPiece, the vertices inserted on its outline
+    (``FlatPiece.insert_outline_vertex``, after the 2m rail vertices) mapping to themselves."""
+    m = piece.count
+    rep = outline_vertex_of(piece.points2d[:2 * m], m)
+    return np.concatenate([rep, np.arange(2 * m, len(piece.points2d))])
 
 
 def triangle_areas(points, triangles):

@@ -292,6 +292,64 @@ def test_seam_between_patches_partial_and_reversed():
     assert np.allclose(chain[:, 1], 1.0) and np.ptp(chain[:, 0]) == pytest.approx(0.5)
 
 
+def _side_flap(y0, y1):
+    """A ruled flap beyond the trough's end ruling x = 1, z = 1/4, over y in [y0, y1]:
+    its rail C1 is that stretch of the line, its rail C2 a parabola, so the rails are
+    refined into several edges and C1 lies along part of the trough's single edge."""
+    k3, k2 = np.array([0, 0, 0, 1, 1, 1.0]), np.array([0, 0, 1, 1.0])
+    ctrl = np.zeros((3, 2, 3))
+    ctrl[:, :, 0] = np.array([1.0, 1.5])[None]
+    ctrl[:, :, 1] = (y0 + (y1 - y0) * np.array([0.0, 0.5, 1.0]))[:, None]
+    ctrl[:, :, 2] = 0.25 + np.array([0.0, 0.6])[None] * np.array([0.25, -0.25, 0.25])[:, None]
+    return Spline([k3, k2], ctrl)
+
+
+def test_seams_along_part_of_a_long_edge():
+    """The trough's end ruling (one straight outline edge, length 1) meets two flaps over
+    y in [0.1, 0.45] and [0.55, 0.9], each along several short edges of its rail. The edge
+    is cut at the ends of both overlaps (new outline vertices on it, in 3-D and on paper),
+    so each flap gets its seam: one label on both sides, one tab, both sides the shared
+    stretch, of equal length in 3-D and on paper; no tab overlaps anything."""
+    flaps = [_side_flap(0.1, 0.45), _side_flap(0.55, 0.9)]
+    layout = paper_layout([_trough(1.0)] + flaps, 1e-3, direction="v", size=100.0,
+                          rulings="iso")
+    _check_pages(layout)
+    groups = {}
+    for side in layout.seams:
+        groups.setdefault(side.seam, []).append(side)
+    surfaces = {seam: sorted(layout.pieces[s.piece].surface_index for s in g)
+                for seam, g in groups.items()}
+    for flap, (y0, y1) in ((1, (0.1, 0.45)), (2, (0.55, 0.9))):
+        seams = [seam for seam, pair in surfaces.items() if pair == [0, flap]]
+        assert len(seams) == 1
+        pair = groups[seams[0]]
+        assert sum(s.tab for s in pair) == 1
+        for side in pair:
+            piece = layout.pieces[side.piece]
+            chain = piece.points3d[side.vertices]
+            assert np.allclose(chain[:, [0, 2]], [1.0, 0.25], atol=1e-12)
+            assert sorted(chain[[0, -1], 1]) == pytest.approx([y0, y1], abs=1e-12)
+            flat = piece.points2d[side.vertices]
+            on_paper = np.linalg.norm(np.diff(flat, axis=0), axis=1).sum()
+            assert on_paper == pytest.approx(side.length(layout.pieces), rel=1e-9)
+        a, b = (s.length(layout.pieces) for s in pair)
+        assert a == pytest.approx(y1 - y0, abs=1e-12) and b == pytest.approx(a, abs=1e-12)
+    # the trough's cut edge: four new vertices, every outline edge a triangle side
+    trough = next(p for p in layout.pieces if p.surface_index == 0)
+    assert len(trough.points3d) == 2 * trough.count + 4
+    sides = {tuple(sorted(e)) for t in trough.triangles for e in itertools.combinations(t, 2)}
+    loop = trough.outline
+    assert all(tuple(sorted((a, b))) in sides for a, b in zip(loop, np.roll(loop, -1)))
+    # the Blender sheets keep the new vertices: every tab hinge is a chain of triangle sides
+    for page in layout.pages:
+        for _, triangles, _, hinges in page.sheets:
+            sides = {tuple(sorted(e)) for t in triangles for e in itertools.combinations(t, 2)}
+            assert all(tuple(sorted(pair)) in sides for chain in hinges
+                       for pair in zip(chain[:-1], chain[1:]))
+    texts = [label[0] for page in layout.pages for label in page.labels if label[4] == "seam"]
+    assert sorted(texts) == sorted(f"S{s.seam}" for s in layout.seams)
+
+
 def test_a_tab_trimmed_away_leaves_no_hinge(monkeypatch):
     """When trimming removes a tab entirely, its hinge is neither a fold line nor a
     crease on the page (the other tabs keep theirs)."""
