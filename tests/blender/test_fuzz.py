@@ -308,13 +308,9 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
     slowest = (0.0, "")
     overrun = (-np.inf, "")
     previous = signal.signal(signal.SIGALRM, _alarm)
-    # the objects the earlier tests of the suite left (a heap of gigabytes in one pytest
-    # process) out of the collector's sight: a full collection over them stalls a run by
-    # a second or more at a random point, which is the test process's cost, not the
-    # operator's (a fuzz offset ran 1.7 s past its limit in the whole suite, never alone)
-    gc.collect()
-    gc.freeze()
-    pauses = [0.0, 0.0]  # the longest collection during the runs (s), the current start
+    # the longest garbage collection during the runs is printed: an overrun of a time
+    # limit that is the test process's collector (the suite's heap), not an operator
+    pauses = [0.0, 0.0]  # the longest collection (s), the current one's start
 
     def _timed_collection(phase, info):
         if phase == "start":
@@ -418,7 +414,6 @@ def test_fuzz_operators(freeform, fuzz_budget, capsys):
     finally:
         signal.signal(signal.SIGALRM, previous)
         gc.callbacks.remove(_timed_collection)
-        gc.unfreeze()
     seconds = time.perf_counter() - started
     now = resource.getrusage(resource.RUSAGE_SELF)
     cpu = now.ru_utime + now.ru_stime - cpu.ru_utime - cpu.ru_stime
