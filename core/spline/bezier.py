@@ -992,13 +992,9 @@ def _newton_isolated(c, max_power=6):
             t = t - step
             if np.maximum.reduce(np.abs(step)) <= 1e-6:  # quadratic: the polishing
                 break  # step below ends it
-        # the polishing step on the Bernstein form (``evaluate``'s de Casteljau, inline)
-        w = c
-        tc = t[:, None]
-        for _ in range(k - 2):
-            w = w[:, :-1] + tc * (w[:, 1:] - w[:, :-1])
-        diff = w[:, 1] - w[:, 0]
-        new = t - (w[:, 0] + t * diff) / ((k - 1) * diff)
+        # the polishing step on the Bernstein form (de Casteljau)
+        f, df = evaluate(c, t, derivative=True)
+        new = t - f / df
     ok = (np.abs(new - t) <= 1e-6) & (new >= 0.0) & (new <= 1.0)
     if not ok.all():
         bad = ~ok
