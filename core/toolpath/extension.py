@@ -52,8 +52,9 @@ from .. import budget
 from ..offset import offset
 from ..spline import Spline
 from .clearance import facing_up
-from .flatten import flatten
+from .flatten import flatten_isocurves, flatten_passes
 from .isocurves import adaptive_isocurves
+from .spacing import RunningNet
 
 BOUNDARIES = ((0, 0), (0, 1), (1, 0), (1, 1))  # (axis, end): end 0 is the low parameter
 _SAMPLES = 17  # boundary samples for the tests of shared and degenerate boundaries
@@ -393,13 +394,7 @@ def build_passes(extensions, signs, radius, delta, offset_tol, chord_tol, up, ma
             continue
         ext.index = first_index + len(kept)
         ext.offset, ext.bound, ext.isocurves = off, bound, iso
-        fixed_axis = 1 if ext.direction == "u" else 0
-        for c in iso:
-            curve = off.isocurve(fixed_axis, c.fixed)
-            lo, hi = curve.domain[0]
-            if c.span[0] > lo or c.span[1] < hi:
-                curve = curve.subdomain(0, c.span[0], c.span[1])
-            centres, params = flatten(curve, chord_tol)
+        for c, (centres, params) in zip(iso, flatten_passes(off, iso, chord_tol)):
             passes.append(make_pass(centres - radius * up, centres, ext.index, c.fixed,
                                     c.span, ext.direction, params))
         kept.append(ext)
@@ -452,10 +447,13 @@ def _cross_line_limits(ext, clearance, surfaces, signs, fixed_values, chord_tol,
     whole extension cross line from the boundary, when that failure is a cut by Ô (else
     the boundary itself: nothing of the extension is kept on that line)."""
     up = clearance.up
-    fixed_axis = 1 if ext.direction == "u" else 0
+    net = RunningNet(ext.offset, 0 if ext.direction == "u" else 1, fixed_bezier=False)
+    lo, hi = ext.offset.domain[0 if ext.direction == "u" else 1]
+    count = len(fixed_values)
+    whole = flatten_isocurves(net, fixed_values, np.full(count, lo), np.full(count, hi),
+                              chord_tol)
     lines, groups, params = [], [], []
-    for k, fixed in enumerate(fixed_values):
-        centres, t = flatten(ext.offset.isocurve(fixed_axis, fixed), chord_tol)
+    for k, (centres, t) in enumerate(whole):
         if not ext.end:  # walk from the boundary outwards
             centres, t = centres[::-1], t[::-1]
         dense, seg, frac = clearance.densify(centres)

@@ -23,9 +23,8 @@ from ..algebra import cross, derivative
 from ..offset import offset
 from .clearance import ModelClearance, trim_passes, unreachable_share
 from .extension import build_passes, find_extensions, keep_extended
-from .flatten import flatten_isocurves
+from .flatten import flatten_passes
 from .isocurves import adaptive_isocurves
-from .spacing import RunningNet
 from .scallop import check_tool, spacing_for_scallop
 from .subcurve import sub_isocurve
 from .workers import ordered_map
@@ -214,10 +213,7 @@ def finishing_steps(surfaces, radius, spacing=None, scallop=None, direction="aut
             adaptive_isocurves(s, delta, direction)
         sign = tool_side(s, up, flip, side)
         off, bound = offset(s, sign * r, offset_tol)
-        net = RunningNet(off, 0 if iso.direction == "u" else 1, fixed_bezier=False)
-        spans = np.array([c.span for c in iso]).reshape(-1, 2)
-        flat = flatten_isocurves(net, [c.fixed for c in iso], spans[:, 0], spans[:, 1],
-                                 chord_tol)
+        flat = flatten_passes(off, iso, chord_tol)
         mine = [Pass(centres - r * up, centres, index, c.fixed, c.span, iso.direction,
                      params) for c, (centres, params) in zip(iso, flat)]
         return iso, sign, off, bound, mine

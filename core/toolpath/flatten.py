@@ -11,6 +11,7 @@ the thousands, and per-curve knot insertion cost more than the halving)."""
 import numpy as np
 
 from ..spline import bezier
+from .spacing import RunningNet
 
 _MAX_DEPTH = 40
 
@@ -96,3 +97,12 @@ def flatten_isocurves(net, fixed, t0, t1, tol):
     b = np.where(hi < right, (hi - left) / (right - left), 1.0)
     pieces = net.isocurve_pieces(fixed[owner], piece, a, b)
     return _polylines(pieces, lo, hi, owner, len(fixed), net.rational, tol)
+
+
+def flatten_passes(surface, isocurves, tol):
+    """``flatten_isocurves`` of every sub-isocurve of ``isocurves`` (an
+    ``AdaptiveIsocurves`` of the source) on ``surface`` (the offset the tool centre rides,
+    in the source's parameters), from one running net: a list of (polyline, parameters),
+    one per sub-isocurve, in their order."""
+    net = RunningNet(surface, 0 if isocurves.direction == "u" else 1, fixed_bezier=False)
+    return flatten_isocurves(net, isocurves.fixed, isocurves.t0, isocurves.t1, tol)
