@@ -161,6 +161,22 @@ def _edge_keys(pairs, count):
     return pairs.min(axis=1) * count + pairs.max(axis=1)
 
 
+def _point_colours(me, name, rgba):
+    """A point colour attribute ``name`` of ``me`` from linear RGBA rows (one per vertex),
+    made the active and the rendered colour."""
+    attr = me.color_attributes.new(name, 'FLOAT_COLOR', 'POINT')
+    attr.data.foreach_set("color", np.asarray(rgba, dtype=np.float32).ravel())
+    me.color_attributes.active_color = attr
+    me.color_attributes.render_color_index = me.color_attributes.find(name)
+
+
+def _mesh_edge_keys(me):
+    """``_edge_keys`` of every edge of ``me``, in its edge order."""
+    edges = np.zeros(2 * len(me.edges), dtype=np.int64)
+    me.edges.foreach_get("vertices", edges)
+    return _edge_keys(edges, len(me.vertices))
+
+
 def _chain_pairs(chain, start):
     chain = np.asarray(chain, dtype=np.int64) + start
     return np.column_stack([chain[:-1], chain[1:]])
@@ -172,10 +188,8 @@ def _merge_facets(me, dissolve):
     vertices stay (and keep their indices)."""
     if not len(dissolve):
         return
-    count = len(me.vertices)
-    edges = np.zeros(2 * len(me.edges), dtype=np.int64)
-    me.edges.foreach_get("vertices", edges)
-    chosen = np.flatnonzero(np.isin(_edge_keys(edges, count), _edge_keys(dissolve, count)))
+    wanted = _edge_keys(dissolve, len(me.vertices))
+    chosen = np.flatnonzero(np.isin(_mesh_edge_keys(me), wanted))
     bm = bmesh.new()
     bm.from_mesh(me)
     bm.edges.ensure_lookup_table()
@@ -238,13 +252,8 @@ def _page_mesh(name, page, unit, origin):
     _merge_facets(me, inner[~np.isin(_edge_keys(inner, count), _edge_keys(folds, count))])
     rgb = colormap.srgb_to_linear(np.array([PIECE_SRGB, TAB_SRGB, SHEET_SRGB]))
     rgba = np.column_stack([rgb, np.ones(3)])[point_mat]
-    attr = me.color_attributes.new("paper", 'FLOAT_COLOR', 'POINT')
-    attr.data.foreach_set("color", rgba.astype(np.float32).ravel())
-    me.color_attributes.active_color = attr
-    me.color_attributes.render_color_index = me.color_attributes.find("paper")
-    edges = np.zeros(2 * len(me.edges), dtype=np.int64)
-    me.edges.foreach_get("vertices", edges)
-    keys = _edge_keys(edges, count)
+    _point_colours(me, "paper", rgba)
+    keys = _mesh_edge_keys(me)
     order = np.argsort(keys)
     # a fold is a triangle side inside a piece or on its outline, but for a zero-length
     # outline edge where the rails meet (a pole), which no triangle has
@@ -295,10 +304,7 @@ def _fold_lines_mesh(name, page, unit, origin):
     me.polygons.foreach_set("material_index", style)
     rgb = colormap.srgb_to_linear(np.array([MOUNTAIN_SRGB, VALLEY_SRGB]))
     rgba = np.column_stack([rgb, np.ones(2)])[np.repeat(style, 4)]
-    attr = me.color_attributes.new("fold", 'FLOAT_COLOR', 'POINT')
-    attr.data.foreach_set("color", rgba.astype(np.float32).ravel())
-    me.color_attributes.active_color = attr
-    me.color_attributes.render_color_index = me.color_attributes.find("fold")
+    _point_colours(me, "fold", rgba)
     me.materials.append(_material("Freeform Paper Mountain Fold", MOUNTAIN_SRGB))
     me.materials.append(_material("Freeform Paper Valley Fold", VALLEY_SRGB))
     return me
@@ -344,10 +350,7 @@ def _strip_object(name, piece, twist, top):
     me.from_pydata(pts.tolist(), [], piece.triangles.tolist())
     me.update(calc_edges=True)
     rgb = colormap.srgb_to_linear(twist_srgb(twist, top))
-    attr = me.color_attributes.new("twist", 'FLOAT_COLOR', 'POINT')
-    attr.data.foreach_set("color", np.tile([*rgb, 1.0], len(pts)).astype(np.float32))
-    me.color_attributes.active_color = attr
-    me.color_attributes.render_color_index = me.color_attributes.find("twist")
+    _point_colours(me, "twist", np.tile([*rgb, 1.0], (len(pts), 1)))
     ob = bpy.data.objects.new(name, me)
     ob.color = (*rgb, 1.0)
     ob["freeform_twist"] = float(twist)
