@@ -103,6 +103,9 @@ def _candidates(edges, h, cell):
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             for dz in (-1, 0, 1):
+                # each neighbour cell is one pass over every sample (seconds on a fine
+                # model: a fuzz layout ran 3.5 s past its limit here)
+                budget.tick("matching seams between pieces")
                 want = key + (dx * span[1] + dy) * span[2] + dz
                 lo = np.searchsorted(sorted_key, want, "left")
                 hi = np.searchsorted(sorted_key, want, "right")
