@@ -104,45 +104,51 @@ def refinement_band(old_knots, order, new_knots):
                  "raise the tolerance or the work budget")
     mu = find_spans(tau, order, t[:n_new])
     # t_j == tau_mu with the right end: mu chosen in [p, n_old-1] already
+    alpha = np.ones((n_new, 1))
     if p == 0:
-        return mu, np.ones((n_new, 1))
-    tables = _oslo_pairs(p)
-    # the weights of every level are built at once for a chunk of rows (rows are
-    # independent: the same numbers in any chunks); at a high degree (a squared twist of
-    # order 133, 25,345 coefficients: 12 s in one piece) the time limit holds between them
-    rows = max(1, ALL_LEVELS_AT_ONCE // len(tables[0]))
-    if n_new <= rows:
-        return mu - p, _oslo_rows(tau, t, mu, 0, p, tables)
-    parts = []
-    for first in range(0, n_new, rows):
-        if first:
+        return mu, alpha
+    if n_new * p * (p + 1) // 2 <= ALL_LEVELS_AT_ONCE:
+        return mu - p, _oslo_all_levels(tau, t, mu, n_new, p, alpha)
+    j = np.arange(n_new)
+    for r in range(1, p + 1):
+        # a round costs n_new * r: at a high degree (a squared twist of order 133, 25,345
+        # coefficients: 12 s) one call outlasts the time limit by far, so tick per round
+        if r > 1:
             budget.tick("a knot refinement")
-        parts.append(_oslo_rows(tau, t, mu[first:first + rows], first, p, tables))
-    return mu - p, np.concatenate(parts)
+        x = t[j + r][:, None]
+        i = np.arange(1, r + 1)[None, :]
+        hi = tau[mu[:, None] + i]
+        lo = tau[mu[:, None] + i - r]
+        d = hi - lo
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(d > 0, (x - lo) / np.where(d > 0, d, 1.0), 0.0)
+        new = np.zeros((n_new, r + 1))
+        new[:, :r] += alpha * (1.0 - w)
+        new[:, 1:] += alpha * w
+        alpha = new
+    return mu - p, alpha
 
 
-ALL_LEVELS_AT_ONCE = 1 << 18  # weights (rows × p(p+1)/2) of one chunk of rows
+ALL_LEVELS_AT_ONCE = 1 << 18  # weights (n_new × p(p+1)/2) small enough to build at once
 
 
-def _oslo_rows(tau, t, mu, first, p, tables):
-    """:func:`refinement_band`'s rows ``first .. first + len(mu)``: the weights of every
-    level at once (level r, column i = 1..r blends with w = (t_{j+r} - tau_{mu+i-r}) /
-    (tau_{mu+i} - tau_{mu+i-r}), from the knots near mu gathered once, tau[mu + q],
-    q = 1 - p .. p); the levels then only combine."""
-    level, hi_col, lo_col, start = tables
-    m = len(mu)
+def _oslo_all_levels(tau, t, mu, n_new, p, alpha):
+    """:func:`refinement_band`'s rows for a low degree: the weights of every level at once
+    (level r, column i = 1..r blends with w = (t_{j+r} - tau_{mu+i-r}) / (tau_{mu+i} -
+    tau_{mu+i-r}), from the knots near mu gathered once, tau[mu + q], q = 1 - p .. p); the
+    levels then only combine. The same numbers as the level-by-level loop, bit for bit."""
+    level, hi_col, lo_col, start = _oslo_pairs(p)
     near = tau[mu[:, None] + np.arange(1 - p, p + 1)[None, :]]
-    x = t[(first + np.arange(m))[:, None] + level[None, :]]
+    x = t[np.arange(n_new)[:, None] + level[None, :]]
     hi = near[:, hi_col]
     lo = near[:, lo_col]
     d = hi - lo
     positive = d > 0  # zero-length knot spans weigh nothing (no division by 0)
     w_all = np.where(positive, (x - lo) / np.where(positive, d, 1.0), 0.0)
     keep_all = 1.0 - w_all
-    alpha = np.ones((m, 1))
     for r in range(1, p + 1):
         w = w_all[:, start[r - 1]:start[r]]
-        new = np.empty((m, r + 1))
+        new = np.empty((n_new, r + 1))
         new[:, :r] = alpha * keep_all[:, start[r - 1]:start[r]]
         new[:, r] = 0.0
         new[:, 1:] += alpha * w

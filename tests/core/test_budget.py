@@ -167,11 +167,10 @@ def test_one_high_degree_step_looks_at_the_time_limit(monkeypatch):
     a knot refinement per degree round (a squared twist of order 133 took 12 s in one
     call, paper layout), its band applied per term, a large Bernstein product of surface
     pieces per chunk (offset error model)."""
-    # order 40 onto ~740 coefficients: more than two chunks of rows whose weights are
-    # built all at once
+    # order 40 onto ~440 coefficients: past the size whose weights are built all at once
     k = basis.uniform_knots(0.0, 1.0, 40, 240)
-    fine = basis.merge_knots(k, np.linspace(0.001, 0.999, 500))
-    assert len(fine) - 40 > 2 * (basis.ALL_LEVELS_AT_ONCE // (39 * 40 // 2))
+    fine = basis.merge_knots(k, np.linspace(0.001, 0.999, 200))
+    assert len(fine) - 40 > basis.ALL_LEVELS_AT_ONCE / (39 * 40 // 2)
     assert _ticks_of(monkeypatch, lambda: basis.refinement_band(k, 40, fine))
     start, alpha = basis.refinement_band(k, 40, fine)
     assert _ticks_of(monkeypatch, lambda: basis.apply_band(start, alpha, np.ones((240, 3))))

@@ -300,18 +300,18 @@ def test_constant_divided_by_spline():
     assert r.rational
 
 
-def test_refinement_band_in_chunks_of_rows_equals_one_chunk(monkeypatch):
-    """refinement_band builds every level's weights at once for chunks of rows (the time
-    limit looked at between them): any chunking gives the same band bit for bit."""
+def test_refinement_band_levels_at_once_equal_the_round_by_round_loop(monkeypatch):
+    """refinement_band builds a low degree's weights all at once and a high degree's round by
+    round (ticking the time limit): both give the same band bit for bit."""
     rng = np.random.default_rng(5)
     for order in (2, 3, 4, 6, 9):
         for _ in range(20):
             old = basis.uniform_knots(0.0, 1.0, order, int(rng.integers(order, order + 8)))
             extra = np.sort(rng.choice(np.r_[rng.uniform(0, 1, 6), old[order:-order]], 5))
             new = basis.merge_knots(old, extra)
-            whole = basis.refinement_band(old, order, new)
-            monkeypatch.setattr(basis, "ALL_LEVELS_AT_ONCE", 1)  # one row per chunk
-            chunked = basis.refinement_band(old, order, new)
+            at_once = basis.refinement_band(old, order, new)
+            monkeypatch.setattr(basis, "ALL_LEVELS_AT_ONCE", -1)
+            by_round = basis.refinement_band(old, order, new)
             monkeypatch.undo()
-            assert np.array_equal(whole[0], chunked[0])
-            assert np.array_equal(whole[1], chunked[1])
+            assert np.array_equal(at_once[0], by_round[0])
+            assert np.array_equal(at_once[1], by_round[1])
